@@ -1,0 +1,25 @@
+# Limits shared by every node of the graph, single-rack actuator (rotary
+# output, the lab rig and the steering gear replacement of section 7.1).
+# Given to every node (/**), read under the prefix "limits.".
+/**:
+  ros__parameters:
+    limits:
+      # Assumption: the single rack cylinder replaces a steering gear with
+      # about 5.5 handwheel turns lock to lock at 0.538 in/rev worm lead
+      # (appendix A), i.e. 75 mm of piston travel; 2 mm kept from the stops.
+      piston_position_max_m: 0.0355
+      # Appendix A: 2 rev/s of handwheel x 0.538 in/rev = 0.0273 m/s.
+      piston_velocity_max_m_s: 0.0273
+      # Assumption: FL60 front wheel cut of about 45 degrees.
+      road_wheel_angle_max_rad: 0.785
+      beta_max: 1.0
+      # Section 7.1: the proportional valve takes -10..10 V.
+      valve_voltage_max_v: 10.0
+      # Assumption: a tag/pusher axle steers a few degrees; 8 degrees.
+      rear_wheel_angle_max_rad: 0.14
+      # Assumption: electric motor at a steering gear input (section 7.3.2), 20 deg/s.
+      rear_wheel_rate_max_rad_s: 0.35
+      # Assumption: ZF ReAX-class tactile device (section 7.2.6), 10 N m at the rim.
+      handwheel_torque_max_nm: 10.0
+      # Assumption: five control periods at 1 kHz.
+      input_timeout_s: 0.005

@@ -1,0 +1,1 @@
+"""Pieces every dcsteer package shares: parameter sets, QoS, diagnostics, main()."""

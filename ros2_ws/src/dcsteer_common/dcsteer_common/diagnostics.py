@@ -1,0 +1,67 @@
+"""Counters and health of a node, published on /diagnostics."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from dcsteer_common.qos import DIAGNOSTICS_QOS
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+STALE = DiagnosticStatus.STALE
+
+
+class Diagnostics:
+    """Counts events (malformed messages, held commands, ...) and reports them.
+
+    The level is the worst one raised since the last report, so a single
+    rejected message is seen even if it happened between two reports.
+    """
+
+    def __init__(self, node: Node, period_s: float = 1.0) -> None:
+        self._node = node
+        self._publisher = node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._counts: Counter[str] = Counter()
+        self._values: dict[str, str] = {}
+        self._level = OK
+        self._message = "ok"
+        self._timer = node.create_timer(period_s, self.publish)
+
+    def count(self, key: str, level: int = WARN, message: str | None = None) -> None:
+        """Count one event of kind ``key`` and raise the level to at least ``level``."""
+        self._counts[key] += 1
+        self.raise_level(level, message or key)
+
+    def raise_level(self, level: int, message: str) -> None:
+        """Raise the reported level (never lowers it before the next report)."""
+        if level >= self._level:
+            self._level = level
+            self._message = message
+
+    def set_value(self, key: str, value: object) -> None:
+        """Report ``key: value`` with every publication."""
+        self._values[key] = str(value)
+
+    def counts(self) -> dict[str, int]:
+        """The counters so far."""
+        return dict(self._counts)
+
+    def publish(self) -> None:
+        """Publish the status now and start a new reporting period."""
+        status = DiagnosticStatus(
+            level=bytes([self._level]),
+            name=self._node.get_fully_qualified_name(),
+            message=self._message,
+            hardware_id=self._node.get_name(),
+        )
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
+        status.values += [KeyValue(key=k, value=v) for k, v in sorted(self._values.items())]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+        self._level = OK
+        self._message = "ok"

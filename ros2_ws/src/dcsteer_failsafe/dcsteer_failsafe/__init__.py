@@ -1,0 +1,1 @@
+"""The rear-axle fail-safe supervisor (chapter 6)."""

@@ -1,0 +1,1 @@
+"""Tooling of the graph: the process launcher, the recorder, the player, the report."""
