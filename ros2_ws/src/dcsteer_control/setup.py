@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="dcsteer developers",
     maintainer_email="dcsteer@example.com",
-    description="Handwheel feedback, the Adaptive Robust steering Controller (ARC I, ARC II, PID baseline) and the swash-plate controller (Nhila 2018, chapter 5).",
+    description="Handwheel feedback, ARC steering controller and swash-plate controller (Nhila 2018, ch. 5)",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="dcsteer developers",
     maintainer_email="dcsteer@example.com",
-    description="The simulated DC steer-by-wire truck (Nhila 2018, chapter 4) and the CAN bridge that replaces it on the truck.",
+    description="The simulated DC steer-by-wire truck (Nhila 2018, chapter 4) and the CAN bridge",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -9,10 +9,11 @@ from rclpy.node import Node
 
 from dcsteer_common.qos import DIAGNOSTICS_QOS
 
-OK = DiagnosticStatus.OK
-WARN = DiagnosticStatus.WARN
-ERROR = DiagnosticStatus.ERROR
-STALE = DiagnosticStatus.STALE
+# DiagnosticStatus's constants are one-byte bytes objects; levels are compared as ints here.
+OK = DiagnosticStatus.OK[0]
+WARN = DiagnosticStatus.WARN[0]
+ERROR = DiagnosticStatus.ERROR[0]
+STALE = DiagnosticStatus.STALE[0]
 
 
 class Diagnostics:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -27,6 +28,34 @@ import yaml
 T = TypeVar("T")
 
 _SPEC_KEY = "dcsteer_spec"
+
+
+class _RosYamlLoader(yaml.SafeLoader):
+    """YAML as rcl reads parameter files: ``1e9`` and ``1.0e-3`` are floats.
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed
+    exponent, so ``1.0e9`` would be a string; rcl (libyaml + strtod) reads a
+    double, and the two readers of one file must agree.
+    """
+
+
+_RosYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse parameter-file YAML with rcl's reading of numbers."""
+    return yaml.load(text, Loader=_RosYamlLoader)
 
 
 class ParameterError(ValueError):
@@ -171,7 +200,7 @@ def read_parameter_file(path: Path | str, node_name: str) -> dict[str, Any]:
     """
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = parse_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise ParameterError(f"parameter file {path}: {exc}") from exc
     if not isinstance(document, Mapping):

@@ -1,0 +1,261 @@
+"""Starts a profile's nodes as separate OS processes and supervises them.
+
+Each node runs in its own process group, so a stop reaches every process it
+started. The graph gets its own ROS_DOMAIN_ID (unless one is given) and the
+profile's discovery range; lines a node prints are prefixed with its name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import threading
+import time
+from dataclasses import dataclass
+from types import FrameType
+from typing import IO, TextIO
+
+from dcsteer_common.domain import DomainReservation, reserve_domain_id
+from dcsteer_tools.profile import NodeSpec, Profile
+
+#: Seconds a node has to end after SIGINT before it is killed.
+STOP_GRACE_S = 3.0
+
+
+@dataclass
+class NodeProcess:
+    """A started node and what became of it."""
+
+    spec: NodeSpec
+    process: subprocess.Popen[str]
+    exit_code: int | None = None
+    failed: bool = False
+    killed: bool = False
+
+
+class GraphError(RuntimeError):
+    """The graph could not be started or a node failed."""
+
+
+class Graph:
+    """A running profile: ``start()``, ``wait_ready()``, ``supervise()``, ``stop()``."""
+
+    def __init__(self, profile: Profile, domain_id: int | None = None, output: TextIO | None = None) -> None:
+        self.profile = profile
+        self._output = output
+        self._print_lock = threading.Lock()
+        self._reservation: DomainReservation | None = None
+        if domain_id is None and "ROS_DOMAIN_ID" not in os.environ:
+            self._reservation = reserve_domain_id()
+            domain_id = self._reservation.domain_id
+        self.domain_id = int(domain_id if domain_id is not None else os.environ["ROS_DOMAIN_ID"])
+        self.nodes: list[NodeProcess] = []
+        self._readers: list[threading.Thread] = []
+        self._stop_requested = threading.Event()
+
+    # ---- output
+    def say(self, text: str) -> None:
+        """Print a launcher line."""
+        self._emit(f"[dcsteer launch] {text}\n")
+
+    def _emit(self, text: str) -> None:
+        with self._print_lock:
+            stream = self._output
+            if stream is None:
+                import sys
+
+                stream = sys.stdout
+            stream.write(text)
+            stream.flush()
+
+    def _pump_output(self, name: str, pipe: IO[str]) -> None:
+        for line in pipe:
+            self._emit(f"[{name}] {line if line.endswith(chr(10)) else line + chr(10)}")
+        pipe.close()
+
+    # ---- life cycle
+    def environment(self) -> dict[str, str]:
+        """The environment every node of the graph gets."""
+        env = dict(os.environ)
+        env.update(self.profile.environment)
+        env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.profile.discovery_range
+        env["PYTHONUNBUFFERED"] = "1"
+        return env
+
+    def start(self) -> None:
+        """Start every node; nothing is started twice."""
+        base_env = self.environment()
+        for spec in self.profile.nodes:
+            env = dict(base_env)
+            env.update(spec.environment)
+            process = subprocess.Popen(
+                spec.command(),
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                bufsize=1,
+                start_new_session=True,
+            )
+            self.nodes.append(NodeProcess(spec, process))
+            reader = threading.Thread(target=self._pump_output, args=(spec.name, process.stdout), daemon=True)
+            reader.start()
+            self._readers.append(reader)
+        self.say(f"started {len(self.nodes)} node(s) with ROS_DOMAIN_ID={self.domain_id}")
+
+    def request_stop(self) -> None:
+        """Ask supervise() to stop the graph (signal handlers call this)."""
+        self._stop_requested.set()
+
+    @property
+    def stop_requested(self) -> bool:
+        """True once a stop was asked for."""
+        return self._stop_requested.is_set()
+
+    def _poll(self) -> list[NodeProcess]:
+        """Nodes that ended since the last poll."""
+        ended = []
+        for node in self.nodes:
+            if node.exit_code is None and (code := node.process.poll()) is not None:
+                node.exit_code = code
+                ended.append(node)
+        return ended
+
+    def _handle_exits(self, ended: list[NodeProcess]) -> bool:
+        """Report ended nodes; True when the graph must stop."""
+        must_stop = False
+        for node in ended:
+            node.failed = True
+            if node.spec.on_exit == "stop":
+                self.say(f"node {node.spec.name} exited with code {node.exit_code}; stopping the graph")
+                must_stop = True
+            else:
+                self.say(f"node {node.spec.name} exited with code {node.exit_code}; the rest keeps running")
+        return must_stop
+
+    def wait_ready(self, timeout_s: float | None = None) -> float:
+        """Wait until every node is in the ROS graph; return how long it took.
+
+        Raises GraphError naming the nodes that were not up in time or that
+        ended while starting under the "stop" policy.
+        """
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+
+        timeout_s = self.profile.ready_timeout_s if timeout_s is None else timeout_s
+        os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.profile.discovery_range
+        context = Context()
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        started = time.monotonic()
+        try:
+            observer = rclpy.create_node("_dcsteer_launcher", context=context, start_parameter_services=False)
+            expected = {node.spec.full_name for node in self.nodes}
+            while True:
+                if self._handle_exits(self._poll()):
+                    raise GraphError(f"node(s) {', '.join(self.failed_names())} ended while the graph started")
+                if self._stop_requested.is_set():
+                    raise GraphError("stopped before the graph was ready")
+                present = {
+                    (ns.rstrip("/") + "/" + name) for name, ns in observer.get_node_names_and_namespaces()
+                }
+                missing = sorted(expected - present - {n.spec.full_name for n in self.nodes if n.failed})
+                if not missing:
+                    elapsed = time.monotonic() - started
+                    self.say(f"ready: {len(expected)} node(s) up in {elapsed:.1f} s")
+                    return elapsed
+                if time.monotonic() - started > timeout_s:
+                    raise GraphError(f"node(s) {', '.join(missing)} not up after {timeout_s:g} s")
+                time.sleep(0.1)
+        finally:
+            rclpy.try_shutdown(context=context)
+
+    def supervise(self, duration_s: float | None = None) -> None:
+        """Run until a stop is requested, the duration passed or a "stop" node ended."""
+        deadline = None if duration_s is None else time.monotonic() + duration_s
+        while not self._stop_requested.is_set():
+            if self._handle_exits(self._poll()):
+                return
+            if all(node.exit_code is not None for node in self.nodes):
+                self.say("every node has ended")
+                return
+            if deadline is not None and time.monotonic() >= deadline:
+                self.say(f"duration of {duration_s:g} s reached")
+                return
+            self._stop_requested.wait(0.05)
+
+    def stop(self) -> None:
+        """SIGINT every node, SIGKILL what is left after STOP_GRACE_S; leave no process behind."""
+        running = [n for n in self.nodes if n.exit_code is None]
+        for node in running:
+            _signal_group(node.process, signal.SIGINT)
+        deadline = time.monotonic() + STOP_GRACE_S
+        for node in running:
+            try:
+                node.exit_code = node.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                node.killed = True
+                self.say(f"node {node.spec.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; killing it")
+                _signal_group(node.process, signal.SIGKILL)
+                node.exit_code = node.process.wait()
+        for node in self.nodes:
+            # A node's own children share its group: make sure none outlives it.
+            _signal_group(node.process, signal.SIGKILL)
+        for reader in self._readers:
+            reader.join(timeout=1.0)
+        if self._reservation is not None:
+            self._reservation.release()
+            self._reservation = None
+
+    def failed_names(self) -> list[str]:
+        """Names of the nodes that ended on their own, or had to be killed."""
+        return [n.spec.name for n in self.nodes if n.failed or n.killed]
+
+
+def _signal_group(process: subprocess.Popen[str], signum: int) -> None:
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(process.pid, signum)
+
+
+def launch(profile: Profile, domain_id: int | None = None, duration_s: float | None = None) -> int:
+    """Run a profile in the foreground until Ctrl-C, SIGTERM or ``duration_s``; return the exit code."""
+    graph = Graph(profile, domain_id)
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        graph.say(f"{signal.Signals(signum).name} received; stopping the graph")
+        graph.request_stop()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    startup_error = ""
+    try:
+        graph.start()
+        try:
+            graph.wait_ready()
+        except GraphError as exc:
+            if not graph.stop_requested:
+                startup_error = str(exc)
+                graph.say(f"error: {exc}")
+        else:
+            graph.supervise(duration_s)
+    finally:
+        graph.stop()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    culprits = graph.failed_names()
+    if startup_error and not culprits:
+        graph.say(f"failed: {startup_error}")
+        return 1
+    if culprits:
+        graph.say(f"failed: {', '.join(culprits)}")
+        return 1
+    if any(n.exit_code not in (0, None) for n in graph.nodes):
+        bad = [f"{n.spec.name} (code {n.exit_code})" for n in graph.nodes if n.exit_code not in (0, None)]
+        graph.say(f"failed on stop: {', '.join(bad)}")
+        return 1
+    graph.say("stopped cleanly")
+    return 0

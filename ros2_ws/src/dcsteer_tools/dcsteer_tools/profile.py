@@ -1,0 +1,251 @@
+"""Launch profiles: which nodes a graph has, checked before anything starts.
+
+A profile is YAML::
+
+    description: the simulated truck with every controller
+    on_node_exit: stop          # or "continue" (fault tests keep the rest running)
+    discovery_range: LOCALHOST  # ROS_AUTOMATIC_DISCOVERY_RANGE, LOCALHOST unless said
+    ready_timeout_s: 30
+    environment: {NAME: value}  # for every node
+    nodes:
+      - name: plant             # node name, unique in its namespace
+        package: dcsteer_plant
+        executable: truck_sim
+        namespace: /            # optional
+        parameters:             # package://pkg/config/file.yaml, or a path relative to the profile
+          - package://dcsteer_plant/config/fl60_truck.yaml
+        remappings: {from_topic: to_topic}
+        arguments: []           # before --ros-args
+        environment: {}
+        on_exit: stop           # overrides on_node_exit for this node
+
+Every mistake is found by :func:`load_profile` and reported with the entry
+it is in, so a bad profile never half-starts a graph.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+EXIT_POLICIES = ("stop", "continue")
+DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NAMESPACE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)*/?$")
+_PROFILE_KEYS = {"description", "on_node_exit", "discovery_range", "ready_timeout_s", "environment", "nodes"}
+_NODE_KEYS = {"name", "package", "executable", "namespace", "parameters", "remappings", "arguments",
+              "environment", "on_exit"}
+
+
+class ProfileError(ValueError):
+    """A profile that cannot be started; the text names the entry and the fault."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of a graph, resolved to an executable and parameter files."""
+
+    name: str
+    package: str
+    executable: str
+    executable_path: Path
+    namespace: str = "/"
+    parameter_files: tuple[Path, ...] = ()
+    remappings: tuple[tuple[str, str], ...] = ()
+    arguments: tuple[str, ...] = ()
+    environment: Mapping[str, str] = field(default_factory=dict)
+    on_exit: str = "stop"
+
+    @property
+    def full_name(self) -> str:
+        """Fully qualified node name, e.g. /truck/plant."""
+        return self.namespace.rstrip("/") + "/" + self.name
+
+    def command(self) -> list[str]:
+        """The command line that starts this node."""
+        cmd = [str(self.executable_path), *self.arguments, "--ros-args", "-r", f"__node:={self.name}"]
+        if self.namespace != "/":
+            cmd += ["-r", f"__ns:={self.namespace.rstrip('/')}"]
+        for path in self.parameter_files:
+            cmd += ["--params-file", str(path)]
+        for source, target in self.remappings:
+            cmd += ["-r", f"{source}:={target}"]
+        return cmd
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A checked launch profile."""
+
+    path: Path
+    description: str
+    nodes: tuple[NodeSpec, ...]
+    discovery_range: str = "LOCALHOST"
+    ready_timeout_s: float = 30.0
+    environment: Mapping[str, str] = field(default_factory=dict)
+
+
+def package_prefix(package: str) -> Path:
+    """The install prefix of a ROS package (ament index); ProfileError if unknown."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        return Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise ProfileError(f"package {package!r} is not installed in this workspace") from None
+
+
+def resolve_path(reference: str, base: Path, prefix_of: Callable[[str], Path] = package_prefix) -> Path:
+    """``package://pkg/rest`` to share/pkg/rest; other paths relative to ``base``."""
+    if reference.startswith("package://"):
+        package, _, rest = reference[len("package://"):].partition("/")
+        return prefix_of(package) / "share" / package / rest
+    path = Path(os.path.expandvars(reference)).expanduser()
+    return path if path.is_absolute() else base / path
+
+
+def _string_map(value: Any, where: str) -> dict[str, str]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+        raise ProfileError(f"{where} must map names to values")
+    return {k: str(v) for k, v in value.items()}
+
+
+def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Callable[[str], Path]) -> NodeSpec:
+    where = f"nodes[{index}]"
+    if not isinstance(entry, Mapping):
+        raise ProfileError(f"{where} must be a mapping with name, package and executable")
+    if isinstance(entry.get("name"), str):
+        where = f"nodes[{index}] ({entry['name']})"
+    unknown = sorted(set(entry) - _NODE_KEYS)
+    if unknown:
+        raise ProfileError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(_NODE_KEYS))}")
+    for key in ("name", "package", "executable"):
+        if not isinstance(entry.get(key), str) or not entry[key]:
+            raise ProfileError(f"{where}: '{key}' is required and must be a string")
+    name, package, executable = entry["name"], entry["package"], entry["executable"]
+    if not _NAME.match(name):
+        raise ProfileError(f"{where}: name {name!r} is not a valid ROS node name ([A-Za-z_][A-Za-z0-9_]*)")
+    namespace = entry.get("namespace", "/")
+    if not isinstance(namespace, str) or not namespace.startswith("/") or not _NAMESPACE.match(namespace):
+        raise ProfileError(f"{where}: namespace {namespace!r} must be absolute, like /truck")
+    try:
+        prefix = prefix_of(package)
+    except ProfileError as exc:
+        raise ProfileError(f"{where}: {exc}") from None
+    executable_path = prefix / "lib" / package / executable
+    if not (executable_path.is_file() and os.access(executable_path, os.X_OK)):
+        available = sorted(p.name for p in (prefix / "lib" / package).glob("*") if os.access(p, os.X_OK))
+        raise ProfileError(
+            f"{where}: package {package!r} has no executable {executable!r} "
+            f"(it has: {', '.join(available) or 'none'})"
+        )
+    parameters = entry.get("parameters") or []
+    if not isinstance(parameters, list) or not all(isinstance(p, str) for p in parameters):
+        raise ProfileError(f"{where}: 'parameters' must be a list of file references")
+    parameter_files = []
+    for reference in parameters:
+        try:
+            path = resolve_path(reference, base, prefix_of)
+        except ProfileError as exc:
+            raise ProfileError(f"{where}: parameter file {reference!r}: {exc}") from None
+        if not path.is_file():
+            raise ProfileError(f"{where}: parameter file {reference!r} not found (looked at {path})")
+        try:
+            yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ProfileError(f"{where}: parameter file {path} is not valid YAML: {exc}") from None
+        parameter_files.append(path)
+    remappings = _string_map(entry.get("remappings"), f"{where}: 'remappings'")
+    arguments = entry.get("arguments") or []
+    if not isinstance(arguments, list):
+        raise ProfileError(f"{where}: 'arguments' must be a list")
+    on_exit = entry.get("on_exit", default_exit)
+    if on_exit not in EXIT_POLICIES:
+        raise ProfileError(f"{where}: on_exit {on_exit!r} must be one of {', '.join(EXIT_POLICIES)}")
+    return NodeSpec(
+        name=name,
+        package=package,
+        executable=executable,
+        executable_path=executable_path,
+        namespace=namespace,
+        parameter_files=tuple(parameter_files),
+        remappings=tuple(remappings.items()),
+        arguments=tuple(str(a) for a in arguments),
+        environment=_string_map(entry.get("environment"), f"{where}: 'environment'"),
+        on_exit=on_exit,
+    )
+
+
+def parse_profile(document: Any, path: Path, prefix_of: Callable[[str], Path] = package_prefix) -> Profile:
+    """Check a loaded profile document; ProfileError names the first fault."""
+    if not isinstance(document, Mapping):
+        raise ProfileError(f"{path}: a profile is a mapping with a 'nodes' list")
+    unknown = sorted(set(document) - _PROFILE_KEYS)
+    if unknown:
+        raise ProfileError(f"{path}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(_PROFILE_KEYS))}")
+    default_exit = document.get("on_node_exit", "stop")
+    if default_exit not in EXIT_POLICIES:
+        raise ProfileError(f"{path}: on_node_exit {default_exit!r} must be one of {', '.join(EXIT_POLICIES)}")
+    discovery = document.get("discovery_range", "LOCALHOST")
+    if discovery not in DISCOVERY_RANGES:
+        raise ProfileError(f"{path}: discovery_range {discovery!r} must be one of {', '.join(DISCOVERY_RANGES)}")
+    timeout = document.get("ready_timeout_s", 30.0)
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not 0.5 <= timeout <= 600:
+        raise ProfileError(f"{path}: ready_timeout_s {timeout!r} must be a number of seconds in [0.5, 600]")
+    entries = document.get("nodes")
+    if not isinstance(entries, list) or not entries:
+        raise ProfileError(f"{path}: 'nodes' must be a non-empty list")
+    nodes = [_node(e, i, path.parent, default_exit, prefix_of) for i, e in enumerate(entries)]
+    seen: dict[str, int] = {}
+    for index, node in enumerate(nodes):
+        if node.full_name in seen:
+            raise ProfileError(
+                f"{path}: nodes[{index}] and nodes[{seen[node.full_name]}] are both named {node.full_name!r}"
+            )
+        seen[node.full_name] = index
+    return Profile(
+        path=path,
+        description=str(document.get("description", "")),
+        nodes=tuple(nodes),
+        discovery_range=discovery,
+        ready_timeout_s=float(timeout),
+        environment=_string_map(document.get("environment"), f"{path}: 'environment'"),
+    )
+
+
+def installed_profiles() -> dict[str, Path]:
+    """Profiles installed by the workspace's packages (share/<pkg>/profiles/*.yaml), by name."""
+    from ament_index_python.packages import get_packages_with_prefixes
+
+    found: dict[str, Path] = {}
+    for package, prefix in sorted(get_packages_with_prefixes().items()):
+        if package.startswith("dcsteer_"):
+            for path in sorted((Path(prefix) / "share" / package / "profiles").glob("*.yaml")):
+                found.setdefault(path.stem, path)
+    return found
+
+
+def load_profile(reference: str) -> Profile:
+    """Load and check a profile given as a path or as the name of an installed one."""
+    path = Path(reference)
+    if not path.is_file():
+        profiles = installed_profiles()
+        if reference not in profiles:
+            raise ProfileError(
+                f"profile {reference!r} is neither a file nor an installed profile "
+                f"(installed: {', '.join(sorted(profiles)) or 'none'})"
+            )
+        path = profiles[reference]
+    try:
+        document = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ProfileError(f"{path}: not valid YAML: {exc}") from None
+    return parse_profile(document, path.resolve())
