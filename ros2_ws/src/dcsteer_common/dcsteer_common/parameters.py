@@ -8,7 +8,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
-    NoParameterOverrideProvidedException,
+    ParameterUninitializedException,
 )
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -58,8 +58,9 @@ def declare(node: Node, cls: type[T], prefix: str = "") -> T:
     values: dict[str, Any] = {}
     for name, spec in field_specs(cls, prefix):
         try:
-            parameter = node.declare_parameter(name, _ROS_TYPES[spec.kind], descriptor_for(name, spec))
-        except NoParameterOverrideProvidedException:
+            node.declare_parameter(name, _ROS_TYPES[spec.kind], descriptor_for(name, spec))
+            value = node.get_parameter(name).value
+        except ParameterUninitializedException:
             raise ParameterError(
                 f"parameter '{name}' is missing from the parameter file; expected {spec.kind.__name__} "
                 f"in {spec.describe_range()} ({spec.description})"
@@ -71,5 +72,5 @@ def declare(node: Node, cls: type[T], prefix: str = "") -> T:
             ) from None
         except InvalidParameterValueException as exc:
             raise ParameterError(f"parameter '{name}' refused: {exc}; allowed: {spec.describe_range()}") from None
-        values[name] = parameter.value
+        values[name] = value
     return build(cls, values, prefix)
