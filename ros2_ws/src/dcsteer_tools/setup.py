@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "topic_relay = dcsteer_tools.topic_relay:main",
+            "recorder = dcsteer_tools.recorder:main",
         ],
     },
 )

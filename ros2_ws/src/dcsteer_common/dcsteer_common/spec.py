@@ -133,6 +133,11 @@ def choice(choices: tuple[str, ...], description: str, *, read_only: bool = True
     return dataclasses.field(metadata={_SPEC_KEY: spec})
 
 
+def text(description: str, *, read_only: bool = True) -> Any:
+    """A free string parameter (a path, a name)."""
+    return dataclasses.field(metadata={_SPEC_KEY: FieldSpec(str, description, read_only=read_only)})
+
+
 def field_specs(cls: type, prefix: str = "") -> Iterator[tuple[str, FieldSpec]]:
     """Yield ``(dotted_name, spec)`` for every leaf field of a parameter dataclass."""
     hints = typing.get_type_hints(cls)

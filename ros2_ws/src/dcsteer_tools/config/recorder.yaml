@@ -1,0 +1,14 @@
+# The recorder's settings; a run adds its own file with bag_path.
+recorder:
+  ros__parameters:
+    # 1 MiB uncompressed, rosbag2's mcap default; at the graph's ~1 MB/s about one chunk a second.
+    chunk_size_bytes: 1048576
+    # Worst-case loss on SIGKILL or power cut: the messages of the last 0.5 s (README, "Recording").
+    flush_interval_s: 0.5
+    compression: zstd
+    # Late joiners are picked up within 0.2 s; their first messages before that are not seen.
+    discovery_period_s: 0.2
+    # 2 s of a 1 kHz stream: a busy machine can stall the recorder that long without loss.
+    queue_depth: 2000
+    include_regex: ".*"
+    exclude_regex: ""

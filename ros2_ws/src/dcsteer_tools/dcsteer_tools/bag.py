@@ -1,0 +1,260 @@
+"""Writes rosbag2 bags (storage "mcap", metadata version 9) without rclpy.
+
+Layout, as ``ros2 bag record -s mcap`` makes it::
+
+    <bag>/metadata.yaml
+    <bag>/<bag name>_0.mcap     profile "ros2", schemas "ros2msg", channels "cdr"
+
+Crash safety: chunks are closed when they reach ``chunk_size_bytes`` or when
+``flush()`` is called (the recorder does so every flush interval), and
+metadata.yaml is rewritten after every flush. After a SIGKILL or a power
+cut the MCAP file holds every chunk closed so far and metadata.yaml the
+counts of the last flush; :func:`repair` rewrites such a bag whole.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+ROSBAG2_VERSION = 9
+COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+class BagError(OSError):
+    """The bag cannot be written or read; the text names the path."""
+
+
+@dataclass
+class TopicInfo:
+    """A topic of the bag: what rosbag2 keeps in metadata.yaml."""
+
+    name: str
+    type_name: str
+    definition: str
+    offered_qos: list[dict[str, Any]]
+    type_hash: str = ""
+    channel_id: int = 0
+    message_count: int = 0
+
+
+def qos_yaml(profiles: list[dict[str, Any]]) -> str:
+    """offered_qos_profiles as rosbag2 (version 9) writes it into channel metadata."""
+    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False) if profiles else ""
+
+
+@dataclass
+class BagWriter:
+    """One rosbag2 bag directory with one MCAP file."""
+
+    directory: Path
+    chunk_size_bytes: int = 1 << 20
+    compression: str = "zstd"
+    topics: dict[str, TopicInfo] = field(default_factory=dict)
+    _schemas: dict[str, int] = field(default_factory=dict)
+    _stream: IO[bytes] | None = None
+    _writer: Writer | None = None
+    _start_ns: int | None = None
+    _end_ns: int = 0
+
+    def __post_init__(self) -> None:
+        self.directory = Path(self.directory)
+        if self.compression not in COMPRESSION:
+            raise ValueError(f"compression {self.compression!r} is not one of {', '.join(COMPRESSION)}")
+        if self.directory.exists():
+            raise BagError(f"bag directory {self.directory} exists already; choose another name")
+        try:
+            self.directory.mkdir(parents=True)
+            self._stream = open(self.mcap_path, "wb")  # noqa: SIM115 (closed in close())
+        except OSError as exc:
+            raise BagError(f"cannot create bag {self.directory}: {exc.strerror}") from exc
+        self._writer = Writer(self._stream, chunk_size=self.chunk_size_bytes, compression=COMPRESSION[self.compression])
+        self._writer.start(profile="ros2", library="dcsteer recorder")
+        self.write_metadata()
+
+    @property
+    def mcap_path(self) -> Path:
+        """The bag's MCAP file."""
+        return self.directory / f"{self.directory.name}_0.mcap"
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return sum(t.message_count for t in self.topics.values())
+
+    def add_topic(self, topic: TopicInfo) -> None:
+        """Register a topic (once) with its schema and QoS."""
+        assert self._writer is not None
+        if topic.name in self.topics:
+            return
+        if topic.type_name not in self._schemas:
+            self._schemas[topic.type_name] = self._writer.register_schema(
+                name=topic.type_name, encoding="ros2msg", data=topic.definition.encode()
+            )
+        topic.channel_id = self._writer.register_channel(
+            topic=topic.name,
+            message_encoding="cdr",
+            schema_id=self._schemas[topic.type_name],
+            metadata={"offered_qos_profiles": qos_yaml(topic.offered_qos), "topic_type_hash": topic.type_hash},
+        )
+        self.topics[topic.name] = topic
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, sequence: int = 0) -> None:
+        """Append one serialized message of a registered topic."""
+        assert self._writer is not None
+        info = self.topics[topic]
+        try:
+            self._writer.add_message(info.channel_id, log_time_ns, data, publish_time_ns, sequence & 0xFFFFFFFF)
+        except OSError as exc:
+            raise BagError(f"cannot write to {self.mcap_path}: {exc.strerror}") from exc
+        info.message_count += 1
+        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        self._end_ns = max(self._end_ns, log_time_ns)
+
+    def flush(self, fsync: bool = False) -> None:
+        """Close the open chunk, write it out and refresh metadata.yaml."""
+        assert self._writer is not None and self._stream is not None
+        try:
+            self._writer.flush()
+            if fsync:
+                os.fsync(self._stream.fileno())
+        except OSError as exc:
+            raise BagError(f"cannot write to {self.mcap_path}: {exc.strerror}") from exc
+        self.write_metadata()
+
+    def metadata(self) -> dict[str, Any]:
+        """The rosbag2_bagfile_information of metadata.yaml (version 9)."""
+        start = self._start_ns or 0
+        duration = max(0, self._end_ns - start)
+        return {
+            "version": ROSBAG2_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.type_name,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": t.offered_qos,
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.message_count,
+                }
+                for t in self.topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.mcap_path.name],
+            "files": [{
+                "path": self.mcap_path.name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": self.message_count,
+            }],
+            "custom_data": {},
+            "ros_distro": "jazzy",
+        }
+
+    def write_metadata(self) -> None:
+        """Write metadata.yaml atomically (a crash leaves the old or the new one)."""
+        text = yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, sort_keys=False)
+        temporary = self.directory / "metadata.yaml.tmp"
+        try:
+            temporary.write_text(text)
+            temporary.replace(self.directory / "metadata.yaml")
+        except OSError as exc:
+            raise BagError(f"cannot write {self.directory / 'metadata.yaml'}: {exc.strerror}") from exc
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary and index) and metadata.yaml."""
+        if self._writer is None or self._stream is None:
+            return
+        try:
+            self._writer.add_metadata(
+                "rosbag2", {"serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)}
+            )
+            self._writer.finish()
+            self._stream.close()
+        except OSError as exc:
+            raise BagError(f"cannot finish {self.mcap_path}: {exc.strerror}") from exc
+        finally:
+            self._writer = None
+        self.write_metadata()
+
+
+def mcap_file(bag: Path) -> Path:
+    """The MCAP file of a bag directory (or the file itself)."""
+    bag = Path(bag)
+    if bag.is_file():
+        return bag
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        raise BagError(f"{bag} holds no .mcap file")
+    return files[0]
+
+
+def iter_complete_records(path: Path) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Messages of an MCAP file, also of one cut short by a crash (up to its last whole chunk)."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False, emit_chunks=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    yield schemas.get(channel.schema_id), channel, record
+        except Exception:
+            return
+
+
+def read_messages(bag: Path) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Messages of a finished bag in log-time order."""
+    with open(mcap_file(bag), "rb") as stream:
+        yield from make_reader(stream).iter_messages(log_time_order=True)
+
+
+def repair(bag: Path) -> int:
+    """Rewrite a bag cut short by a crash into a complete one; return the messages kept."""
+    bag = Path(bag)
+    source = mcap_file(bag)
+    records = list(iter_complete_records(source))
+    qos_by_topic = {}
+    metadata_path = bag / "metadata.yaml"
+    if metadata_path.is_file():
+        info = yaml.safe_load(metadata_path.read_text()).get("rosbag2_bagfile_information", {})
+        for entry in info.get("topics_with_message_count", []):
+            meta = entry["topic_metadata"]
+            qos_by_topic[meta["name"]] = (meta.get("offered_qos_profiles") or [], meta.get("type_description_hash", ""))
+    staging = bag.with_name(bag.name + ".repairing")
+    writer = BagWriter(staging)
+    for schema, channel, message in records:
+        if channel.topic not in writer.topics:
+            qos, type_hash = qos_by_topic.get(channel.topic, ([], ""))
+            writer.add_topic(TopicInfo(
+                channel.topic, schema.name if schema else "", schema.data.decode() if schema else "", qos, type_hash,
+            ))
+        writer.write(channel.topic, message.data, message.log_time, message.publish_time, message.sequence)
+    writer.close()
+    (staging / f"{staging.name}_0.mcap").replace(source)
+    (staging / "metadata.yaml").write_text(
+        (staging / "metadata.yaml").read_text().replace(f"{staging.name}_0.mcap", source.name)
+    )
+    (staging / "metadata.yaml").replace(bag / "metadata.yaml")
+    staging.rmdir()
+    return len(records)

@@ -1,0 +1,211 @@
+"""The recorder node: every topic of the graph into a rosbag2 MCAP bag.
+
+Discovers topics (late joiners too) every ``discovery_period_s``, subscribes
+to their serialized messages with a QoS that matches the publishers, and
+writes them with :class:`dcsteer_tools.bag.BagWriter`. Log time is the
+receipt on the node's clock (with use_sim_time, the simulation's), publish
+time the sender's DDS source timestamp. Publication sequence numbers tell
+lost messages. On stop it closes the bag and prints a summary.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dcsteer_common.diagnostics import ERROR, Diagnostics
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.spec import choice, integer, quantity, text
+from dcsteer_tools.bag import BagError, BagWriter, TopicInfo
+from dcsteer_tools.message_types import message_class
+from dcsteer_tools.msgdef import full_definition
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    """Recorder parameters (node ``recorder``)."""
+
+    bag_path: str = text("directory of the bag to create (must not exist)")
+    chunk_size_bytes: int = integer(4096, 64 << 20, "bytes", "uncompressed size at which a chunk is closed")
+    flush_interval_s: float = quantity(0.05, 60.0, "s", "longest time a message waits before it is on disk")
+    compression: str = choice(("zstd", "lz4", "none"), "chunk compression")
+    discovery_period_s: float = quantity(0.05, 10.0, "s", "how often new topics are looked for")
+    queue_depth: int = integer(10, 100000, "messages", "subscription queue depth per topic")
+    include_regex: str = text("only topics matching this regular expression are recorded")
+    exclude_regex: str = text("topics matching this regular expression are not recorded (empty: none)")
+
+
+@dataclass
+class TopicTally:
+    """What arrived on one topic, and what its publisher's sequence numbers say was sent."""
+
+    received: int = 0
+    first_sequence: int = 0
+    last_sequence: int = 0
+    several_publishers: bool = False
+
+    def note(self, sequence: int) -> None:
+        """Count one message with its publication sequence number (0: unknown)."""
+        self.received += 1
+        if not sequence:
+            return
+        if sequence <= self.last_sequence:
+            self.several_publishers = True  # sequences are per publisher and info does not say which
+        self.first_sequence = self.first_sequence or sequence
+        self.last_sequence = max(self.last_sequence, sequence)
+
+    def sent(self) -> int | None:
+        """Messages the publisher sent while we listened (None when that cannot be known)."""
+        if not self.first_sequence or self.several_publishers:
+            return None
+        return self.last_sequence - self.first_sequence + 1
+
+
+def qos_dicts(infos: list[Any]) -> list[dict[str, Any]]:
+    """The publishers' QoS as rosbag2 (version 9) writes offered_qos_profiles."""
+    def duration(d: Any) -> dict[str, int]:
+        ns = d.nanoseconds
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    return [
+        {
+            "history": info.qos_profile.history.name.lower(),
+            "depth": info.qos_profile.depth,
+            "reliability": info.qos_profile.reliability.name.lower(),
+            "durability": info.qos_profile.durability.name.lower(),
+            "deadline": duration(info.qos_profile.deadline),
+            "lifespan": duration(info.qos_profile.lifespan),
+            "liveliness": info.qos_profile.liveliness.name.lower(),
+            "liveliness_lease_duration": duration(info.qos_profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": info.qos_profile.avoid_ros_namespace_conventions,
+        }
+        for info in infos
+    ]
+
+
+class Recorder(Node):
+    """Records every discovered topic of the graph."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        self.params = declare(self, RecorderParams)
+        self._include = re.compile(self.params.include_regex)
+        self._exclude = re.compile(self.params.exclude_regex) if self.params.exclude_regex else None
+        self._diagnostics = Diagnostics(self)
+        self._tallies: dict[str, TopicTally] = {}
+        self._recorded_streams: list[Any] = []
+        self._failed = False
+        try:
+            self.bag: BagWriter | None = BagWriter(
+                Path(self.params.bag_path), self.params.chunk_size_bytes, self.params.compression
+            )
+        except BagError as exc:
+            self._fail(str(exc))
+            raise SystemExit(3) from None
+        self.get_logger().info(f"recording to {self.bag.directory}")
+        self._discover()
+        self.create_timer(self.params.discovery_period_s, self._discover)
+        self.create_timer(self.params.flush_interval_s, self._flush)
+
+    def _fail(self, message: str) -> None:
+        """A bag that cannot be written: say so on /diagnostics and stderr, stop recording."""
+        self._failed = True
+        self._diagnostics.raise_level(ERROR, message)
+        self._diagnostics.publish()
+        print(f"[recorder] error: {message}", file=sys.stderr, flush=True)
+
+    def _wanted(self, topic: str) -> bool:
+        return bool(self._include.search(topic)) and not (self._exclude and self._exclude.search(topic))
+
+    def _discover(self) -> None:
+        if self.bag is None or self._failed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._tallies or not self._wanted(topic) or len(types) != 1:
+                continue
+            publishers = [p for p in self.get_publishers_info_by_topic(topic) if p.node_name != self.get_name()]
+            if not publishers:
+                continue
+            type_name = types[0]
+            try:
+                msg_type = message_class(type_name)
+                definition = full_definition(type_name)
+            except ValueError as exc:
+                self._diagnostics.count(f"unrecordable {topic}", message=str(exc))
+                continue
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+            latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self.params.queue_depth,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
+            self.bag.add_topic(TopicInfo(topic, type_name, definition, qos_dicts(publishers),
+                                         str(publishers[0].topic_type_hash)))
+            self._tallies[topic] = TopicTally()
+            self._recorded_streams.append(
+                self.create_subscription(msg_type, topic, self._writer_for(topic), qos, raw=True)
+            )
+
+    def _writer_for(self, topic: str) -> Callable[[bytes, dict[str, Any]], None]:
+        tally = self._tallies[topic]
+
+        def write(data: bytes, info: dict[str, Any]) -> None:
+            if self.bag is None or self._failed:
+                return
+            log_time = self.get_clock().now().nanoseconds
+            sequence = info.get("publication_sequence_number") or 0
+            try:
+                self.bag.write(topic, data, log_time, info.get("source_timestamp") or log_time, sequence)
+            except BagError as exc:
+                self._fail(str(exc))
+                return
+            tally.note(sequence)
+
+        return write
+
+    def _flush(self) -> None:
+        if self.bag is None or self._failed:
+            return
+        try:
+            self.bag.flush()
+        except BagError as exc:
+            self._fail(str(exc))
+            return
+        self._diagnostics.set_value("messages", self.bag.message_count)
+        self._diagnostics.set_value("topics", len(self.bag.topics))
+
+    def summary(self) -> str:
+        """Per topic: received, sent (from sequence numbers), lost."""
+        lines = [f"{'topic':40s} {'received':>9s} {'sent':>9s} {'lost':>6s}"]
+        for topic, tally in sorted(self._tallies.items()):
+            sent = tally.sent()
+            lost = "?" if sent is None else str(max(0, sent - tally.received))
+            lines.append(f"{topic:40s} {tally.received:9d} {sent if sent is not None else '?':>9} {lost:>6s}")
+        return "\n".join(lines)
+
+    def destroy_node(self) -> None:
+        """Close the bag before the node goes: summary, index, metadata.yaml."""
+        if self.bag is not None:
+            try:
+                self.bag.close()
+            except BagError as exc:
+                print(f"[recorder] error: {exc}", file=sys.stderr, flush=True)
+            print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages\n{self.summary()}",
+                  flush=True)
+            self.bag = None
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``recorder``."""
+    return run(Recorder, args)

@@ -1,0 +1,130 @@
+"""The recorder: bags that rosbags and mcap-ros2 read, no loss, crash safety."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import Float64MultiArray
+
+from dcsteer_common.qos import SENSOR_QOS, STATUS_QOS
+from dcsteer_msgs.msg import ActuatorState, FailSafeStatus
+from dcsteer_tools.bag import iter_complete_records, repair
+from dcsteer_tools.profile import package_prefix
+
+pytestmark = pytest.mark.graph
+CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_tools/config/recorder.yaml"
+
+
+def _start_recorder(tmp_path: Path, bag: Path, **overrides: Any) -> subprocess.Popen[str]:
+    run_file = tmp_path / "run.yaml"
+    run_file.write_text(yaml.safe_dump({"recorder": {"ros__parameters": {"bag_path": str(bag), **overrides}}}))
+    return subprocess.Popen(
+        [str(package_prefix("dcsteer_tools") / "lib/dcsteer_tools/recorder"), "--ros-args",
+         "--params-file", str(CONFIG), "--params-file", str(run_file)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+
+
+def _publish(node: Any, spin: Any, seconds: float, rate_hz: float) -> int:
+    """Publish ActuatorState at ``rate_hz`` for ``seconds``; return how many were sent."""
+    publisher = node.create_publisher(ActuatorState, "/actuator/state", SENSOR_QOS)
+    status = node.create_publisher(FailSafeStatus, "/failsafe/status", STATUS_QOS)
+    status.publish(FailSafeStatus(mode=FailSafeStatus.NORMAL, mode_name="NORMAL"))
+    assert spin(node, lambda: publisher.get_subscription_count() > 0, 15.0), "recorder never subscribed"
+    sent = 0
+    period = 1.0 / rate_hz
+    start = time.monotonic()
+    while time.monotonic() - start < seconds:
+        msg = ActuatorState(position_m=sent * 1e-6, pressure_a_pa=1e5 + sent)
+        publisher.publish(msg)
+        sent += 1
+        next_time = start + sent * period
+        while time.monotonic() < next_time:
+            pass
+    return sent
+
+
+def test_bag_opens_everywhere_and_holds_every_message(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(tmp_path, bag)
+    try:
+        sent = _publish(ros_node, spin, 3.0, 1000.0)
+        time.sleep(0.5)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        output = recorder.communicate(timeout=20)[0]
+    assert recorder.returncode == 0, output
+    assert "/actuator/state" in output
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts["/actuator/state"] == sent
+    assert counts["/failsafe/status"] == 1
+    with AnyReader([bag]) as reader:
+        decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                   if c.topic == "/actuator/state"]
+        assert sum(1 for _ in reader.messages()) == meta["message_count"]
+    assert len(decoded) == sent
+    assert [round(m.pressure_a_pa) for m in decoded] == [100000 + i for i in range(sent)]
+    with open(bag / "bag_0.mcap", "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        positions = [m.position_m for _, c, _, m in reader.iter_decoded_messages() if c.topic == "/actuator/state"]
+    assert positions == [i * 1e-6 for i in range(sent)]
+
+
+def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    bag = tmp_path / "bag"
+    rate_hz, flush_s = 500.0, 0.25
+    recorder = _start_recorder(tmp_path, bag, flush_interval_s=flush_s)
+    try:
+        sent = _publish(ros_node, spin, 2.0, rate_hz)
+        time.sleep(0.05)
+    finally:
+        os.kill(recorder.pid, signal.SIGKILL)
+        recorder.communicate(timeout=10)
+    records = list(iter_complete_records(bag / "bag_0.mcap"))
+    kept = [r for r in records if r[1].topic == "/actuator/state"]
+    # Messages of the last flush interval, plus a margin of one discovery/flush period of jitter.
+    allowed_loss = int(rate_hz * (flush_s + 0.05)) + int(rate_hz * 0.05)
+    assert sent - allowed_loss <= len(kept) <= sent
+    assert repair(bag) == len(records)
+    with AnyReader([bag]) as reader:
+        assert sum(1 for c, _, _ in reader.messages() if c.topic == "/actuator/state") == len(kept)
+
+
+def test_unwritable_directory_is_a_clear_error(tmp_path: Path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    # root ignores permission bits, but nobody can create a directory in /proc
+    bag = Path("/proc/dcsteer_cannot_write_here/bag") if os.geteuid() == 0 else locked / "bag"
+    recorder = _start_recorder(tmp_path, bag)
+    output = recorder.communicate(timeout=30)[0]
+    assert recorder.returncode != 0
+    assert "cannot create bag" in output and str(bag.parent) in output
+
+
+def test_float_arrays_and_definitions_roundtrip(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(tmp_path, bag)
+    publisher = ros_node.create_publisher(Float64MultiArray, "/probe/array", SENSOR_QOS)
+    try:
+        assert spin(ros_node, lambda: publisher.get_subscription_count() > 0, 15.0)
+        publisher.publish(Float64MultiArray(data=[1.5, -2.25, 3e9]))
+        spin(ros_node, lambda: False, 0.5)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        recorder.communicate(timeout=20)
+    with AnyReader([bag]) as reader:
+        (connection, _, raw), = [m for m in reader.messages() if m[0].topic == "/probe/array"]
+        assert list(reader.deserialize(raw, connection.msgtype).data) == [1.5, -2.25, 3e9]
