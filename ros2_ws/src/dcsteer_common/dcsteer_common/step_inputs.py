@@ -1,0 +1,106 @@
+"""The inputs of a node, delivered per step in lockstep or as they come in real time.
+
+A node names its input streams once; this class subscribes to them and
+calls ``on_step(stamp_ns, values)``:
+
+* lockstep: once per plant step, when every input of that step is in
+  (:class:`dcsteer_common.lockstep.StepAligner`), with the stamp of the step;
+* real time: on every message of the trigger stream (the fastest input),
+  with the latest message of each other input, or None for an input that
+  never came or is older than ``max_age_s``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.time import Time
+
+from dcsteer_common.diagnostics import Diagnostics
+from dcsteer_common.lockstep import StepAligner, StepInput
+
+MODES = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class InputStream:
+    """One input: its name for the node, message type, topic, QoS and rate."""
+
+    name: str
+    msg_type: Any
+    topic: str
+    qos: QoSProfile
+    period_steps: int = 1
+
+
+def stamp_ns(msg: Any) -> int:
+    """A message header's stamp in nanoseconds."""
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+class StepInputs:
+    """Subscribes to a node's inputs and calls ``on_step`` per step."""
+
+    def __init__(
+        self,
+        node: Node,
+        streams: list[InputStream],
+        on_step: Callable[[int, Mapping[str, Any]], None],
+        *,
+        mode: str,
+        step_ns: int,
+        max_age_s: float,
+        diagnostics: Diagnostics,
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
+        self._node = node
+        self._on_step = on_step
+        self._mode = mode
+        self._max_age_ns = int(max_age_s * 1e9)
+        self._diagnostics = diagnostics
+        self._trigger = min(streams, key=lambda s: s.period_steps).name
+        self._latest: dict[str, tuple[int, Any]] = {}
+        self.aligner: StepAligner[Any] = StepAligner(step_ns, [StepInput(s.name, s.period_steps) for s in streams])
+        self._subscriptions = [
+            node.create_subscription(s.msg_type, s.topic, self._receiver(s.name), s.qos) for s in streams
+        ]
+
+    def _receiver(self, name: str) -> Callable[[Any], None]:
+        def receive(msg: Any) -> None:
+            stamp = stamp_ns(msg)
+            if self._mode == "lockstep":
+                try:
+                    self.aligner.offer(name, stamp, msg)
+                except ValueError as exc:
+                    self._diagnostics.count(f"off-step stamp on {name}", message=str(exc))
+                    return
+                while (ready := self.aligner.pop_ready()) is not None:
+                    step, values = ready
+                    self._on_step(step * self.aligner.step_ns, values)
+                self._diagnostics.set_value("lockstep skipped steps", self.aligner.skipped)
+                return
+            self._latest[name] = (stamp, msg)
+            if name == self._trigger:
+                now = self._node.get_clock().now().nanoseconds
+                self._on_step(stamp, {n: self._fresh(n, now) for n in self.aligner.inputs})
+
+        return receive
+
+    def _fresh(self, name: str, now_ns: int) -> Any:
+        entry = self._latest.get(name)
+        if entry is None:
+            return None
+        if now_ns - entry[0] > self._max_age_ns:
+            self._diagnostics.count(f"stale input {name}")
+            return None
+        return entry[1]
+
+
+def to_time_msg(stamp: int) -> Any:
+    """A builtin_interfaces/Time for a stamp in nanoseconds."""
+    return Time(nanoseconds=stamp).to_msg()
