@@ -24,6 +24,7 @@ setup(
         "console_scripts": [
             "topic_relay = dcsteer_tools.topic_relay:main",
             "recorder = dcsteer_tools.recorder:main",
+            "player = dcsteer_tools.player:main",
         ],
     },
 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -11,18 +12,25 @@ from rclpy.node import Node
 
 from dcsteer_common.spec import ParameterError
 
+N = TypeVar("N", bound=Node)
 
-def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Init rclpy, build the node, spin it until shutdown; return the exit code.
+
+def run(node_factory: Callable[[], N], args: list[str] | None = None,
+        body: Callable[[N], Any] | None = None) -> int:
+    """Init rclpy, build the node, spin it (or run ``body(node)``) until shutdown.
 
     A ParameterError while the node is built ends the process with code 2
     and the message on stderr, so that a launcher shows what was refused.
+    Returns the process exit code.
     """
     rclpy.init(args=args)
-    node: Node | None = None
+    node: N | None = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        if body is None:
+            rclpy.spin(node)
+        else:
+            body(node)
     except ParameterError as exc:
         print(f"[{getattr(node_factory, '__name__', 'node')}] refused to start: {exc}", file=sys.stderr, flush=True)
         return 2

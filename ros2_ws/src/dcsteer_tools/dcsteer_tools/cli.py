@@ -22,6 +22,33 @@ def _launch(args: argparse.Namespace) -> int:
     return launch(profile, domain_id=args.domain_id, duration_s=args.duration)
 
 
+def _replay(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from dcsteer_tools.run_profile import launch_run, write_run_profile
+
+    bag = Path(args.bag).resolve()
+    if not bag.exists():
+        print(f"dcsteer replay: bag {bag} does not exist", file=sys.stderr)
+        return 2
+    run_dir = Path(args.out or bag.parent / f"replay-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+    overrides: dict[str, object] = {
+        "bag_path": str(bag), "rate": args.rate, "loop": args.loop, "start_offset_s": args.start,
+        "publish_clock": not args.no_clock,
+    }
+    if args.topics:
+        overrides["include_regex"] = args.topics
+    profile = write_run_profile(
+        run_dir,
+        [{"name": "player", "package": "dcsteer_tools", "executable": "player",
+          "parameters": ["package://dcsteer_tools/config/player.yaml"]}],
+        {"player": overrides},
+        f"replay of {bag}",
+    )
+    return launch_run(profile)
+
+
 def _profiles(_args: argparse.Namespace) -> int:
     for name, path in installed_profiles().items():
         print(f"{name:24s} {path}")
@@ -43,6 +70,16 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--duration", type=float, metavar="SECONDS", help="stop the graph after this long")
     launch.add_argument("--check", action="store_true", help="check the profile and exit without starting it")
     launch.set_defaults(func=_launch)
+
+    replay = sub.add_parser("replay", help="publish a bag's messages with their original timing (and /clock)")
+    replay.add_argument("bag", help="bag directory (or .mcap file)")
+    replay.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    replay.add_argument("--topics", metavar="REGEX", help="only topics matching this regular expression")
+    replay.add_argument("--loop", action="store_true", help="start again at the end")
+    replay.add_argument("--start", type=float, default=0.0, metavar="SECONDS", help="skip the bag's first seconds")
+    replay.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    replay.add_argument("--out", help="directory for the run's files (default: next to the bag)")
+    replay.set_defaults(func=_replay)
 
     profiles = sub.add_parser("profiles", help="list the installed launch profiles")
     profiles.set_defaults(func=_profiles)

@@ -129,12 +129,13 @@ class Graph:
         """Report ended nodes; True when the graph must stop."""
         must_stop = False
         for node in ended:
-            node.failed = True
+            node.failed = node.exit_code != 0
+            what = f"exited with code {node.exit_code}" if node.failed else "finished"
             if node.spec.on_exit == "stop":
-                self.say(f"node {node.spec.name} exited with code {node.exit_code}; stopping the graph")
+                self.say(f"node {node.spec.name} {what}; stopping the graph")
                 must_stop = True
             else:
-                self.say(f"node {node.spec.name} exited with code {node.exit_code}; the rest keeps running")
+                self.say(f"node {node.spec.name} {what}; the rest keeps running")
         return must_stop
 
     def wait_ready(self, timeout_s: float | None = None) -> float:
@@ -158,13 +159,16 @@ class Graph:
             expected = {node.spec.full_name for node in self.nodes}
             while True:
                 if self._handle_exits(self._poll()):
-                    raise GraphError(f"node(s) {', '.join(self.failed_names())} ended while the graph started")
+                    if self.failed_names():
+                        raise GraphError(f"node(s) {', '.join(self.failed_names())} ended while the graph started")
+                    self._stop_requested.set()  # a node whose end ends the graph finished already
+                    return time.monotonic() - started
                 if self._stop_requested.is_set():
                     raise GraphError("stopped before the graph was ready")
                 present = {
                     (ns.rstrip("/") + "/" + name) for name, ns in observer.get_node_names_and_namespaces()
                 }
-                missing = sorted(expected - present - {n.spec.full_name for n in self.nodes if n.failed})
+                missing = sorted(expected - present - {n.spec.full_name for n in self.nodes if n.exit_code is not None})
                 if not missing:
                     elapsed = time.monotonic() - started
                     self.say(f"ready: {len(expected)} node(s) up in {elapsed:.1f} s")
@@ -213,7 +217,7 @@ class Graph:
             self._reservation = None
 
     def failed_names(self) -> list[str]:
-        """Names of the nodes that ended on their own, or had to be killed."""
+        """Names of the nodes that failed on their own, or had to be killed."""
         return [n.spec.name for n in self.nodes if n.failed or n.killed]
 
 

@@ -1,0 +1,92 @@
+# Steering position controller (dcsteer_control.steering): ARC II (default),
+# ARC I or the PID baseline. beta_max, stroke, piston rate and input timeout
+# come from dcsteer_common's limits file.
+steering_controller:
+  ros__parameters:
+    # Section 5.4: ARC II, the position controller used on the truck.
+    controller: arc2
+    actuator:
+      # Table 7.3 / appendix A: the 18 cm^3/rev Parker P1 pump.
+      pump_displacement_m3_rev: 18.0e-6
+      # Appendix A.2.1: pi (1.626 in)^2 = 5.3587e-3 m^2.
+      piston_area_a_m2: 5.3587e-3
+      # Assumption: the single-rack cylinder has no rod in either chamber, so
+      # A_B = A_A (appendix A sizes with one piston area).
+      area_ratio: 1.0
+      # Assumption: half the 600 rpm idle of appendix A; slower, the engine is
+      # stalling and gamma is too small to steer with.
+      pump_speed_min_rpm: 300.0
+    arc2:
+      # Assumption: k_1 = 20 1/s; with the robust term the z_1 loop gain is
+      # k_1 + h^2/(4 eps_1) = 39.6 1/s, a quarter of the swash-plate loop's
+      # 125 rad/s (swash_plate_controller.yaml).
+      gain_k1_1_s: 20.0
+      # Assumption: eps_1 = 1e-5 m^2/s gives h^2/(4 eps_1) = 19.6 1/s with
+      # h = 0.028 m/s; the guaranteed ball sqrt(eps_1/k_1) is 0.7 mm (eq. 5.77),
+      # the worst case of bounds that are mostly not used at once.
+      epsilon_1_m2_s: 1.0e-5
+      # Assumption: |d~| <= 4 mm/s, a third of the eta_1 range: the variation
+      # of the losses with pressure around their mean.
+      disturbance_bound_m_s: 0.004
+      # Assumption: Gamma = 200 1/s^2 < K^2/4 = 392 1/s^2 keeps the (z_1,
+      # eta~) dynamics z'' + K z' + Gamma z = 0 overdamped (no overshoot from
+      # adaptation); its slow pole, 6 1/s, settles eta_1 within 10 % in 0.4 s.
+      adaptation_rate_1_s2: 200.0
+      # Assumption: pump losses of 10 % of full flow at 600 rpm (eta_vol = 0.9,
+      # appendix A) times 3 for wear, 5.4e-5 m^3/s / A_A = 10 mm/s; bounds 12 mm/s.
+      eta_1_min_m_s: -0.012
+      eta_1_max_m_s: 0.012
+      # Assumption: no loss known in advance.
+      eta_1_initial_m_s: 0.0
+    arc1:
+      # Assumption: outer position loop at 15 1/s, below the rate loop k_2.
+      gain_k1_1_s: 15.0
+      # Assumption: sliding line at 40 1/s.
+      gain_k2_1_s: 40.0
+      # Assumption: k_3 = 60 1/s: eta_2/eta_2min (up to 3) times it stays
+      # below the derivative filter (section 5.2.3).
+      gain_k3_1_s: 60.0
+      # Assumption: eps_3 = 2e4 m^2/s^5: h_3^2/(4 eps_3) = 17 1/s at rest.
+      epsilon_3_m2_s5: 2.0e4
+      # Assumption: a third of the eta_3 range.
+      disturbance_bound_m_s3: 150.0
+      # Assumption: eta_1 = b/m_eq = 2 zeta omega_c = 75 1/s for m_eq = 5000 kg,
+      # C_H = 3.3e-13 m^3/Pa (0.4 L at an effective 1.2 GPa), zeta = 0.2;
+      # omega_c = 187 rad/s (eq. 5.13), the 30 Hz of section 5.3. Damping x2
+      # bounds it by 20..300.
+      eta_1_min_1_s: 20.0
+      eta_1_max_1_s: 300.0
+      eta_1_initial_1_s: 75.0
+      # Assumption: scaled so eta_1 moves by tens of 1/s in a second.
+      adaptation_rate_eta_1_s3_m2: 5.0e3
+      # Assumption: eta_2 = 1/(m_eq C_H) = 6.1e8; bulk modulus -40 % and mass
+      # +50 % together give 2.4e8, so 2e8..2e9.
+      eta_2_min_1_m4s2: 2.0e8
+      eta_2_max_1_m4s2: 2.0e9
+      eta_2_initial_1_m4s2: 6.1e8
+      # Assumption: scaled so eta_2 moves by 1e8 in a second.
+      adaptation_rate_eta_2_1_m10: 1.0e15
+      # Assumption: the loss term (1+alpha) A_A eta_2 Q_s of 5.4e-5 m^3/s is
+      # 350 m/s^3; bounds 500.
+      eta_3_min_m_s3: -500.0
+      eta_3_max_m_s3: 500.0
+      eta_3_initial_m_s3: 0.0
+      # Assumption: scaled so eta_3 moves by hundreds of m/s^3 in a second.
+      adaptation_rate_eta_3_1_s2: 5.0e3
+      # Assumption: 400 rad/s, above k_3 eta_2max/eta_2min and below the
+      # 1 kHz control rate's Nyquist (3142 rad/s) with margin for noise.
+      derivative_filter_cutoff_rad_s: 400.0
+      # Assumption: critically damped derivative filter (no ringing).
+      derivative_filter_damping: 1.0
+    pid:
+      # Tuned by loop shaping on the nominal plant gamma/s (eq. 5.60, 1000 rpm:
+      # gamma = 0.056 m/s) in series with the 125 rad/s swash-plate loop:
+      # crossover 20 rad/s (K_p gamma = 20), phase margin 65 deg.
+      proportional_gain_1_m: 357.0
+      # Integral zero at a quarter of crossover, 5 rad/s: K_i = 5 K_p.
+      integral_gain_1_m_s: 1786.0
+      # Velocity feedback of 10 % of the pump gain (K_d gamma = 0.1): damps the
+      # hydraulic resonance (187 rad/s, see arc1) without slowing the loop much.
+      derivative_gain_s_m: 1.79
+      # Assumption: 200 rad/s on the measured velocity, above crossover.
+      derivative_filter_cutoff_rad_s: 200.0

@@ -1,0 +1,249 @@
+r"""Handwheel feedback: the piston setpoint from the handwheel, and the synthetic steering feel.
+
+Kinematics (eq. 4.14): the road wheel angle :math:`\delta_w = \theta_{hw}/i(v)` for a
+speed-scheduled steering ratio :math:`i(v)` (handwheel angle over road wheel
+angle); the rotary output :math:`\theta = R_{link}\delta_w` of a single-rack
+actuator; the piston :math:`x = r\theta = r R_{link}\delta_w` (pitch radius
+:math:`r`). A linear cylinder has no rotary output; its :math:`r R_{link}` is
+the steering arm, piston travel per road wheel radian.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from dcsteer_common.limits import SteeringLimits
+from dcsteer_common.spec import ParameterError, flag, quantity
+from dcsteer_control.filters import LowPassFilter
+from dcsteer_control.guard import InputFault, LastSafeOutput, input_fault, saturate
+
+
+@dataclass(frozen=True)
+class SpeedSchedule:
+    """Vehicle speeds between which ratio and feel blend from parking to highway values."""
+
+    speed_parking_m_s: float = quantity(0.0, 20.0, "m/s", "at and below: parking ratio and feel")
+    speed_highway_m_s: float = quantity(1.0, 50.0, "m/s", "at and above: highway ratio and feel")
+
+    def weight(self, speed_m_s: float) -> float:
+        """0 when parking, 1 at highway speed, linear between: non-decreasing in speed."""
+        span = self.speed_highway_m_s - self.speed_parking_m_s
+        return min(1.0, max(0.0, (speed_m_s - self.speed_parking_m_s) / span))
+
+
+@dataclass(frozen=True)
+class LinkageParameters:
+    """From road wheel angle to piston travel and rotary output angle (eq. 4.14)."""
+
+    rotary_output: bool = flag("true for a single-rack actuator with a rotary output shaft")
+    pitch_radius_m: float = quantity(0.005, 1.0, "m", "r: piston travel per radian of output (steering arm if linear)")
+    linkage_ratio: float = quantity(0.2, 5.0, "1", "R_link: output angle over road wheel angle, eq. 4.14")
+
+
+@dataclass(frozen=True)
+class FeelParameters:
+    """The synthetic steering feel for the tactile device (section 7.2.6)."""
+
+    stiffness_parking_nm_rad: float = quantity(0.0, 50.0, "N m/rad", "centring torque per handwheel radian, parking")
+    stiffness_highway_nm_rad: float = quantity(0.0, 50.0, "N m/rad", "centring torque per handwheel radian, highway")
+    damping_parking_nm_s_rad: float = quantity(0.0, 10.0, "N m s/rad", "damping torque per handwheel rad/s, parking")
+    damping_highway_nm_s_rad: float = quantity(0.0, 10.0, "N m s/rad", "damping torque per handwheel rad/s, highway")
+    friction_nm: float = quantity(0.0, 5.0, "N m", "Coulomb friction felt at the rim")
+    friction_rate_rad_s: float = quantity(0.001, 10.0, "rad/s", "handwheel rate over which friction builds (tanh)")
+    end_stop_stiffness_nm_rad: float = quantity(0.0, 1000.0, "N m/rad", "torque per radian beyond the end of travel")
+    road_feel_gain_nm_mpa: float = quantity(0.0, 5.0, "N m/MPa", "feel torque per MPa of p_B - p_A")
+    road_feel_max_nm: float = quantity(0.0, 20.0, "N m", "largest road-feel share of the torque")
+    road_feel_cutoff_rad_s: float = quantity(0.1, 1000.0, "rad/s", "low-pass on the pressure difference")
+
+
+@dataclass(frozen=True)
+class HandwheelFeedbackParameters:
+    """Everything the handwheel feedback node reads (node key ``handwheel_feedback``)."""
+
+    schedule: SpeedSchedule
+    linkage: LinkageParameters
+    feel: FeelParameters
+    steering_ratio_parking: float = quantity(5.0, 40.0, "1", "handwheel over road wheel angle when parking")
+    steering_ratio_highway: float = quantity(5.0, 40.0, "1", "handwheel over road wheel angle at highway speed")
+
+    def __post_init__(self) -> None:
+        if not self.schedule.speed_parking_m_s < self.schedule.speed_highway_m_s:
+            raise ParameterError(
+                f"schedule.speed_parking_m_s = {self.schedule.speed_parking_m_s:g} must be below "
+                f"schedule.speed_highway_m_s = {self.schedule.speed_highway_m_s:g}"
+            )
+        if self.steering_ratio_highway < self.steering_ratio_parking:
+            raise ParameterError(
+                f"steering_ratio_highway = {self.steering_ratio_highway:g} must be at least "
+                f"steering_ratio_parking = {self.steering_ratio_parking:g} (fewer turns lock to lock when parking)"
+            )
+        if self.feel.stiffness_highway_nm_rad < self.feel.stiffness_parking_nm_rad:
+            raise ParameterError(
+                f"feel.stiffness_highway_nm_rad = {self.feel.stiffness_highway_nm_rad:g} must be at least "
+                f"feel.stiffness_parking_nm_rad = {self.feel.stiffness_parking_nm_rad:g} (firmer at speed)"
+            )
+
+    def steering_ratio(self, speed_m_s: float) -> float:
+        """The ratio in use at ``speed_m_s``: non-decreasing in speed."""
+        w = self.schedule.weight(speed_m_s)
+        return self.steering_ratio_parking + w * (self.steering_ratio_highway - self.steering_ratio_parking)
+
+
+@dataclass(frozen=True)
+class HandwheelInputs:
+    """One step's handwheel, vehicle and cylinder pressure measurements."""
+
+    handwheel_angle_rad: float
+    handwheel_rate_rad_s: float
+    handwheel_torque_nm: float  # checked only: the device closes its own torque loop (section 7.2.6)
+    vehicle_speed_m_s: float
+    front_wheel_angle_rad: float  # where the first setpoint starts, so it too respects the rate limit
+    pressure_a_pa: float
+    pressure_b_pa: float
+    input_age_s: float
+
+
+@dataclass(frozen=True)
+class HandwheelOutput:
+    """/steering/setpoint and /handwheel/torque_command of one step."""
+
+    position_m: float
+    velocity_m_s: float
+    output_angle_rad: float
+    road_wheel_angle_rad: float
+    steering_ratio: float
+    limited: bool  # the stroke or the pump's rate cut the request
+    feel_torque_nm: float
+    torque_saturated: bool
+    inputs_valid: bool
+    fault: InputFault
+    held_count: int
+
+
+class HandwheelFeedback:
+    r"""Speed-scheduled setpoint with stroke and rate limits, and the feel torque.
+
+    Setpoint:
+
+    .. math::
+
+        i(v) &= i_p + w(v)(i_h - i_p), \quad
+            w(v) = \operatorname{sat}_{[0,1]}\frac{v - v_p}{v_h - v_p} \\
+        x_{req} &= \operatorname{sat}_{x_{max}}\!\left(r R_{link}\frac{\theta_{hw}}{i(v)}\right), \quad
+            x_{max} = r R_{link}\min\left(\delta_{max}, \frac{x_{lim}}{r R_{link}}\right) \\
+        x_k &= x_{k-1} + \operatorname{sat}_{\dot x_{max}\Delta t}(x_{req} - x_{k-1})
+
+    with :math:`x_{lim}` the stroke, :math:`\delta_{max}` the road wheel limit and
+    :math:`\dot x_{max}` the piston rate the pump delivers (appendix A:
+    2 handwheel rev/s at the worm lead), all from :class:`SteeringLimits`.
+    The desired velocity is :math:`r R_{link}\dot\theta_{hw}/i(v)` limited to
+    :math:`\pm\dot x_{max}`; :math:`\pm\dot x_{max}` while rate-limited, 0 at the stroke.
+
+    Feel torque (applied to the rim, positive counter-clockwise):
+
+    .. math::
+
+        T = \operatorname{sat}_{T_{max}}\Big(&-K(v)\theta_{hw} - c(v)\dot\theta_{hw}
+             - T_f\tanh(\dot\theta_{hw}/\omega_f) \\
+             &- k_e\,\mathrm{sign}(\theta_{hw})\max(0, |\theta_{hw}| - i(v)\,x_{max}/(r R_{link}))
+             - \operatorname{sat}_{T_{r}}(g_r\,\mathrm{LP}(p_B - p_A))\Big)
+
+    :math:`K` and :math:`c` blend with the same :math:`w(v)`: light when
+    parking, firmer and centred at speed. The end of travel is where the
+    setpoint reaches the stroke at the current ratio. :math:`p_B - p_A` is
+    what holds the piston against the load (eq. 4.16), so the driver feels
+    the aligning moment and the dry-park effort through it.
+
+    Bad inputs hold the last setpoint with zero velocity and zero feel
+    torque (position 0 if none yet), flagged.
+
+    Parameters
+    ----------
+    parameters : HandwheelFeedbackParameters
+    limits : SteeringLimits
+    """
+
+    def __init__(self, parameters: HandwheelFeedbackParameters, limits: SteeringLimits) -> None:
+        self._p = parameters
+        self._limits = limits
+        self._travel_per_rad_m = parameters.linkage.pitch_radius_m * parameters.linkage.linkage_ratio
+        wheel_max_rad = min(limits.road_wheel_angle_max_rad, limits.piston_position_max_m / self._travel_per_rad_m)
+        self._position_max_m = wheel_max_rad * self._travel_per_rad_m
+        self._wheel_max_rad = wheel_max_rad
+        self._pressure_filter = LowPassFilter(parameters.feel.road_feel_cutoff_rad_s)
+        self._position_m: float | None = None
+        fallback = HandwheelOutput(
+            0.0, 0.0, 0.0, 0.0, parameters.steering_ratio_parking, False, 0.0, False, False, InputFault.NONE, 0
+        )
+        self._last = LastSafeOutput(fallback)
+
+    @property
+    def position_max_m(self) -> float:
+        """Largest setpoint magnitude: the stroke or the road wheel limit, whichever is nearer."""
+        return self._position_max_m
+
+    def reset(self) -> None:
+        """Forget the previous setpoint, the pressure filter and the held output."""
+        self._position_m = None
+        self._pressure_filter.reset()
+        self._last.reset()
+
+    def update(self, inputs: HandwheelInputs, dt_s: float) -> HandwheelOutput:
+        """One step of ``dt_s`` seconds."""
+        fault = input_fault(inputs, self._limits.input_timeout_s, dt_s)
+        if fault is not InputFault.NONE:
+            return self._last.hold(fault)
+        ratio = self._p.steering_ratio(inputs.vehicle_speed_m_s)
+        velocity_max = self._limits.piston_velocity_max_m_s
+        requested, stroke_limited = saturate(
+            self._travel_per_rad_m * inputs.handwheel_angle_rad / ratio, self._position_max_m
+        )
+        if self._position_m is None:
+            self._position_m, _ = saturate(self._travel_per_rad_m * inputs.front_wheel_angle_rad, self._position_max_m)
+        change, rate_limited = saturate(requested - self._position_m, velocity_max * dt_s)
+        position = self._position_m + change
+        if rate_limited:
+            velocity = change / dt_s
+        elif stroke_limited:
+            velocity = 0.0
+        else:
+            velocity, _ = saturate(self._travel_per_rad_m * inputs.handwheel_rate_rad_s / ratio, velocity_max)
+        self._position_m = position
+        wheel_rad = position / self._travel_per_rad_m
+        torque, torque_saturated = saturate(
+            self._feel_torque(inputs, ratio, dt_s), self._limits.handwheel_torque_max_nm
+        )
+        output = HandwheelOutput(
+            position_m=position,
+            velocity_m_s=velocity,
+            output_angle_rad=self._p.linkage.linkage_ratio * wheel_rad if self._p.linkage.rotary_output else 0.0,
+            road_wheel_angle_rad=wheel_rad,
+            steering_ratio=ratio,
+            limited=stroke_limited or rate_limited,
+            feel_torque_nm=torque,
+            torque_saturated=torque_saturated,
+            inputs_valid=True,
+            fault=InputFault.NONE,
+            held_count=self._last.held_count,
+        )
+        self._last.remember(replace(output, velocity_m_s=0.0, feel_torque_nm=0.0, torque_saturated=False))
+        return output
+
+    def _feel_torque(self, inputs: HandwheelInputs, ratio: float, dt_s: float) -> float:
+        feel = self._p.feel
+        w = self._p.schedule.weight(inputs.vehicle_speed_m_s)
+        stiffness = feel.stiffness_parking_nm_rad + w * (feel.stiffness_highway_nm_rad - feel.stiffness_parking_nm_rad)
+        damping = feel.damping_parking_nm_s_rad + w * (feel.damping_highway_nm_s_rad - feel.damping_parking_nm_s_rad)
+        angle, rate = inputs.handwheel_angle_rad, inputs.handwheel_rate_rad_s
+        end_angle = ratio * self._wheel_max_rad
+        beyond_end = math.copysign(max(0.0, abs(angle) - end_angle), angle)
+        pressure_mpa = self._pressure_filter.update((inputs.pressure_b_pa - inputs.pressure_a_pa) * 1e-6, dt_s)
+        road_nm, _ = saturate(feel.road_feel_gain_nm_mpa * pressure_mpa, feel.road_feel_max_nm)
+        return (
+            -stiffness * angle
+            - damping * rate
+            - feel.friction_nm * math.tanh(rate / feel.friction_rate_rad_s)
+            - feel.end_stop_stiffness_nm_rad * beyond_end
+            - road_nm
+        )

@@ -1,0 +1,100 @@
+"""ARC I and the PID baseline track a position step on the ideal plants."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from dcsteer_common.limits import SteeringLimits
+from dcsteer_control.steering import SteeringController, SteeringControllerParameters, SteeringInputs
+from dcsteer_control.tracking import ActuatorModel
+
+DT_S = 0.001
+PUMP_RPM = 1000.0
+STEP_M = 0.002
+
+
+class ThirdOrderPlant:
+    """Eqs. (5.26)-(5.28) with the errata's input gain, true parameters unknown to the controller."""
+
+    def __init__(self, actuator: ActuatorModel, eta_1_1_s: float, eta_2: float, eta_3_m_s3: float) -> None:
+        self.actuator = actuator
+        self.eta = (eta_1_1_s, eta_2, eta_3_m_s3)
+        self.state = [0.0, 0.0, 0.0]
+
+    def derivative(self, state: list[float], beta: float) -> list[float]:
+        eta_1, eta_2, eta_3 = self.eta
+        a, alpha = self.actuator.piston_area_a_m2, self.actuator.area_ratio
+        _, x2, x3 = state
+        x3_dot = -eta_1 * x3 + eta_2 * (-(1 + alpha**2) * a**2 * x2 + self.actuator.rate_input_gain(PUMP_RPM) * beta)
+        return [x2, x3, x3_dot + eta_3]
+
+    def step(self, beta: float, dt_s: float, substeps: int = 20) -> None:
+        h = dt_s / substeps
+        for _ in range(substeps):  # classical Runge-Kutta, beta held
+            s = self.state
+            k1 = self.derivative(s, beta)
+            k2 = self.derivative([v + 0.5 * h * d for v, d in zip(s, k1, strict=True)], beta)
+            k3 = self.derivative([v + 0.5 * h * d for v, d in zip(s, k2, strict=True)], beta)
+            k4 = self.derivative([v + h * d for v, d in zip(s, k3, strict=True)], beta)
+            self.state = [v + h / 6 * (a + 2 * b + 2 * c + d) for v, a, b, c, d in zip(s, k1, k2, k3, k4, strict=True)]
+
+
+def step_response_third_order(controller: SteeringController, plant: ThirdOrderPlant, seconds: float) -> list[float]:
+    positions = []
+    for _ in range(round(seconds / DT_S)):
+        x1, x2, _ = plant.state
+        out = controller.update(SteeringInputs(STEP_M, 0.0, x1, x2, PUMP_RPM, 0.0), DT_S)
+        assert out.inputs_valid
+        plant.step(out.beta_command, DT_S)
+        positions.append(plant.state[0])
+    return positions
+
+
+def step_response_first_order(
+    controller: SteeringController, gamma: float, eta_1: float, seconds: float
+) -> list[float]:
+    x, velocity, positions = 0.0, 0.0, []
+    for _ in range(round(seconds / DT_S)):
+        out = controller.update(SteeringInputs(STEP_M, 0.0, x, velocity, PUMP_RPM, 0.0), DT_S)
+        velocity = gamma * out.beta_command + eta_1
+        x += DT_S * velocity
+        positions.append(x)
+    return positions
+
+
+def assert_tracks_step(positions: list[float], settle_s: float, overshoot_m: float) -> None:
+    settled = positions[round(settle_s / DT_S) :]
+    assert max(abs(x - STEP_M) for x in settled) < 2e-5, "not settled within 20 um"
+    assert max(positions) < STEP_M + overshoot_m
+    assert abs(positions[-1] - STEP_M) < 5e-6
+
+
+@pytest.mark.parametrize("controller_name", ["arc1", "pid"])
+def test_step_on_third_order_plant(
+    steering_parameters: SteeringControllerParameters, limits: SteeringLimits, controller_name: str
+) -> None:
+    """The model (5.26)-(5.28) of ARC I with eta_2 at 60 % (bulk modulus -40 %) and a loss eta_3."""
+    parameters = replace(steering_parameters, controller=controller_name)
+    plant = ThirdOrderPlant(parameters.actuator, 75.0, 0.6 * 6.1e8, -200.0)
+    positions = step_response_third_order(SteeringController(parameters, limits), plant, 3.0)
+    assert_tracks_step(positions, settle_s=1.5, overshoot_m=0.3 * STEP_M)
+
+
+@pytest.mark.parametrize("controller_name", ["arc2", "pid"])
+def test_step_on_first_order_plant(
+    steering_parameters: SteeringControllerParameters, limits: SteeringLimits, controller_name: str
+) -> None:
+    parameters = replace(steering_parameters, controller=controller_name)
+    gamma = parameters.actuator.gamma_m_s(PUMP_RPM)
+    positions = step_response_first_order(SteeringController(parameters, limits), gamma, -0.006, 3.0)
+    assert_tracks_step(positions, settle_s=1.5, overshoot_m=0.3 * STEP_M)
+
+
+def test_arc1_reports_its_three_estimates(
+    steering_parameters: SteeringControllerParameters, limits: SteeringLimits
+) -> None:
+    controller = SteeringController(replace(steering_parameters, controller="arc1"), limits)
+    out = controller.update(SteeringInputs(STEP_M, 0.0, 0.0, 0.0, PUMP_RPM, 0.0), DT_S)
+    assert set(out.parameter_estimates) == {"eta_1_1_s", "eta_2_1_m4s2", "eta_3_m_s3"}
