@@ -22,6 +22,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "handwheel_feedback = dcsteer_control.handwheel_feedback_node:main",
+            "steering_controller = dcsteer_control.steering_controller_node:main",
+            "swash_plate_controller = dcsteer_control.swash_plate_controller_node:main",
         ],
     },
 )

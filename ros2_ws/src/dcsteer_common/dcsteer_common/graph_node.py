@@ -1,0 +1,54 @@
+"""The base of every node of the steering graph: timing, limits, diagnostics, inputs."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from rclpy.node import Node
+
+from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
+from dcsteer_common.graph import GraphTiming
+from dcsteer_common.limits import SteeringLimits
+from dcsteer_common.parameters import declare
+from dcsteer_common.step_inputs import InputStream, StepInputs, stamp_ns, to_time_msg
+
+
+class GraphNode(Node):
+    """A node that reads ``graph.*`` and ``limits.*`` and computes once per step."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.timing = declare(self, GraphTiming, "graph.")
+        self.limits = declare(self, SteeringLimits, "limits.")
+        self.diagnostics = Diagnostics(self)
+        self.diagnostics.set_value("mode", self.timing.mode)
+        self._inputs: StepInputs | None = None
+
+    def subscribe_steps(self, streams: list[InputStream], on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
+        """Call ``on_step(stamp_ns, messages)`` once per step (see StepInputs)."""
+        self._inputs = StepInputs(
+            self, streams, on_step, mode=self.timing.mode, step_ns=self.timing.step_ns,
+            max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics,
+        )
+
+    def input_age_s(self, stamp: int, messages: Mapping[str, Any]) -> float:
+        """Age of the oldest input: 0 in lockstep (all are of the step), inf if one is missing."""
+        if any(m is None for m in messages.values()):
+            return math.inf
+        if self.timing.mode == "lockstep":
+            return 0.0
+        now = self.get_clock().now().nanoseconds
+        return max(0.0, (now - min(stamp_ns(m) for m in messages.values())) * 1e-9)
+
+    def report_held(self, fault: str, held_count: int) -> None:
+        """Count a step whose inputs were refused and the last safe output held."""
+        self.diagnostics.count(f"held: {fault}", level=ERROR if fault == "output_not_finite" else WARN)
+        self.diagnostics.set_value("held steps", held_count)
+
+    @staticmethod
+    def stamped(msg: Any, stamp: int) -> Any:
+        """``msg`` with its header stamped ``stamp`` (the step it was computed from)."""
+        msg.header.stamp = to_time_msg(stamp)
+        return msg

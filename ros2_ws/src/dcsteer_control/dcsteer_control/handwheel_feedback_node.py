@@ -1,0 +1,71 @@
+"""The handwheel feedback node: setpoint and synthetic feel (thin wrapper of handwheel_feedback).
+
+Its output is stamped with the step of its inputs, so the plant in lockstep
+knows which step it answers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from dcsteer_common.graph_node import GraphNode
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
+from dcsteer_common.step_inputs import InputStream
+from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
+from dcsteer_msgs.msg import (
+    ActuatorState,
+    HandwheelState,
+    HandwheelTorqueCommand,
+    SteeringSetpoint,
+    VehicleState,
+)
+
+
+class HandwheelFeedbackNode(GraphNode):
+    """/handwheel/state, /vehicle/state, /actuator/state to /steering/setpoint and the feel torque."""
+
+    def __init__(self) -> None:
+        super().__init__("handwheel_feedback")
+        self.core = HandwheelFeedback(declare(self, HandwheelFeedbackParameters), self.limits)
+        self.setpoint_pub = self.create_publisher(SteeringSetpoint, "steering/setpoint", COMMAND_QOS)
+        self.torque_pub = self.create_publisher(HandwheelTorqueCommand, "handwheel/torque_command", COMMAND_QOS)
+        self.subscribe_steps([
+            InputStream("handwheel", HandwheelState, "handwheel/state", SENSOR_QOS),
+            InputStream("actuator", ActuatorState, "actuator/state", SENSOR_QOS),
+            InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, self.timing.vehicle_period_steps),
+        ], self.on_step)
+
+    def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
+        """One step: setpoint and feel torque."""
+        hw, act, veh = messages["handwheel"], messages["actuator"], messages["vehicle"]
+        inputs = HandwheelInputs(
+            handwheel_angle_rad=hw.angle_rad if hw else math.nan,
+            handwheel_rate_rad_s=hw.rate_rad_s if hw else math.nan,
+            handwheel_torque_nm=hw.torque_nm if hw else math.nan,
+            vehicle_speed_m_s=veh.speed_m_s if veh else math.nan,
+            front_wheel_angle_rad=act.road_wheel_angle_rad if act else math.nan,
+            pressure_a_pa=act.pressure_a_pa if act else math.nan,
+            pressure_b_pa=act.pressure_b_pa if act else math.nan,
+            input_age_s=self.input_age_s(stamp, messages),
+        )
+        out = self.core.update(inputs, self.timing.control_period_s)
+        if not out.inputs_valid:
+            self.report_held(out.fault.value, out.held_count)
+        if out.limited:
+            self.diagnostics.count("setpoint limited", level=0)
+        self.setpoint_pub.publish(self.stamped(SteeringSetpoint(
+            position_m=out.position_m, velocity_m_s=out.velocity_m_s, output_angle_rad=out.output_angle_rad,
+            road_wheel_angle_rad=out.road_wheel_angle_rad, steering_ratio=out.steering_ratio, limited=out.limited,
+        ), stamp))
+        self.torque_pub.publish(self.stamped(
+            HandwheelTorqueCommand(torque_nm=out.feel_torque_nm, saturated=out.torque_saturated), stamp
+        ))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``handwheel_feedback``."""
+    return run(HandwheelFeedbackNode, args)

@@ -1,0 +1,80 @@
+"""The ARC steering controller node (thin wrapper of steering).
+
+Its output is stamped with the step of its inputs, so the plant in lockstep
+knows which step it answers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from dcsteer_common.diagnostics import WARN
+from dcsteer_common.graph_node import GraphNode
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
+from dcsteer_common.step_inputs import InputStream
+from dcsteer_control.steering import SteeringController, SteeringControllerParameters, SteeringInputs
+from dcsteer_msgs.msg import (
+    ActuatorState,
+    ControllerState,
+    PumpState,
+    SteeringSetpoint,
+    SwashPlateCommand,
+)
+
+
+class SteeringControllerNode(GraphNode):
+    """/steering/setpoint, /actuator/state, /pump/state to /pump/swash_plate_command and the ARC's internals."""
+
+    def __init__(self) -> None:
+        super().__init__("steering_controller")
+        self.parameters = declare(self, SteeringControllerParameters)
+        self.core = SteeringController(self.parameters, self.limits)
+        self.diagnostics.set_value("controller", self.parameters.controller)
+        self.beta_pub = self.create_publisher(SwashPlateCommand, "pump/swash_plate_command", COMMAND_QOS)
+        self.state_pub = self.create_publisher(ControllerState, "steering/controller_state", SENSOR_QOS)
+        self.subscribe_steps([
+            InputStream("setpoint", SteeringSetpoint, "steering/setpoint", COMMAND_QOS),
+            InputStream("actuator", ActuatorState, "actuator/state", SENSOR_QOS),
+            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
+        ], self.on_step)
+
+    def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
+        """One step: beta and the controller state."""
+        sp, act, pump = messages["setpoint"], messages["actuator"], messages["pump"]
+        inputs = SteeringInputs(
+            position_desired_m=sp.position_m if sp else math.nan,
+            velocity_desired_m_s=sp.velocity_m_s if sp else math.nan,
+            position_measured_m=act.position_m if act else math.nan,
+            velocity_measured_m_s=act.velocity_m_s if act else math.nan,
+            pump_speed_rpm=pump.shaft_speed_rpm if pump else math.nan,
+            input_age_s=self.input_age_s(stamp, messages),
+        )
+        out = self.core.update(inputs, self.timing.control_period_s)
+        if not out.inputs_valid:
+            self.report_held(out.fault.value, out.held_count)
+        if out.setpoint_limited:
+            self.diagnostics.count("setpoint beyond stroke", level=WARN)
+        self.beta_pub.publish(self.stamped(SwashPlateCommand(beta=out.beta_command), stamp))
+        names = sorted(out.parameter_estimates)
+        self.state_pub.publish(self.stamped(ControllerState(
+            controller=self.parameters.controller,
+            position_desired_m=out.position_desired_m,
+            position_measured_m=inputs.position_measured_m,
+            tracking_error_m=out.tracking_error_m,
+            beta_feedforward=out.beta_feedforward,
+            beta_feedback=out.beta_feedback,
+            beta_command=out.beta_command,
+            parameter_names=names,
+            parameter_estimates=[out.parameter_estimates[n] for n in names],
+            saturated=out.saturated,
+            inputs_valid=out.inputs_valid,
+        ), stamp))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``steering_controller``."""
+    return run(SteeringControllerNode, args)

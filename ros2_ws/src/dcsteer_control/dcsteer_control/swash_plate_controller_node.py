@@ -1,0 +1,57 @@
+"""The swash-plate controller node (thin wrapper of swash_plate).
+
+Its output is stamped with the step of its inputs, so the plant in lockstep
+knows which step it answers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from dcsteer_common.graph_node import GraphNode
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
+from dcsteer_common.step_inputs import InputStream
+from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
+from dcsteer_msgs.msg import (
+    ChargePumpCommand,
+    PumpState,
+    SwashPlateCommand,
+    ValveCommand,
+)
+
+
+class SwashPlateControllerNode(GraphNode):
+    """/pump/swash_plate_command, /pump/state to /pump/valve_command and /pump/charge_pump_command."""
+
+    def __init__(self) -> None:
+        super().__init__("swash_plate_controller")
+        self.core = SwashPlateController(declare(self, SwashPlateParameters), self.limits)
+        self.valve_pub = self.create_publisher(ValveCommand, "pump/valve_command", COMMAND_QOS)
+        self.charge_pub = self.create_publisher(ChargePumpCommand, "pump/charge_pump_command", COMMAND_QOS)
+        self.subscribe_steps([
+            InputStream("command", SwashPlateCommand, "pump/swash_plate_command", COMMAND_QOS),
+            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
+        ], self.on_step)
+
+    def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
+        """One step: valve voltage and charge pump speed."""
+        cmd, pump = messages["command"], messages["pump"]
+        inputs = SwashPlateInputs(
+            beta_command=cmd.beta if cmd else math.nan,
+            beta_measured=pump.beta if pump else math.nan,
+            input_age_s=self.input_age_s(stamp, messages),
+        )
+        out = self.core.update(inputs, self.timing.control_period_s)
+        if not out.inputs_valid:
+            self.report_held(out.fault.value, out.held_count)
+        self.valve_pub.publish(self.stamped(ValveCommand(voltage_v=out.valve_voltage_v), stamp))
+        self.charge_pub.publish(self.stamped(ChargePumpCommand(speed_rpm=out.charge_pump_speed_rpm), stamp))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``swash_plate_controller``."""
+    return run(SwashPlateControllerNode, args)
