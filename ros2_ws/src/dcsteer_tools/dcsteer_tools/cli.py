@@ -49,6 +49,33 @@ def _replay(args: argparse.Namespace) -> int:
     return launch_run(profile)
 
 
+def _report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dcsteer_tools.report import write_report
+
+    bag = Path(args.bag).resolve()
+    if not (bag / "metadata.yaml").exists() and not bag.is_file():
+        print(f"dcsteer report: {bag} is not a bag (no metadata.yaml)", file=sys.stderr)
+        return 2
+    out = Path(args.out).resolve() if args.out else bag.parent / "report"
+    print(write_report(bag, out))
+    print(f"dcsteer report: {out}")
+    return 0
+
+
+def _scenarios(_args: argparse.Namespace) -> int:
+    from dcsteer_tools.sim import fault_kinds, scenarios
+
+    print("scenarios (--scenario):")
+    for name, preset in scenarios().items():
+        print(f"  {name:20s} {preset['description']} ({preset['speed_m_s']:g} m/s, {preset['duration_s']:g} s)")
+    print("faults (--fault KIND[:TARGET[:MAGNITUDE]]@SECONDS):")
+    for kind, meaning in fault_kinds():
+        print(f"  {kind:28s} {meaning}")
+    return 0
+
+
 def _profiles(_args: argparse.Namespace) -> int:
     for name, path in installed_profiles().items():
         print(f"{name:24s} {path}")
@@ -80,6 +107,18 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     replay.add_argument("--out", help="directory for the run's files (default: next to the bag)")
     replay.set_defaults(func=_replay)
+
+    from dcsteer_tools.sim import add_parser as add_sim_parser
+
+    add_sim_parser(sub)
+
+    report = sub.add_parser("report", help="plots, metrics.json and an HTML page next to a bag")
+    report.add_argument("bag", help="bag directory")
+    report.add_argument("--out", help="report directory (default: <bag>/../report)")
+    report.set_defaults(func=_report)
+
+    scenario_list = sub.add_parser("scenarios", help="list the scenarios and faults of `sim`")
+    scenario_list.set_defaults(func=_scenarios)
 
     profiles = sub.add_parser("profiles", help="list the installed launch profiles")
     profiles.set_defaults(func=_profiles)

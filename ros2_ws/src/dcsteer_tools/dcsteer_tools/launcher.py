@@ -22,6 +22,8 @@ from dcsteer_tools.profile import NodeSpec, Profile
 
 #: Seconds a node has to end after SIGINT before it is killed.
 STOP_GRACE_S = 3.0
+#: Seconds between the end of the other nodes and the stop of the ``stop_last`` ones.
+DRAIN_S = 0.5
 
 
 @dataclass
@@ -194,8 +196,28 @@ class Graph:
             self._stop_requested.wait(0.05)
 
     def stop(self) -> None:
-        """SIGINT every node, SIGKILL what is left after STOP_GRACE_S; leave no process behind."""
-        running = [n for n in self.nodes if n.exit_code is None]
+        """SIGINT every node, SIGKILL what is left after STOP_GRACE_S; leave no process behind.
+
+        Nodes marked ``stop_last`` (the recorder) are stopped after the
+        others have ended and DRAIN_S has passed, so that they receive
+        everything the others sent.
+        """
+        first = [n for n in self.nodes if n.exit_code is None and not n.spec.stop_last]
+        last = [n for n in self.nodes if n.exit_code is None and n.spec.stop_last]
+        self._stop_nodes(first)
+        if last:
+            time.sleep(DRAIN_S)
+            self._stop_nodes(last)
+        for node in self.nodes:
+            # A node's own children share its group: make sure none outlives it.
+            _signal_group(node.process, signal.SIGKILL)
+        for reader in self._readers:
+            reader.join(timeout=1.0)
+        if self._reservation is not None:
+            self._reservation.release()
+            self._reservation = None
+
+    def _stop_nodes(self, running: list[NodeProcess]) -> None:
         for node in running:
             _signal_group(node.process, signal.SIGINT)
         deadline = time.monotonic() + STOP_GRACE_S
@@ -207,14 +229,6 @@ class Graph:
                 self.say(f"node {node.spec.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; killing it")
                 _signal_group(node.process, signal.SIGKILL)
                 node.exit_code = node.process.wait()
-        for node in self.nodes:
-            # A node's own children share its group: make sure none outlives it.
-            _signal_group(node.process, signal.SIGKILL)
-        for reader in self._readers:
-            reader.join(timeout=1.0)
-        if self._reservation is not None:
-            self._reservation.release()
-            self._reservation = None
 
     def failed_names(self) -> list[str]:
         """Names of the nodes that failed on their own, or had to be killed."""

@@ -24,9 +24,9 @@ from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS
 from dcsteer_common.spec import flag, quantity, text
+from dcsteer_common.step_inputs import to_time_msg
 from dcsteer_tools.bag import BagError, read_messages
 from dcsteer_tools.message_types import message_class
-from dcsteer_common.step_inputs import to_time_msg
 
 
 @dataclass(frozen=True)

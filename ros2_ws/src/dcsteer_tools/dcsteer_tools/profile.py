@@ -18,6 +18,7 @@ A profile is YAML::
         arguments: []           # before --ros-args
         environment: {}
         on_exit: stop           # overrides on_node_exit for this node
+        stop_last: false        # true: stopped after the others have ended (a recorder drains)
 
 Every mistake is found by :func:`load_profile` and reported with the entry
 it is in, so a bad profile never half-starts a graph.
@@ -40,7 +41,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _NAMESPACE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)*/?$")
 _PROFILE_KEYS = {"description", "on_node_exit", "discovery_range", "ready_timeout_s", "environment", "nodes"}
 _NODE_KEYS = {"name", "package", "executable", "namespace", "parameters", "remappings", "arguments",
-              "environment", "on_exit"}
+              "environment", "on_exit", "stop_last"}
 
 
 class ProfileError(ValueError):
@@ -61,6 +62,7 @@ class NodeSpec:
     arguments: tuple[str, ...] = ()
     environment: Mapping[str, str] = field(default_factory=dict)
     on_exit: str = "stop"
+    stop_last: bool = False
 
     @property
     def full_name(self) -> str:
@@ -170,7 +172,11 @@ def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Call
     on_exit = entry.get("on_exit", default_exit)
     if on_exit not in EXIT_POLICIES:
         raise ProfileError(f"{where}: on_exit {on_exit!r} must be one of {', '.join(EXIT_POLICIES)}")
+    stop_last = entry.get("stop_last", False)
+    if not isinstance(stop_last, bool):
+        raise ProfileError(f"{where}: stop_last {stop_last!r} must be true or false")
     return NodeSpec(
+        stop_last=stop_last,
         name=name,
         package=package,
         executable=executable,

@@ -1,0 +1,51 @@
+# Scenarios of `scripts/dcsteer sim`: what each sets on the plant (sim.* parameters).
+# speed and duration can be changed with --speed and --duration.
+scenarios:
+  double_lane_change:
+    description: ISO 3888-1 double lane change, closed loop (pure pursuit driver)
+    kind: double_lane_change
+    speed_m_s: 20.0
+    duration_s: 10.0
+    # ISO 3888-1: lane offset 3.5 m
+    path_size_m: 3.5
+    engine_speed_rpm: 1400.0
+    amplitude_rad: 0.0
+    frequency_hz: 0.0
+  figure8:
+    description: figure 8 of two loops, closed loop, at moderate speed
+    kind: figure_eight
+    speed_m_s: 8.0
+    duration_s: 40.0
+    # Assumption: 25 m loops, well above the FL60's ~8 m turning radius.
+    path_size_m: 25.0
+    engine_speed_rpm: 1000.0
+    amplitude_rad: 0.0
+    frequency_hz: 0.0
+  sinusoid:
+    description: open-loop sinusoidal handwheel (figures 5.8, 5.11, 5.14)
+    kind: sinusoid
+    speed_m_s: 5.0
+    duration_s: 10.0
+    path_size_m: 0.0
+    engine_speed_rpm: 1000.0
+    # one handwheel turn at 0.5 Hz
+    amplitude_rad: 6.28
+    frequency_hz: 0.5
+  square:
+    description: open-loop square handwheel steps (figures 5.9, 5.12, 5.15)
+    kind: square
+    speed_m_s: 5.0
+    duration_s: 10.0
+    path_size_m: 0.0
+    engine_speed_rpm: 1000.0
+    amplitude_rad: 3.14
+    frequency_hz: 0.25
+  dry_park:
+    description: standstill steering, lock to lock (figure 5.18), the worst load
+    kind: dry_park
+    speed_m_s: 0.0
+    duration_s: 12.0
+    path_size_m: 0.0
+    engine_speed_rpm: 600.0
+    amplitude_rad: 12.0
+    frequency_hz: 0.1

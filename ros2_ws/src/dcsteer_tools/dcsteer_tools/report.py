@@ -1,0 +1,196 @@
+"""``scripts/dcsteer report BAG``: plots, metrics.json, an offline HTML page and a table.
+
+Reads the bag with the definitions it carries (mcap-ros2), so a report of
+an old bag needs no installed message package of that version.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from dcsteer_tools.bag import mcap_file
+
+#: Time series by name: header stamps (s) and values.
+Series = dict[str, tuple[np.ndarray, np.ndarray]]
+
+#: What each series is read from: topic and field.
+SERIES = {
+    "setpoint_m": ("/steering/setpoint", "position_m"),
+    "position_measured_m": ("/actuator/state", "position_m"),
+    "pressure_a_pa": ("/actuator/state", "pressure_a_pa"),
+    "pressure_b_pa": ("/actuator/state", "pressure_b_pa"),
+    "tracking_error_m": ("/steering/controller_state", "tracking_error_m"),
+    "beta_feedforward": ("/steering/controller_state", "beta_feedforward"),
+    "beta_feedback": ("/steering/controller_state", "beta_feedback"),
+    "beta_command": ("/pump/swash_plate_command", "beta"),
+    "beta_measured": ("/pump/state", "beta"),
+    "valve_voltage_v": ("/pump/valve_command", "voltage_v"),
+    "true_position_m": ("/sim/ground_truth", "piston_position_m"),
+    "yaw_rate_rad_s": ("/vehicle/state", "yaw_rate_rad_s"),
+    "rear_command_rad": ("/rear_axle/command", "angle_rad"),
+    "x_m": ("/sim/ground_truth", "x_m"),
+    "y_m": ("/sim/ground_truth", "y_m"),
+    "failsafe_mode": ("/failsafe/status", "mode"),
+}
+
+
+def _stamp_s(msg: Any, fallback_ns: int) -> float:
+    header = getattr(msg, "header", None)
+    if header is None:
+        return fallback_ns * 1e-9
+    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
+
+
+def load_series(bag: Path) -> tuple[Series, dict[str, int], list[tuple[float, str]]]:
+    """Time series by name (header stamps, s), message counts per topic, and injected faults."""
+    wanted: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    for name, (topic, field) in SERIES.items():
+        wanted[topic].append((name, field))
+    samples: dict[str, list[tuple[float, float]]] = defaultdict(list)
+    counts: dict[str, int] = defaultdict(int)
+    faults: list[tuple[float, str]] = []
+    with open(mcap_file(bag), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            counts[channel.topic] += 1
+            if channel.topic == "/sim/fault":
+                faults.append((_stamp_s(decoded, message.log_time), f"{decoded.kind}:{decoded.target}"))
+            for name, field in wanted.get(channel.topic, []):
+                samples[name].append((_stamp_s(decoded, message.log_time), float(getattr(decoded, field))))
+    series = {n: (np.array([t for t, _ in v]), np.array([x for _, x in v])) for n, v in samples.items()}
+    return series, dict(counts), faults
+
+
+def _aligned(series: Series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples of ``a`` and ``b`` at the stamps both have."""
+    ta, xa = series[a]
+    tb, xb = series[b]
+    common, ia, ib = np.intersect1d(np.round(ta, 6), np.round(tb, 6), return_indices=True)
+    return common, xa[ia], xb[ib]
+
+
+def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
+    """The figures of merit of a run."""
+    out: dict[str, Any] = {"message_counts": counts}
+    if "true_position_m" in series and "setpoint_m" in series:
+        _, truth, desired = _aligned(series, "true_position_m", "setpoint_m")
+        error = truth - desired
+        out["true_tracking_error_max_m"] = float(np.max(np.abs(error))) if error.size else math.nan
+        out["true_tracking_error_rms_m"] = float(np.sqrt(np.mean(error**2))) if error.size else math.nan
+    if "tracking_error_m" in series:
+        _, e = series["tracking_error_m"]
+        out["measured_tracking_error_max_m"] = float(np.max(np.abs(e)))
+        out["measured_tracking_error_rms_m"] = float(np.sqrt(np.mean(e**2)))
+    if "beta_feedforward" in series and "beta_feedback" in series:
+        _, ff = series["beta_feedforward"]
+        _, fb = series["beta_feedback"]
+        total = np.sum(np.abs(ff)) + np.sum(np.abs(fb))
+        out["feedforward_share"] = float(np.sum(np.abs(ff)) / total) if total > 0 else math.nan
+    if "valve_voltage_v" in series:
+        out["valve_voltage_peak_v"] = float(np.max(np.abs(series["valve_voltage_v"][1])))
+    if "beta_command" in series:
+        out["beta_command_peak"] = float(np.max(np.abs(series["beta_command"][1])))
+    if "pressure_a_pa" in series:
+        out["pressure_peak_pa"] = float(max(np.max(series["pressure_a_pa"][1]), np.max(series["pressure_b_pa"][1])))
+    if "failsafe_mode" in series:
+        out["failsafe_modes_seen"] = sorted({int(m) for m in series["failsafe_mode"][1]})
+    return out
+
+
+def _plots(series: Series, faults: list[tuple[float, str]], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [
+        ("position.png", "Piston position", [("setpoint_m", "desired", 1e3), ("position_measured_m", "measured", 1e3),
+                                             ("true_position_m", "true", 1e3)], "mm"),
+        ("error.png", "Tracking error (measured - desired)", [("tracking_error_m", "error", 1e3)], "mm"),
+        ("swash_plate.png", "Swash plate", [("beta_command", "command", 1.0), ("beta_measured", "measured", 1.0),
+                                            ("beta_feedforward", "ARC feedforward", 1.0),
+                                            ("beta_feedback", "ARC feedback", 1.0)], "beta (-)"),
+        ("pressures.png", "Chamber pressures", [("pressure_a_pa", "p_A", 1e-5), ("pressure_b_pa", "p_B", 1e-5)], "bar"),
+        ("yaw.png", "Yaw rate and rear axle", [("yaw_rate_rad_s", "yaw rate (rad/s)", 1.0),
+                                               ("rear_command_rad", "rear axle command (rad)", 1.0)], ""),
+        ("failsafe.png", "Fail-safe mode", [("failsafe_mode", "mode", 1.0)], "mode"),
+    ]
+    written = []
+    for filename, title, lines, unit in panels:
+        present = [(n, label, scale) for n, label, scale in lines if n in series]
+        if not present:
+            continue
+        fig, ax = plt.subplots(figsize=(9, 3.2))
+        for name, label, scale in present:
+            t, x = series[name]
+            ax.plot(t, x * scale, label=label, linewidth=1)
+        for when, what in faults:
+            ax.axvline(when, color="red", linestyle="--", linewidth=0.8)
+            ax.annotate(what, (when, ax.get_ylim()[1]), color="red", fontsize=7, rotation=90, va="top")
+        ax.set_title(title)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(unit)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+        fig.tight_layout()
+        path = out / filename
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        written.append(path)
+    if "x_m" in series:
+        fig, ax = plt.subplots(figsize=(9, 3.2))
+        ax.plot(series["x_m"][1], series["y_m"][1], linewidth=1, label="path driven")
+        ax.set_title("Path (world frame)")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        path = out / "path.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _html(plots: list[Path], figures: dict[str, Any], bag: Path) -> str:
+    rows = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in figures.items() if k != "message_counts")
+    images = "".join(
+        f'<img alt="{p.stem}" src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}"><br>'
+        for p in plots
+    )
+    return (f"<!doctype html><html><head><meta charset='utf-8'><title>dcsteer report: {bag.name}</title></head>"
+            f"<body><h1>dcsteer report</h1><p>bag: {bag}</p><table border='1'>{rows}</table>{images}</body></html>")
+
+
+def summary_table(figures: dict[str, Any]) -> str:
+    """The headline figures as a printable table."""
+    lines = ["figure                                   value"]
+    for key, value in figures.items():
+        if key == "message_counts":
+            continue
+        shown = f"{value * 1e3:.4f} mm" if key.endswith("_m") and isinstance(value, float) else str(value)
+        if isinstance(value, float) and not key.endswith("_m"):
+            shown = f"{value:.4g}"
+        lines.append(f"{key:40s} {shown}")
+    return "\n".join(lines)
+
+
+def write_report(bag: Path, out: Path) -> str:
+    """Write the PNGs, metrics.json and report.html into ``out``; return the summary table."""
+    out.mkdir(parents=True, exist_ok=True)
+    series, counts, faults = load_series(bag)
+    figures = metrics(series, counts)
+    figures["faults_injected"] = [f"{what}@{when:.3f}" for when, what in faults]
+    plots = _plots(series, faults, out)
+    (out / "metrics.json").write_text(json.dumps(figures, indent=2, sort_keys=True))
+    (out / "report.html").write_text(_html(plots, figures, bag))
+    return summary_table(figures)

@@ -1,0 +1,128 @@
+"""``scripts/dcsteer sim``: the whole graph on the simulated truck, recorded, with a report."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dcsteer_tools.profile import package_prefix
+from dcsteer_tools.run_profile import launch_run, write_run_profile
+
+CONTROLLERS = ("arc2", "arc1", "pid")
+ACTUATORS = ("single_rack", "linear")
+MODES = ("lockstep", "realtime")
+PLANTS = ("sim", "can")
+
+
+def share(package: str, relative: str) -> Path:
+    """An installed file of a package."""
+    return package_prefix(package) / "share" / package / relative
+
+
+def scenarios() -> dict[str, dict[str, Any]]:
+    """The scenario presets (share/dcsteer_tools/config/scenarios.yaml)."""
+    document = yaml.safe_load(share("dcsteer_tools", "config/scenarios.yaml").read_text())
+    return dict(document["scenarios"])
+
+
+def fault_kinds() -> list[tuple[str, str]]:
+    """Fault kinds with their one-line meaning, from the FaultInjection message definition."""
+    lines = share("dcsteer_msgs", "msg/FaultInjection.msg").read_text().splitlines()
+    kinds = []
+    for line in lines:
+        if line.startswith("string ") and "=" in line.split("#")[0]:
+            value = line.split("=", 1)[1].split("#")[0].strip().strip('"')
+            meaning = line.split("#", 1)[1].strip() if "#" in line else ""
+            kinds.append((value, meaning))
+    return kinds
+
+
+def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The nodes of a simulation run, each with its installed parameter files."""
+    graph = f"package://dcsteer_common/config/graph_{args.mode}.yaml"
+    limits = f"package://dcsteer_common/config/limits_{args.actuator}.yaml"
+
+    def node(name: str, package: str, executable: str, *files: str, **extra: Any) -> dict[str, Any]:
+        return {"name": name, "package": package, "executable": executable,
+                "parameters": [graph, limits, *files], **extra}
+
+    return [
+        node("recorder", "dcsteer_tools", "recorder", "package://dcsteer_tools/config/recorder.yaml",
+             stop_last=True),
+        node("plant", "dcsteer_plant", "truck_sim", "package://dcsteer_plant/config/fl60_truck.yaml",
+             f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
+             "package://dcsteer_plant/config/simulation.yaml"),
+        node("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
+             "package://dcsteer_control/config/handwheel_feedback.yaml"),
+        node("steering_controller", "dcsteer_control", "steering_controller",
+             "package://dcsteer_control/config/arc_controller.yaml"),
+        node("swash_plate_controller", "dcsteer_control", "swash_plate_controller",
+             "package://dcsteer_control/config/swash_plate_controller.yaml"),
+    ]
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    """Run one simulation; write the bag and the report into the run directory."""
+    if args.plant == "can":
+        print("dcsteer sim: --plant can needs the CAN bridge, which is not built yet (a later issue); use --plant sim")
+        return 2
+    presets = scenarios()
+    preset = presets[args.scenario]
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(args.out or Path.cwd() / "runs" / f"{stamp}-{args.scenario}").resolve()
+    if (run_dir / "bag").exists():
+        print(f"dcsteer sim: {run_dir / 'bag'} exists already; give another --out")
+        return 2
+    sim = {
+        "scenario": preset["kind"],
+        "speed_m_s": float(args.speed if args.speed is not None else preset["speed_m_s"]),
+        "engine_speed_rpm": float(preset["engine_speed_rpm"]),
+        "path_size_m": float(preset["path_size_m"]),
+        "amplitude_rad": float(preset["amplitude_rad"]),
+        "frequency_hz": float(preset["frequency_hz"]),
+        "seed": int(args.seed),
+        "duration_s": float(args.duration if args.duration is not None else preset["duration_s"]),
+        "faults": ";".join(args.fault),
+    }
+    profile = write_run_profile(
+        run_dir,
+        sim_nodes(args),
+        {"plant": {"sim": sim}, "recorder": {"bag_path": str(run_dir / "bag")},
+         "steering_controller": {"controller": args.controller}},
+        f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode})",
+    )
+    print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
+          f"{args.controller}, {args.actuator}, {args.mode}; run in {run_dir}", flush=True)
+    code = launch_run(profile)
+    bag = run_dir / "bag"
+    if not (bag / "metadata.yaml").exists():
+        print(f"dcsteer sim: no bag was written (exit code {code})")
+        return code or 1
+    from dcsteer_tools.report import write_report
+
+    summary = write_report(bag, run_dir / "report")
+    print(summary)
+    print(f"dcsteer sim: bag {bag}\ndcsteer sim: report {run_dir / 'report'}")
+    return code
+
+
+def add_parser(sub: Any) -> None:
+    """The ``sim`` subcommand's options."""
+    sim = sub.add_parser("sim", help="run the whole graph on the simulated truck, record it, report on it")
+    sim.add_argument("--scenario", default="double_lane_change",
+                     choices=["double_lane_change", "figure8", "sinusoid", "square", "dry_park"])
+    sim.add_argument("--speed", type=float, metavar="M_S", help="truck speed, m/s (default: the scenario's)")
+    sim.add_argument("--duration", type=float, metavar="SECONDS", help="simulated time (default: the scenario's)")
+    sim.add_argument("--fault", action="append", default=[], metavar="KIND@SECONDS",
+                     help="inject a fault, KIND[:TARGET[:MAGNITUDE]]@SECONDS (repeatable; see `scenarios`)")
+    sim.add_argument("--controller", default="arc2", choices=CONTROLLERS)
+    sim.add_argument("--actuator", default="single_rack", choices=ACTUATORS)
+    sim.add_argument("--plant", default="sim", choices=PLANTS)
+    sim.add_argument("--mode", default="lockstep", choices=MODES)
+    sim.add_argument("--seed", type=int, default=1)
+    sim.add_argument("--out", help="run directory (default: runs/<time>-<scenario>)")
+    sim.set_defaults(func=run_sim)
