@@ -14,6 +14,7 @@ import subprocess
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
@@ -22,6 +23,9 @@ from dcsteer_tools.profile import NodeSpec, Profile
 
 #: Seconds a node has to end after SIGINT before it is killed.
 STOP_GRACE_S = 3.0
+_CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+#: Seconds between two CPU samples of the nodes.
+CPU_SAMPLE_S = 0.5
 #: Seconds between the end of the other nodes and the stop of the ``stop_last`` ones.
 DRAIN_S = 0.5
 
@@ -35,6 +39,23 @@ class NodeProcess:
     exit_code: int | None = None
     failed: bool = False
     killed: bool = False
+    started_s: float = 0.0
+    cpu_s: float = 0.0  # CPU time of the node's process group, last sampled
+    wall_s: float = 0.0
+
+    def sample_cpu(self) -> None:
+        """Read the CPU time (user + system) of the node's processes from /proc."""
+        total = 0.0
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[2]) == self.process.pid:  # process group id
+                total += (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+        if total:
+            self.cpu_s = total
+            self.wall_s = time.monotonic() - self.started_s
 
 
 class GraphError(RuntimeError):
@@ -103,7 +124,7 @@ class Graph:
                 bufsize=1,
                 start_new_session=True,
             )
-            self.nodes.append(NodeProcess(spec, process))
+            self.nodes.append(NodeProcess(spec, process, started_s=time.monotonic()))
             reader = threading.Thread(target=self._pump_output, args=(spec.name, process.stdout), daemon=True)
             reader.start()
             self._readers.append(reader)
@@ -184,7 +205,13 @@ class Graph:
     def supervise(self, duration_s: float | None = None) -> None:
         """Run until a stop is requested, the duration passed or a "stop" node ended."""
         deadline = None if duration_s is None else time.monotonic() + duration_s
+        next_sample = time.monotonic()
         while not self._stop_requested.is_set():
+            if time.monotonic() >= next_sample:
+                for node in self.nodes:
+                    if node.exit_code is None:
+                        node.sample_cpu()
+                next_sample = time.monotonic() + CPU_SAMPLE_S
             if self._handle_exits(self._poll()):
                 return
             if all(node.exit_code is not None for node in self.nodes):
@@ -230,6 +257,11 @@ class Graph:
                 _signal_group(node.process, signal.SIGKILL)
                 node.exit_code = node.process.wait()
 
+    def cpu_table(self) -> str:
+        """Share of one core each node used while it ran (sampled every CPU_SAMPLE_S)."""
+        rows = [f"{n.spec.name}: {100 * n.cpu_s / n.wall_s:.0f} %" for n in self.nodes if n.wall_s > 0]
+        return "cpu (share of one core): " + ", ".join(rows) if rows else "cpu: not sampled"
+
     def failed_names(self) -> list[str]:
         """Names of the nodes that failed on their own, or had to be killed."""
         return [n.spec.name for n in self.nodes if n.failed or n.killed]
@@ -262,6 +294,7 @@ def launch(profile: Profile, domain_id: int | None = None, duration_s: float | N
             graph.supervise(duration_s)
     finally:
         graph.stop()
+        graph.say(graph.cpu_table())
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     culprits = graph.failed_names()
