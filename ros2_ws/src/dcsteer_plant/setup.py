@@ -22,6 +22,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "truck_sim = dcsteer_plant.truck_sim_node:main",
         ],
     },
 )

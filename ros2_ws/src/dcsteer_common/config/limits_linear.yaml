@@ -4,12 +4,13 @@
 /**:
   ros__parameters:
     limits:
-      # Assumption: the single rack cylinder replaces a steering gear with
-      # about 5.5 handwheel turns lock to lock at 0.538 in/rev worm lead
-      # (appendix A), i.e. 75 mm of piston travel; 2 mm kept from the stops.
-      piston_position_max_m: 0.0355
-      # Appendix A: 2 rev/s of handwheel x 0.538 in/rev = 0.0273 m/s.
-      piston_velocity_max_m_s: 0.0273
+      # dcsteer_plant config/actuator_linear.yaml: 250 mm stroke (end stops at +/-125 mm);
+      # 10 mm kept from the stops.
+      piston_position_max_m: 0.115
+      # The single rack's road wheel rate at 0.0273 m/s (appendix A) on the 0.15 m steering
+      # arm is 0.09 m/s; the 18 cm3/rev pump at 600 rev/min (eta about 0.93) over the 20.3 cm2
+      # piston gives 0.083 m/s, so 0.08 m/s.
+      piston_velocity_max_m_s: 0.08
       # Assumption: FL60 front wheel cut of about 45 degrees.
       road_wheel_angle_max_rad: 0.785
       beta_max: 1.0

@@ -73,10 +73,10 @@ class StepAligner(Generic[T]):
     def offer(self, name: str, stamp_ns: int, value: T) -> None:
         """Keep ``value`` of input ``name`` for the step its stamp names."""
         step = self.step_of(stamp_ns)
-        if self._last_step is not None and step <= self._last_step:
-            if step != self.inputs[name].step_for(self._last_step):
-                self.duplicates += 1
-                return
+        last = self._last_step
+        if last is not None and step <= last and step != self.inputs[name].step_for(last):
+            self.duplicates += 1
+            return
         self._buffers[name][step] = value
 
     def pop_ready(self) -> tuple[int, Mapping[str, T]] | None:

@@ -1,0 +1,144 @@
+"""The simulated driver: paths, pure pursuit on the handwheel, open-loop handwheel profiles.
+
+Closed loop (double lane change after ISO 3888-1's layout, figure 8), the
+driver looks ahead along the path from the middle of the tandem and asks
+for the pure-pursuit wheel angle
+
+.. math:: \\delta = \\arctan\\frac{2 L \\sin\\alpha}{l_d}, \\qquad l_d = l_{min} + v_x t_{preview}
+
+times the steering ratio he expects, at the handwheel. Open loop, the
+handwheel target is a sinusoid, a square wave or (dry park, at standstill)
+a triangle wave. The hands pull the rim toward the target through an
+impedance (:class:`dcsteer_plant.parameters.HandwheelParameters`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcsteer_plant.parameters import DriverParameters, VehicleParameters
+
+CLOSED_LOOP = ("double_lane_change", "figure_eight")
+OPEN_LOOP = ("sinusoid", "square", "dry_park")
+KINDS = CLOSED_LOOP + OPEN_LOOP
+
+# ISO 3888-1 double lane change sections along the path, m: entry, out, side lane, back.
+_DLC_ENTRY_M, _DLC_OUT_M, _DLC_SIDE_M, _DLC_BACK_M = 15.0, 30.0, 25.0, 25.0
+_PATH_SPACING_M = 0.5
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What the driver does and how fast the truck goes.
+
+    ``path_size_m`` is the lane offset of the double lane change or the loop
+    radius of the figure 8; ``amplitude_rad`` and ``frequency_hz`` shape the
+    open-loop handwheel profiles.
+    """
+
+    kind: str
+    speed_m_s: float
+    engine_speed_rpm: float
+    path_size_m: float
+    amplitude_rad: float
+    frequency_hz: float
+
+    def check(self) -> None:
+        """Raise ValueError for an unknown kind or a value out of range."""
+        if self.kind not in KINDS:
+            raise ValueError(f"scenario {self.kind!r} is not one of {', '.join(KINDS)}")
+        values = (self.speed_m_s, self.engine_speed_rpm, self.path_size_m, self.amplitude_rad, self.frequency_hz)
+        if not all(math.isfinite(v) and v >= 0.0 for v in values):
+            raise ValueError(f"scenario values must be finite and >= 0: {self}")
+        if not 0.0 <= self.speed_m_s <= 35.0:
+            raise ValueError(f"scenario speed {self.speed_m_s} m/s is outside 0..35 m/s")
+
+
+def double_lane_change_path(lane_offset_m: float, length_m: float) -> np.ndarray:
+    """Centre line of the ISO 3888-1 layout, cosine transitions, as (N, 2) points."""
+    s = np.arange(-20.0, length_m, _PATH_SPACING_M)
+    out_start = _DLC_ENTRY_M
+    side_start = out_start + _DLC_OUT_M
+    back_start = side_start + _DLC_SIDE_M
+    back_end = back_start + _DLC_BACK_M
+    y = np.zeros_like(s)
+    rising = (s > out_start) & (s < side_start)
+    y[rising] = 0.5 * lane_offset_m * (1.0 - np.cos(np.pi * (s[rising] - out_start) / _DLC_OUT_M))
+    y[(s >= side_start) & (s <= back_start)] = lane_offset_m
+    falling = (s > back_start) & (s < back_end)
+    y[falling] = 0.5 * lane_offset_m * (1.0 + np.cos(np.pi * (s[falling] - back_start) / _DLC_BACK_M))
+    return np.column_stack((s, y))
+
+
+def figure_eight_path(radius_m: float, laps: int) -> np.ndarray:
+    """Two tangent circles through the origin (left loop, then right loop), ``laps`` times."""
+    count = max(16, int(2.0 * math.pi * radius_m / _PATH_SPACING_M))
+    angle = -0.5 * math.pi + np.linspace(0.0, 2.0 * math.pi, count, endpoint=False)
+    left = np.column_stack((radius_m * np.cos(angle), radius_m + radius_m * np.sin(angle)))
+    right = np.column_stack((radius_m * np.cos(angle), -radius_m - radius_m * np.sin(angle)))
+    return np.vstack([np.vstack((left, right))] * laps)
+
+
+class Driver:
+    """Handwheel target of the scenario's driver."""
+
+    def __init__(self, scenario: Scenario, driver: DriverParameters, vehicle: VehicleParameters) -> None:
+        scenario.check()
+        self.scenario = scenario
+        self.params = driver
+        self.tandem_x_m = 0.5 * (vehicle.drive_axle_x_m + vehicle.rear_axle_x_m)
+        self.wheelbase_m = vehicle.front_axle_x_m - self.tandem_x_m
+        if scenario.kind == "double_lane_change":
+            length = 40.0 * max(scenario.speed_m_s, 1.0) + 200.0
+            points = double_lane_change_path(scenario.path_size_m, length)
+        elif scenario.kind == "figure_eight":
+            points = figure_eight_path(scenario.path_size_m, laps=5)
+        else:
+            points = np.zeros((0, 2))
+        self._path_x = points[:, 0].tolist()
+        self._path_y = points[:, 1].tolist()
+        self._index = 0
+
+    def reset(self) -> None:
+        """Back to the start of the path."""
+        self._index = 0
+
+    def handwheel_target_rad(
+        self, time_s: float, x_m: float, y_m: float, heading_rad: float, speed_m_s: float
+    ) -> float:
+        """Handwheel angle the driver wants now."""
+        s = self.scenario
+        if s.kind in CLOSED_LOOP:
+            return self.params.steering_ratio * self._pure_pursuit_rad(x_m, y_m, heading_rad, speed_m_s)
+        phase = s.frequency_hz * time_s
+        if s.kind == "sinusoid":
+            return s.amplitude_rad * math.sin(2.0 * math.pi * phase)
+        if s.kind == "square":
+            return s.amplitude_rad if math.sin(2.0 * math.pi * phase) >= 0.0 else -s.amplitude_rad
+        # Dry park: triangle wave from the centre, lock toward lock.
+        fraction = (phase + 0.25) % 1.0
+        return s.amplitude_rad * (4.0 * fraction - 1.0 if fraction < 0.5 else 3.0 - 4.0 * fraction)
+
+    def _pure_pursuit_rad(self, x_m: float, y_m: float, heading_rad: float, speed_m_s: float) -> float:
+        cos_h, sin_h = math.cos(heading_rad), math.sin(heading_rad)
+        rx, ry = x_m + self.tandem_x_m * cos_h, y_m + self.tandem_x_m * sin_h
+        px, py = self._path_x, self._path_y
+        last = len(px) - 1
+        # Nearest point, searched forward from the last one (the path is driven in order).
+        best = self._index
+        best_d2 = (px[best] - rx) ** 2 + (py[best] - ry) ** 2
+        for i in range(self._index + 1, min(last, self._index + 60) + 1):
+            d2 = (px[i] - rx) ** 2 + (py[i] - ry) ** 2
+            if d2 < best_d2:
+                best, best_d2 = i, d2
+        self._index = best
+        lookahead = self.params.lookahead_min_m + self.params.lookahead_time_s * speed_m_s
+        target = best
+        while target < last and (px[target] - rx) ** 2 + (py[target] - ry) ** 2 < lookahead * lookahead:
+            target += 1
+        dx, dy = px[target] - rx, py[target] - ry
+        alpha = math.atan2(-sin_h * dx + cos_h * dy, cos_h * dx + sin_h * dy)
+        return math.atan(2.0 * self.wheelbase_m * math.sin(alpha) / lookahead)

@@ -1,0 +1,92 @@
+"""Swash-plate control: proportional valve (4.11), valve flow (4.12), control cylinder (4.13)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from dcsteer_plant.parameters import SwashPlateParameters
+
+
+class SwashPlate:
+    """Valve spool and normalized swash-plate angle.
+
+    The valve is the second-order system
+
+    .. math:: Y_{sv}(s) = \\frac{D_{sv}\\omega_{sv}^2}{s^2 + 2\\zeta_{sv}\\omega_{sv}s + \\omega_{sv}^2} V_{sv}(s)
+
+    discretized exactly for a voltage held over the step (zero-order hold), so
+    it is exact at any step. The control cylinder integrates the linearized
+    valve flow (4.12, 4.13) against the centering springs,
+
+    .. math::
+
+        \\dot\\beta = \\frac{1}{H_c A_c}\\left(C_Q s_p y_{sv} - C_{Q,P} P_L\\right),\\qquad
+        P_L = P_{spring}\\,\\beta,
+
+    implicitly in :math:`\\beta`, limited to -1..1. :math:`s_p` scales the flow
+    gain with the square root of the available charge pressure (no charge
+    pressure, no control flow).
+    """
+
+    def __init__(self, params: SwashPlateParameters) -> None:
+        self.params = params
+        self.control_area_m2 = math.pi / 4.0 * params.control_bore_m**2
+        self.control_volume_m3 = self.control_area_m2 * params.control_stroke_m
+        self._discrete_step_s = -1.0
+        self._phi = (1.0, 0.0, 0.0, 1.0)
+        self._gamma = (0.0, 0.0)
+        self.spool = 0.0
+        self.spool_rate_1_s = 0.0
+        self.beta = 0.0
+        self.control_flow_m3_s = 0.0
+
+    def reset(self) -> None:
+        """Spool and swash plate centred."""
+        self.spool = 0.0
+        self.spool_rate_1_s = 0.0
+        self.beta = 0.0
+        self.control_flow_m3_s = 0.0
+
+    def _discretize(self, step_s: float) -> None:
+        p = self.params
+        w = p.valve_natural_frequency_rad_s
+        system = np.array(
+            [[0.0, 1.0, 0.0], [-w * w, -2.0 * p.valve_damping_ratio * w, p.valve_gain_1_v * w * w], [0.0, 0.0, 0.0]]
+        )
+        transition = expm(system * step_s)
+        self._phi = (transition[0, 0], transition[0, 1], transition[1, 0], transition[1, 1])
+        self._gamma = (transition[0, 2], transition[1, 2])
+        self._discrete_step_s = step_s
+
+    def step(
+        self, step_s: float, voltage_v: float, supply_fraction: float, valve_stuck: bool, plate_stuck: bool
+    ) -> None:
+        """Advance by ``step_s`` with the valve voltage held; ``supply_fraction`` in 0..1."""
+        if step_s != self._discrete_step_s:
+            self._discretize(step_s)
+        old_spool = self.spool
+        if not valve_stuck:
+            f00, f01, f10, f11 = self._phi
+            g0, g1 = self._gamma
+            y, dy = self.spool, self.spool_rate_1_s
+            self.spool = f00 * y + f01 * dy + g0 * voltage_v
+            self.spool_rate_1_s = f10 * y + f11 * dy + g1 * voltage_v
+        else:
+            self.spool_rate_1_s = 0.0
+        if plate_stuck:
+            self.control_flow_m3_s = 0.0
+            return
+        p = self.params
+        mean_spool = 0.5 * (old_spool + self.spool)
+        gain = p.valve_flow_gain_m3_s * math.sqrt(supply_fraction) / self.control_volume_m3
+        spring = p.valve_pressure_gain_m3_s_pa * p.spring_pressure_full_pa / self.control_volume_m3
+        new_beta = (self.beta + step_s * gain * mean_spool) / (1.0 + step_s * spring)
+        new_beta = min(1.0, max(-1.0, new_beta))
+        # The charge circuit supplies the swept volume and the valve's pressure loss.
+        self.control_flow_m3_s = self.control_volume_m3 * abs(
+            new_beta - self.beta
+        ) / step_s + p.valve_pressure_gain_m3_s_pa * p.spring_pressure_full_pa * abs(new_beta)
+        self.beta = new_beta
