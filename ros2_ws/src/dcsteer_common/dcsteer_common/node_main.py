@@ -2,22 +2,49 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from dcsteer_common.spec import ParameterError
 
 N = TypeVar("N", bound=Node)
 
+#: Executors a node can spin with; ``events`` (rclpy's C++ EventsExecutor) halves the
+#: per-message overhead (ping-pong median 129 us against 242 us, docs/performance.md).
+EXECUTORS = ("events", "single")
+
+
+def make_executor(node: Node, kind: str | None = None) -> Executor:
+    """The executor of a node: ``kind``, else DCSTEER_EXECUTOR=events (default) or single."""
+    kind = kind or os.environ.get("DCSTEER_EXECUTOR", "events")
+    if kind not in EXECUTORS:
+        raise ParameterError(f"DCSTEER_EXECUTOR={kind!r} is not one of {', '.join(EXECUTORS)}")
+    executor = EventsExecutor(context=node.context) if kind == "events" else SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    return executor
+
+
+def spin(node: Node, executor_kind: str | None = None) -> None:
+    """Spin ``node`` until its context shuts down."""
+    executor = make_executor(node, executor_kind)
+    while rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+
 
 def run(node_factory: Callable[[], N], args: list[str] | None = None,
-        body: Callable[[N], Any] | None = None) -> int:
+        body: Callable[[N], Any] | None = None, executor_kind: str | None = None) -> int:
     """Init rclpy, build the node, spin it (or run ``body(node)``) until shutdown.
+
+    ``executor_kind`` forces an executor: the EventsExecutor cannot deliver
+    serialized messages with their info (raw subscriptions), so the recorder
+    asks for ``single``.
 
     A ParameterError while the node is built ends the process with code 2
     and the message on stderr, so that a launcher shows what was refused.
@@ -28,7 +55,7 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     try:
         node = node_factory()
         if body is None:
-            rclpy.spin(node)
+            spin(node, executor_kind)
         else:
             body(node)
     except ParameterError as exc:

@@ -18,13 +18,13 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GraphTiming
-from dcsteer_common.node_main import run
+from dcsteer_common.node_main import make_executor, run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
@@ -290,8 +290,7 @@ class TruckSimNode(Node):
     # ---- loops
     def run_lockstep(self) -> None:
         """Step the truck in lockstep with the controllers until the duration is simulated."""
-        executor = SingleThreadedExecutor(context=self.context)
-        executor.add_node(self)
+        executor = make_executor(self)
         step_ns = self.timing.step_ns
         self.wait_for_subscribers(executor)
         self.publish_step(0)
@@ -315,7 +314,7 @@ class TruckSimNode(Node):
         self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.3f} s")
         self.diagnostics.publish()
 
-    def wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
+    def wait_for_subscribers(self, executor: Executor) -> None:
         """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
         if self.sim.wait_for_subscribers_s <= 0.0:
             return
@@ -341,8 +340,7 @@ class TruckSimNode(Node):
 
     def run_realtime(self) -> None:
         """Step the truck on a wall-clock timer with the latest commands until the duration."""
-        executor = SingleThreadedExecutor(context=self.context)
-        executor.add_node(self)
+        executor = make_executor(self)
         start = time.monotonic()
         period = self.timing.control_period_s
         while rclpy.ok(context=self.context) and self.step < self.total_steps:

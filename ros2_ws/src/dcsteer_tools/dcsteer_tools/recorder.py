@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -112,8 +114,10 @@ class Recorder(Node):
             raise SystemExit(3) from None
         self.get_logger().info(f"recording to {self.bag.directory}")
         self._discover()
-        self.create_timer(self.params.discovery_period_s, self._discover)
-        self.create_timer(self.params.flush_interval_s, self._flush)
+        # Wall-clock timers: with use_sim_time, sim time stands still until the plant starts, which waits for us.
+        wall = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.params.discovery_period_s, self._discover, clock=wall)
+        self.create_timer(self.params.flush_interval_s, self._flush, clock=wall)
 
     def _fail(self, message: str) -> None:
         """A bag that cannot be written: say so on /diagnostics and stderr, stop recording."""
@@ -208,4 +212,4 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder``."""
-    return run(Recorder, args)
+    return run(Recorder, args, executor_kind="single")

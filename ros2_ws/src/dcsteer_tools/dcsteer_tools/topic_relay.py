@@ -70,4 +70,4 @@ class TopicRelay(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``topic_relay``."""
-    return run(TopicRelay, args)
+    return run(TopicRelay, args, executor_kind="single")
