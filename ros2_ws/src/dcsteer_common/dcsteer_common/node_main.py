@@ -26,7 +26,7 @@ def make_executor(node: Node, kind: str | None = None) -> Executor:
     kind = kind or os.environ.get("DCSTEER_EXECUTOR", "events")
     if kind not in EXECUTORS:
         raise ParameterError(f"DCSTEER_EXECUTOR={kind!r} is not one of {', '.join(EXECUTORS)}")
-    executor = EventsExecutor(context=node.context) if kind == "events" else SingleThreadedExecutor(context=node.context)
+    executor = (EventsExecutor if kind == "events" else SingleThreadedExecutor)(context=node.context)
     executor.add_node(node)
     return executor
 
