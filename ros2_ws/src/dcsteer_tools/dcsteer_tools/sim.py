@@ -70,6 +70,18 @@ def run_sim(args: argparse.Namespace) -> int:
     if args.plant == "can":
         print("dcsteer sim: --plant can needs the CAN bridge, which is not built yet (a later issue); use --plant sim")
         return 2
+    from dcsteer_plant.fault_schedule import parse_fault
+
+    for spec in args.fault:
+        try:
+            parse_fault(spec)
+        except ValueError as exc:
+            print(f"dcsteer sim: refused --fault: {exc}")
+            return 2
+    for name, value, low, high in (("--speed", args.speed, 0.0, 35.0), ("--duration", args.duration, 0.001, 36000.0)):
+        if value is not None and not low <= value <= high:
+            print(f"dcsteer sim: refused {name} {value:g}: allowed {low:g}..{high:g}")
+            return 2
     presets = scenarios()
     preset = presets[args.scenario]
     stamp = time.strftime("%Y%m%d-%H%M%S")

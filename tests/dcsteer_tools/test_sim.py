@@ -1,0 +1,102 @@
+"""`scripts/dcsteer sim`: the whole graph, lockstep, recorded, reported, reproducible."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+
+pytestmark = pytest.mark.graph
+
+#: Streams the graph computes each step; their bytes must not depend on the machine's load.
+CONTRACT_TOPICS = (
+    "/actuator/state", "/pump/state", "/handwheel/state", "/vehicle/state", "/sim/ground_truth",
+    "/steering/setpoint", "/steering/controller_state", "/pump/swash_plate_command", "/pump/valve_command",
+    "/pump/charge_pump_command", "/handwheel/torque_command",
+)
+
+
+def _sim(out: Path, *options: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--out", str(out), *options],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+
+
+def _contract_bytes(bag: Path) -> dict[str, list[bytes]]:
+    data: dict[str, list[bytes]] = defaultdict(list)
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            if connection.topic in CONTRACT_TOPICS:
+                data[connection.topic].append(bytes(raw))
+    return data
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
+    base = tmp_path_factory.mktemp("sim")
+    first = _sim(base / "a", "--duration", "1.5", "--seed", "3")
+    assert first.returncode == 0, first.stdout + first.stderr
+    second = _sim(base / "b", "--duration", "1.5", "--seed", "3")
+    assert second.returncode == 0, second.stdout + second.stderr
+    return base / "a", base / "b", first.stdout
+
+
+def test_sim_records_every_step_of_every_stream(two_runs: tuple[Path, Path, str]) -> None:
+    run, _, output = two_runs
+    meta = yaml.safe_load((run / "bag/metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    steps = 1500
+    for topic in ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/setpoint",
+                  "/steering/controller_state", "/pump/swash_plate_command", "/pump/valve_command"):
+        # Step 0 may be said more than once while the graph matches; every step is there at least once.
+        assert counts[topic] >= steps + 1, (topic, counts[topic])
+    assert counts["/vehicle/state"] >= steps // 10 + 1
+    assert "stopped cleanly" in output
+    for line in output.splitlines():
+        fields = line.split()
+        if line.startswith("[recorder] /") and fields[3] != "?":
+            assert fields[4] == "0", line  # lost
+
+
+def test_sim_writes_a_report_with_the_headline_figures(two_runs: tuple[Path, Path, str]) -> None:
+    run, _, output = two_runs
+    figures = json.loads((run / "report/metrics.json").read_text())
+    assert figures["true_tracking_error_max_m"] < 1e-3
+    assert 0.0 < figures["feedforward_share"] <= 1.0
+    assert figures["valve_voltage_peak_v"] <= 10.0
+    for name in ("position.png", "error.png", "swash_plate.png", "pressures.png", "report.html"):
+        assert (run / "report" / name).stat().st_size > 1000, name
+    assert "true_tracking_error_max_m" in output
+
+
+def test_same_seed_gives_identical_streams(two_runs: tuple[Path, Path, str]) -> None:
+    first, second, _ = two_runs
+    a, b = _contract_bytes(first / "bag"), _contract_bytes(second / "bag")
+    assert set(a) == set(CONTRACT_TOPICS)
+    for topic in CONTRACT_TOPICS:
+        # Resends of step 0 are the same bytes; compare the distinct messages in order.
+        assert list(dict.fromkeys(a[topic])) == list(dict.fromkeys(b[topic])), topic
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (("--fault", "pump_los@1"), "kind 'pump_los' is not one of"),
+        (("--fault", "sensor_stuck:nose@1"), "target 'nose'"),
+        (("--fault", "pump_loss"), "has no time"),
+        (("--speed", "50"), "refused --speed 50: allowed 0..35"),
+    ],
+)
+def test_bad_options_are_refused_before_anything_starts(tmp_path: Path, options: tuple[str, ...], message: str) -> None:
+    result = _sim(tmp_path / "x", *options)
+    assert result.returncode == 2
+    assert message in result.stdout
+    assert "started" not in result.stdout
+    assert not (tmp_path / "x").exists()
