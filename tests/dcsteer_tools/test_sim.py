@@ -100,3 +100,44 @@ def test_bad_options_are_refused_before_anything_starts(tmp_path: Path, options:
     assert message in result.stdout
     assert "started" not in result.stdout
     assert not (tmp_path / "x").exists()
+
+
+def _replay(bag: Path, out: Path, *options: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "dcsteer_tools.cli", "replay", str(bag), "--out", str(out), *options],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+
+
+def _comparison_rows(output: str) -> dict[str, list[str]]:
+    return {line.split()[0]: line.split()[1:] for line in output.splitlines() if line.startswith("/")}
+
+
+def test_replay_through_the_same_controllers_is_bit_for_bit(two_runs: tuple[Path, Path, str], tmp_path: Path) -> None:
+    run, _, _ = two_runs
+    result = _replay(run / "bag", tmp_path / "replay", "--through", "handwheel_feedback", "steering_controller",
+                     "swash_plate_controller")
+    assert result.returncode == 0, result.stdout + result.stderr
+    rows = _comparison_rows(result.stdout)
+    for topic in ("/steering/setpoint", "/pump/swash_plate_command", "/pump/valve_command",
+                  "/steering/controller_state", "/handwheel/torque_command", "/pump/charge_pump_command"):
+        steps, identical, missing = (int(v) for v in rows[topic][:3])
+        assert steps >= 1500 and identical == steps and missing == 0, (topic, rows[topic])
+
+
+def test_replay_with_a_changed_gain_shows_the_difference(two_runs: tuple[Path, Path, str], tmp_path: Path) -> None:
+    run, _, _ = two_runs
+    result = _replay(run / "bag", tmp_path / "replay", "--through", "steering_controller",
+                     "--set", "steering_controller.arc2.gain_k1_1_s=40.0")
+    assert result.returncode == 0, result.stdout + result.stderr
+    steps, identical, missing, difference = _comparison_rows(result.stdout)["/pump/swash_plate_command"][:4]
+    assert int(missing) == 0 and int(identical) < int(steps)
+    assert float(difference) > 1e-4
+
+
+def test_replay_refuses_unknown_nodes_and_bad_settings(two_runs: tuple[Path, Path, str], tmp_path: Path) -> None:
+    run, _, _ = two_runs
+    unknown = _replay(run / "bag", tmp_path / "r1", "--through", "steering_wheel")
+    assert unknown.returncode == 2 and "cannot replay through steering_wheel" in unknown.stderr
+    bad = _replay(run / "bag", tmp_path / "r2", "--through", "steering_controller", "--set", "gain=3")
+    assert bad.returncode == 2 and "NODE.PARAMETER=VALUE" in bad.stderr

@@ -25,6 +25,7 @@ setup(
             "topic_relay = dcsteer_tools.topic_relay:main",
             "recorder = dcsteer_tools.recorder:main",
             "player = dcsteer_tools.player:main",
+            "lockstep_player = dcsteer_tools.lockstep_player:main",
         ],
     },
 )

@@ -2,14 +2,19 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: Sensor streams (actuator, pump, vehicle, handwheel): reliable, shallow.
+#: Reliable delivery holds only within the writer's history: 100 samples are 0.1 s at
+#: 1 kHz, enough for the recorder to compress a chunk (~10 ms) without losing a message.
+#: Control loops read the newest sample of the step they wait for, so depth adds no delay.
+STREAM_DEPTH = 100
+
+#: Sensor streams (actuator, pump, vehicle, handwheel): reliable, keep last STREAM_DEPTH.
 SENSOR_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: Command streams (setpoint, swash plate, valve, rear axle): reliable, shallow.
+#: Command streams (setpoint, swash plate, valve, rear axle): reliable, keep last STREAM_DEPTH.
 COMMAND_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 #: Status (fail-safe mode): the last value reaches late joiners.
@@ -22,8 +27,8 @@ DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: /clock in lockstep: every tick matters, so reliable and deeper than a command stream.
+#: /clock in lockstep: every tick matters, so reliable, as deep as the streams.
 CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

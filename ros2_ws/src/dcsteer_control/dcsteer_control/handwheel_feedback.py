@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import ParameterError, flag, quantity
@@ -102,6 +103,20 @@ class HandwheelInputs:
     pressure_a_pa: float
     pressure_b_pa: float
     input_age_s: float
+
+    @classmethod
+    def from_messages(cls, handwheel: Any, actuator: Any, vehicle: Any, input_age_s: float) -> HandwheelInputs:
+        """From /handwheel/state, /actuator/state, /vehicle/state (or objects with their fields); NaN for a None."""
+        return cls(
+            handwheel_angle_rad=handwheel.angle_rad if handwheel else math.nan,
+            handwheel_rate_rad_s=handwheel.rate_rad_s if handwheel else math.nan,
+            handwheel_torque_nm=handwheel.torque_nm if handwheel else math.nan,
+            vehicle_speed_m_s=vehicle.speed_m_s if vehicle else math.nan,
+            front_wheel_angle_rad=actuator.road_wheel_angle_rad if actuator else math.nan,
+            pressure_a_pa=actuator.pressure_a_pa if actuator else math.nan,
+            pressure_b_pa=actuator.pressure_b_pa if actuator else math.nan,
+            input_age_s=input_age_s,
+        )
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,6 @@ knows which step it answers.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -42,16 +41,7 @@ class HandwheelFeedbackNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: setpoint and feel torque."""
         hw, act, veh = messages["handwheel"], messages["actuator"], messages["vehicle"]
-        inputs = HandwheelInputs(
-            handwheel_angle_rad=hw.angle_rad if hw else math.nan,
-            handwheel_rate_rad_s=hw.rate_rad_s if hw else math.nan,
-            handwheel_torque_nm=hw.torque_nm if hw else math.nan,
-            vehicle_speed_m_s=veh.speed_m_s if veh else math.nan,
-            front_wheel_angle_rad=act.road_wheel_angle_rad if act else math.nan,
-            pressure_a_pa=act.pressure_a_pa if act else math.nan,
-            pressure_b_pa=act.pressure_b_pa if act else math.nan,
-            input_age_s=self.input_age_s(stamp, messages),
-        )
+        inputs = HandwheelInputs.from_messages(hw, act, veh, self.input_age_s(stamp, messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

@@ -9,9 +9,11 @@ One core for the ARC steering controller node (/steering/setpoint,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import choice
@@ -45,6 +47,18 @@ class SteeringInputs:
     velocity_measured_m_s: float
     pump_speed_rpm: float
     input_age_s: float  # age of the oldest of the messages these came from
+
+    @classmethod
+    def from_messages(cls, setpoint: Any, actuator: Any, pump: Any, input_age_s: float) -> SteeringInputs:
+        """From /steering/setpoint, /actuator/state, /pump/state (or objects with their fields); NaN for a None."""
+        return cls(
+            position_desired_m=setpoint.position_m if setpoint else math.nan,
+            velocity_desired_m_s=setpoint.velocity_m_s if setpoint else math.nan,
+            position_measured_m=actuator.position_m if actuator else math.nan,
+            velocity_measured_m_s=actuator.velocity_m_s if actuator else math.nan,
+            pump_speed_rpm=pump.shaft_speed_rpm if pump else math.nan,
+            input_age_s=input_age_s,
+        )
 
 
 @dataclass(frozen=True)

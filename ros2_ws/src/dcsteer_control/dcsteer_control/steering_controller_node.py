@@ -6,7 +6,6 @@ knows which step it answers.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -45,14 +44,7 @@ class SteeringControllerNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: beta and the controller state."""
         sp, act, pump = messages["setpoint"], messages["actuator"], messages["pump"]
-        inputs = SteeringInputs(
-            position_desired_m=sp.position_m if sp else math.nan,
-            velocity_desired_m_s=sp.velocity_m_s if sp else math.nan,
-            position_measured_m=act.position_m if act else math.nan,
-            velocity_measured_m_s=act.velocity_m_s if act else math.nan,
-            pump_speed_rpm=pump.shaft_speed_rpm if pump else math.nan,
-            input_age_s=self.input_age_s(stamp, messages),
-        )
+        inputs = SteeringInputs.from_messages(sp, act, pump, self.input_age_s(stamp, messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import ParameterError, quantity
@@ -113,6 +114,15 @@ class SwashPlateInputs:
     beta_command: float
     beta_measured: float
     input_age_s: float  # age of the older of the two messages
+
+    @classmethod
+    def from_messages(cls, command: Any, pump: Any, input_age_s: float) -> SwashPlateInputs:
+        """From /pump/swash_plate_command and /pump/state (or objects with their fields); NaN for a None."""
+        return cls(
+            beta_command=command.beta if command else math.nan,
+            beta_measured=pump.beta if pump else math.nan,
+            input_age_s=input_age_s,
+        )
 
 
 @dataclass(frozen=True)

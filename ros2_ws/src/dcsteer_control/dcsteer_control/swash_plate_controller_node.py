@@ -6,7 +6,6 @@ knows which step it answers.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -40,11 +39,7 @@ class SwashPlateControllerNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: valve voltage and charge pump speed."""
         cmd, pump = messages["command"], messages["pump"]
-        inputs = SwashPlateInputs(
-            beta_command=cmd.beta if cmd else math.nan,
-            beta_measured=pump.beta if pump else math.nan,
-            input_age_s=self.input_age_s(stamp, messages),
-        )
+        inputs = SwashPlateInputs.from_messages(cmd, pump, self.input_age_s(stamp, messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

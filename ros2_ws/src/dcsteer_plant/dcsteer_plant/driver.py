@@ -36,7 +36,10 @@ class Scenario:
 
     ``path_size_m`` is the lane offset of the double lane change or the loop
     radius of the figure 8; ``amplitude_rad`` and ``frequency_hz`` shape the
-    open-loop handwheel profiles.
+    open-loop handwheel profiles. The engine runs at ``engine_speed_rpm``;
+    with ``engine_sweep_s`` > 0 it ramps linearly from there to
+    ``engine_speed_end_rpm`` over that time and stays there (the pump speed
+    sweep of the robustness runs).
     """
 
     kind: str
@@ -45,12 +48,29 @@ class Scenario:
     path_size_m: float
     amplitude_rad: float
     frequency_hz: float
+    engine_speed_end_rpm: float = 0.0
+    engine_sweep_s: float = 0.0
+
+    def engine_speed_at(self, time_s: float) -> float:
+        """Engine speed at ``time_s``, rev/min: constant, or the linear sweep."""
+        if self.engine_sweep_s <= 0.0:
+            return self.engine_speed_rpm
+        fraction = min(1.0, max(0.0, time_s / self.engine_sweep_s))
+        return self.engine_speed_rpm + fraction * (self.engine_speed_end_rpm - self.engine_speed_rpm)
 
     def check(self) -> None:
         """Raise ValueError for an unknown kind or a value out of range."""
         if self.kind not in KINDS:
             raise ValueError(f"scenario {self.kind!r} is not one of {', '.join(KINDS)}")
-        values = (self.speed_m_s, self.engine_speed_rpm, self.path_size_m, self.amplitude_rad, self.frequency_hz)
+        values = (
+            self.speed_m_s,
+            self.engine_speed_rpm,
+            self.path_size_m,
+            self.amplitude_rad,
+            self.frequency_hz,
+            self.engine_speed_end_rpm,
+            self.engine_sweep_s,
+        )
         if not all(math.isfinite(v) and v >= 0.0 for v in values):
             raise ValueError(f"scenario values must be finite and >= 0: {self}")
         if not 0.0 <= self.speed_m_s <= 35.0:

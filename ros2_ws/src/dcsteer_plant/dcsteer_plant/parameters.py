@@ -260,6 +260,12 @@ class TruckParameters:
     sensors: SensorParameters
     integrator: IntegratorParameters
 
+    @property
+    def equivalent_mass_kg(self) -> float:
+        """m_eq at the piston (4.16): the moving mass and the road wheels' yaw inertia over (r R_link)^2."""
+        lever_m = self.actuator.piston_per_wheel_m_rad
+        return self.actuator.moving_mass_kg + self.steering_geometry.road_wheel_yaw_inertia_kg_m2 / lever_m**2
+
 
 def load_truck_parameters(*paths: Path | str) -> TruckParameters:
     """Merge ROS 2 parameter files (key ``plant``) into one checked :class:`TruckParameters`.

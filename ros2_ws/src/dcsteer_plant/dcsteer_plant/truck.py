@@ -118,6 +118,44 @@ class Measurements:
     handwheel_rate_rad_s: float
     handwheel_torque_nm: float
 
+    # What the plant node publishes of a reading, field by field; the batch loop takes the same.
+    def actuator_fields(self, piston_per_wheel_m_rad: float) -> dict[str, float]:
+        """/actuator/state: the road wheel angle is the piston over r R_link (4.14)."""
+        return {
+            "position_m": self.piston_position_m,
+            "velocity_m_s": self.piston_velocity_m_s,
+            "output_angle_rad": self.output_angle_rad,
+            "road_wheel_angle_rad": self.piston_position_m / piston_per_wheel_m_rad,
+            "pressure_a_pa": self.pressure_a_pa,
+            "pressure_b_pa": self.pressure_b_pa,
+        }
+
+    def pump_fields(self) -> dict[str, float]:
+        """/pump/state."""
+        return {
+            "beta": self.beta,
+            "shaft_speed_rpm": self.pump_speed_rpm,
+            "charge_pressure_pa": self.charge_pressure_pa,
+        }
+
+    def handwheel_fields(self) -> dict[str, float]:
+        """/handwheel/state."""
+        return {
+            "angle_rad": self.handwheel_angle_rad,
+            "rate_rad_s": self.handwheel_rate_rad_s,
+            "torque_nm": self.handwheel_torque_nm,
+        }
+
+    def vehicle_fields(self, piston_per_wheel_m_rad: float) -> dict[str, float]:
+        """/vehicle/state (every ``graph.vehicle_period_steps``)."""
+        return {
+            "speed_m_s": self.vehicle_speed_m_s,
+            "yaw_rate_rad_s": self.yaw_rate_rad_s,
+            "lateral_accel_m_s2": self.lateral_acceleration_m_s2,
+            "front_wheel_angle_rad": self.piston_position_m / piston_per_wheel_m_rad,
+            "rear_wheel_angle_rad": self.rear_wheel_angle_rad,
+        }
+
 
 class Truck:
     """The simulated FL60 with its DC steer-by-wire system.
@@ -138,10 +176,9 @@ class Truck:
         self.seed = seed
         act = params.actuator
         self._lever_m = act.piston_per_wheel_m_rad
-        equivalent_mass = act.moving_mass_kg + params.steering_geometry.road_wheel_yaw_inertia_kg_m2 / self._lever_m**2
         self.pump = Pump(params.pump)
         self.swash_plate = SwashPlate(params.swash_plate)
-        self.cylinder = SteeringCylinder(act, params.circuit, params.charge, equivalent_mass)
+        self.cylinder = SteeringCylinder(act, params.circuit, params.charge, params.equivalent_mass_kg)
         self.load = KingpinLoad(params.steering_geometry, params.vehicle.front_axle_load_n, params.vehicle.mass_kg)
         self.vehicle = Vehicle(params.vehicle)
         self.rear_axle = RearAxle(params.rear_axle)
@@ -267,7 +304,7 @@ class Truck:
         scenario = self.scenario
         veh = self.vehicle
 
-        engine_rpm = min(p.pump.engine_max_speed_rpm, scenario.engine_speed_rpm)
+        engine_rpm = min(p.pump.engine_max_speed_rpm, scenario.engine_speed_at(self.time_s))
         self.pump_speed_rev_s = 0.0 if self._has(faults.PUMP_LOSS) else engine_rpm * p.pump.drive_ratio / 60.0
         charge_above_tank = cyl.pressure_charge_pa - p.circuit.tank_pressure_pa
         supply = min(1.0, max(0.0, charge_above_tank / p.charge.relief_above_tank_pa))

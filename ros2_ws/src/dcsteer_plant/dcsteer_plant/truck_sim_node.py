@@ -48,7 +48,7 @@ from dcsteer_plant import driver
 from dcsteer_plant.fault_schedule import parse_schedule
 from dcsteer_plant.faults import Fault
 from dcsteer_plant.parameters import TruckParameters
-from dcsteer_plant.truck import Truck, TruckCommands
+from dcsteer_plant.truck import Measurements, Truck, TruckCommands
 
 #: Wall time between resends of step 0 while the graph's subscriptions are still matching.
 STARTUP_RESEND_S = 0.2
@@ -171,6 +171,7 @@ class TruckSimNode(Node):
         self._latest: dict[str, Any] = {}
         self._by_step: dict[str, dict[int, Any]] = {s.name: {} for s in self.waited}
         self._rejected_seen = 0
+        self._measurement: tuple[int, Measurements] | None = None
 
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.actuator_pub = self.create_publisher(ActuatorState, "actuator/state", SENSOR_QOS)
@@ -230,33 +231,18 @@ class TruckSimNode(Node):
         stamp_msg = to_time_msg(stamp)
         if self.timing.mode == "lockstep":
             self.clock_pub.publish(Clock(clock=stamp_msg))
-        m = self.truck.measure()
+        m = self._step_measurement()
         lever = self.truck_params.actuator.piston_per_wheel_m_rad
-        actuator = ActuatorState(
-            position_m=m.piston_position_m,
-            velocity_m_s=m.piston_velocity_m_s,
-            output_angle_rad=m.output_angle_rad,
-            road_wheel_angle_rad=m.piston_position_m / lever,
-            pressure_a_pa=m.pressure_a_pa,
-            pressure_b_pa=m.pressure_b_pa,
-        )
-        pump = PumpState(beta=m.beta, shaft_speed_rpm=m.pump_speed_rpm, charge_pressure_pa=m.charge_pressure_pa)
-        handwheel = HandwheelState(
-            angle_rad=m.handwheel_angle_rad, rate_rad_s=m.handwheel_rate_rad_s, torque_nm=m.handwheel_torque_nm
-        )
+        actuator = ActuatorState(**m.actuator_fields(lever))
+        pump = PumpState(**m.pump_fields())
+        handwheel = HandwheelState(**m.handwheel_fields())
         for msg, pub in ((actuator, self.actuator_pub), (pump, self.pump_pub), (handwheel, self.handwheel_pub)):
             msg.header.stamp = stamp_msg
             pub.publish(msg)
         if self.step % self.timing.vehicle_period_steps:
             return
         s = self.truck.true_state()
-        vehicle = VehicleState(
-            speed_m_s=m.vehicle_speed_m_s,
-            yaw_rate_rad_s=m.yaw_rate_rad_s,
-            lateral_accel_m_s2=m.lateral_acceleration_m_s2,
-            front_wheel_angle_rad=m.piston_position_m / lever,
-            rear_wheel_angle_rad=m.rear_wheel_angle_rad,
-        )
+        vehicle = VehicleState(**m.vehicle_fields(lever))
         rear = RearAxleState(angle_rad=m.rear_wheel_angle_rad, available=m.rear_axle_available)
         truth = GroundTruth(
             x_m=s.x_m,
@@ -278,6 +264,12 @@ class TruckSimNode(Node):
             pub.publish(msg)
         self.diagnostics.set_value("sim time s", f"{s.time_s:.3f}")
         self.diagnostics.set_value("active faults", ",".join(s.active_faults) or "none")
+
+    def _step_measurement(self) -> Measurements:
+        """The sensors of the current step, read once: a resent step repeats the same noisy readings."""
+        if self._measurement is None or self._measurement[0] != self.step:
+            self._measurement = (self.step, self.truck.measure())
+        return self._measurement[1]
 
     def advance(self, commands: TruckCommands) -> None:
         """One control step of the core, counting refused commands."""

@@ -32,6 +32,14 @@ def _replay(args: argparse.Namespace) -> int:
     if not bag.exists():
         print(f"dcsteer replay: bag {bag} does not exist", file=sys.stderr)
         return 2
+    if args.through:
+        from dcsteer_tools.replay_through import replay_through
+
+        try:
+            return replay_through(bag, args.through, args.set, Path(args.out) if args.out else None)
+        except ValueError as exc:
+            print(f"dcsteer replay: refused: {exc}", file=sys.stderr)
+            return 2
     run_dir = Path(args.out or bag.parent / f"replay-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     overrides: dict[str, object] = {
         "bag_path": str(bag), "rate": args.rate, "loop": args.loop, "start_offset_s": args.start,
@@ -106,6 +114,11 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--start", type=float, default=0.0, metavar="SECONDS", help="skip the bag's first seconds")
     replay.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     replay.add_argument("--out", help="directory for the run's files (default: next to the bag)")
+    replay.add_argument("--through", nargs="+", metavar="NODE",
+                        help="feed the recorded inputs in lockstep through fresh control nodes "
+                             "(handwheel_feedback, steering_controller, swash_plate_controller) and compare")
+    replay.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="with --through: change a parameter of a replayed node")
     replay.set_defaults(func=_replay)
 
     from dcsteer_tools.sim import add_parser as add_sim_parser

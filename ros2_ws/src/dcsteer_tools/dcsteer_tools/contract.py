@@ -1,0 +1,45 @@
+"""What each control node reads and writes: the part of the topic contract a replay needs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class NodeIO:
+    """A node of the graph, its package and executable, its input and output topics."""
+
+    package: str
+    executable: str
+    config: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+
+CONTROL_NODES = {
+    "handwheel_feedback": NodeIO(
+        "dcsteer_control", "handwheel_feedback", "package://dcsteer_control/config/handwheel_feedback.yaml",
+        ("/handwheel/state", "/actuator/state", "/vehicle/state"),
+        ("/steering/setpoint", "/handwheel/torque_command"),
+    ),
+    "steering_controller": NodeIO(
+        "dcsteer_control", "steering_controller", "package://dcsteer_control/config/arc_controller.yaml",
+        ("/steering/setpoint", "/actuator/state", "/pump/state"),
+        ("/pump/swash_plate_command", "/steering/controller_state"),
+    ),
+    "swash_plate_controller": NodeIO(
+        "dcsteer_control", "swash_plate_controller", "package://dcsteer_control/config/swash_plate_controller.yaml",
+        ("/pump/swash_plate_command", "/pump/state"),
+        ("/pump/valve_command", "/pump/charge_pump_command"),
+    ),
+}
+
+
+def replay_topics(nodes: list[str]) -> tuple[list[str], list[str]]:
+    """Topics a replay through ``nodes`` feeds from the bag, and the topics the nodes answer with."""
+    unknown = [n for n in nodes if n not in CONTROL_NODES]
+    if unknown:
+        raise ValueError(f"cannot replay through {', '.join(unknown)}; known: {', '.join(CONTROL_NODES)}")
+    outputs = [t for n in nodes for t in CONTROL_NODES[n].outputs]
+    feeds = sorted({t for n in nodes for t in CONTROL_NODES[n].inputs} - set(outputs))
+    return feeds, outputs
