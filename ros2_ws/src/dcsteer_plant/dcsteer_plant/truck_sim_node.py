@@ -286,7 +286,8 @@ class TruckSimNode(Node):
         step_ns = self.timing.step_ns
         self.wait_for_subscribers(executor)
         self.publish_step(0)
-        next_resend = time.monotonic() + STARTUP_RESEND_S
+        started = time.monotonic()
+        next_resend = started + STARTUP_RESEND_S
         while rclpy.ok(context=self.context) and self.step < self.total_steps:
             deadline = time.monotonic() + self.timing.command_timeout_s
             while not self.commands_complete(self.step):
@@ -303,7 +304,11 @@ class TruckSimNode(Node):
             self.advance(self.commands_for(self.step))
             self.publish_step(self.step * step_ns)
             executor.spin_once(timeout_sec=0.0)
-        self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.3f} s")
+        simulated_s = self.step * self.timing.control_period_s
+        wall_s = time.monotonic() - started
+        self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
+        self.get_logger().info(f"simulated {simulated_s:.3f} s in {wall_s:.3f} s of wall time "
+                               f"(real-time factor {simulated_s / wall_s:.3f})")
         self.diagnostics.publish()
 
     def wait_for_subscribers(self, executor: Executor) -> None:

@@ -72,6 +72,21 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench(args: argparse.Namespace) -> int:
+    rest = [*(["--json", args.json] if args.json else []), *args.rest]
+    if args.what == "plant":
+        from dcsteer_plant.bench import main as bench_plant
+
+        return bench_plant(rest)
+    if args.what == "tracking":
+        from dcsteer_tools.bench_tracking import main as bench_tracking
+
+        return bench_tracking(rest)
+    from dcsteer_tools.bench_graph import main as bench_graph
+
+    return bench_graph([args.what, *rest])
+
+
 def _scenarios(_args: argparse.Namespace) -> int:
     from dcsteer_tools.sim import fault_kinds, scenarios
 
@@ -129,6 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("bag", help="bag directory")
     report.add_argument("--out", help="report directory (default: <bag>/../report)")
     report.set_defaults(func=_report)
+
+    bench = sub.add_parser("bench", help="benchmarks: plant, tracking, graph, record (print a table, write JSON)")
+    bench.add_argument("what", choices=("plant", "tracking", "graph", "record"))
+    bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of the benchmark (see its --help)")
+    bench.set_defaults(func=_bench)
 
     scenario_list = sub.add_parser("scenarios", help="list the scenarios and faults of `sim`")
     scenario_list.set_defaults(func=_scenarios)

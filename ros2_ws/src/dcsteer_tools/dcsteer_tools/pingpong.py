@@ -3,7 +3,8 @@
 ``python -m dcsteer_tools.pingpong echo`` answers every /bench/ping with a
 /bench/pong; :func:`measure_round_trips` starts it as its own process and
 times ``rounds`` round trips (reliable, depth 10, 11 doubles, like a
-lockstep step's messages). A lockstep step is four hops, two round trips.
+lockstep step's messages), both sides spinning the executor the graph's
+nodes use. A lockstep step is four hops, two round trips.
 """
 
 from __future__ import annotations
@@ -17,10 +18,11 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
+
+from dcsteer_common.node_main import make_executor, spin
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -32,7 +34,7 @@ def echo() -> None:
     pong = node.create_publisher(Float64MultiArray, "/bench/pong", QOS)
     node.create_subscription(Float64MultiArray, "/bench/ping", pong.publish, QOS)
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
@@ -46,8 +48,7 @@ def measure_round_trips(rounds: int = 2000, warmup: int = 200) -> dict[str, Any]
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = rclpy.create_node("bench_ping", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        executor = make_executor(node)
         received: list[int] = []
         ping = node.create_publisher(Float64MultiArray, "/bench/ping", QOS)
         node.create_subscription(Float64MultiArray, "/bench/pong", lambda m: received.append(1), QOS)

@@ -1,0 +1,103 @@
+"""``scripts/dcsteer bench graph`` and ``bench record``: the whole graph against the machine's floor.
+
+graph: runs the lockstep simulation (every node its own process, 1 kHz)
+and, in the same run, the floor of this machine, a minimal rclpy ping-pong
+between two processes (a lockstep step is four hops, two round trips).
+record: the recorder's share of a core, its messages and MB per second and
+its losses at the graph's own load, from the same kind of run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dcsteer_tools.pingpong import measure_round_trips
+
+_RTF = re.compile(r"simulated ([0-9.]+) s in ([0-9.]+) s of wall time")
+_CPU = re.compile(r"(\w+): (\d+) %")
+
+
+def run_lockstep_sim(duration_s: float, out: Path) -> dict[str, Any]:
+    """One `sim` run; its lockstep real-time factor, per-node CPU share and recorder counts."""
+    result = subprocess.run(
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", str(duration_s), "--out", str(out)],
+        capture_output=True, text=True, check=False, env=dict(os.environ),
+    )
+    output = result.stdout + result.stderr
+    if result.returncode != 0:
+        raise RuntimeError(f"sim failed with code {result.returncode}:\n{output[-3000:]}")
+    simulated, wall = (float(v) for v in _RTF.search(output).groups())  # type: ignore[union-attr]
+    cpu_line = next(line for line in output.splitlines() if "cpu (share of one core)" in line)
+    lost = 0
+    for line in output.splitlines():
+        fields = line.split()
+        if line.startswith("[recorder] /") and len(fields) == 5 and fields[4].isdigit():
+            lost += int(fields[4])
+    meta = yaml.safe_load((out / "bag/metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    bag_bytes = sum(p.stat().st_size for p in (out / "bag").glob("*.mcap"))
+    return {
+        "simulated_s": simulated,
+        "stepping_wall_s": wall,
+        "lockstep_real_time_factor": simulated / wall,
+        "cpu_share_of_one_core": {name: int(share) / 100 for name, share in _CPU.findall(cpu_line)},
+        "recorded_messages": meta["message_count"],
+        "recorded_mcap_bytes": bag_bytes,
+        "recorder_lost_messages": lost,
+    }
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    return {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
+            "system": platform.platform()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``bench graph|record [--duration S] [--json FILE]``."""
+    parser = argparse.ArgumentParser(prog="scripts/dcsteer bench graph")
+    parser.add_argument("what", choices=("graph", "record"))
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="dcsteer-bench-") as tmp:
+        floor = measure_round_trips()
+        sim = run_lockstep_sim(args.duration, Path(tmp) / "run")
+    results: dict[str, Any] = {"benchmark": args.what, **machine(), "floor": floor, "graph": sim}
+    if args.what == "graph":
+        print(f"{'figure':48s} {'value':>10s} {'target':>8s}")
+        print(f"{'lockstep real-time factor (1 kHz, 5 processes)':48s} {sim['lockstep_real_time_factor']:10.3f} "
+              f"{'>= 1.2':>8s}")
+        print(f"{'floor: 1 kHz lockstep from ping-pong (2 round trips)':48s} "
+              f"{floor['lockstep_floor_real_time_factor']:10.3f}")
+        print(f"{'ping-pong round trip median (us)':48s} {floor['round_trip_median_us']:10.0f}")
+        for name, share in sim["cpu_share_of_one_core"].items():
+            print(f"{'cpu share of one core: ' + name:48s} {share:10.2f}")
+    else:
+        rate = sim["recorded_messages"] / sim["stepping_wall_s"]
+        results["recorder"] = {
+            "messages_per_s": rate,
+            "mb_per_s": sim["recorded_mcap_bytes"] / sim["stepping_wall_s"] / 1e6,
+            "cpu_share_of_one_core": sim["cpu_share_of_one_core"].get("recorder"),
+            "lost_messages": sim["recorder_lost_messages"],
+        }
+        r = results["recorder"]
+        print(f"{'figure':40s} {'value':>10s} {'target':>10s}")
+        print(f"{'messages per second recorded':40s} {r['messages_per_s']:10.0f}")
+        print(f"{'MB per second written (compressed)':40s} {r['mb_per_s']:10.3f}")
+        print(f"{'recorder cpu share of one core':40s} {r['cpu_share_of_one_core']:10.2f} {'<= 0.30':>10s}")
+        print(f"{'messages lost':40s} {r['lost_messages']:10d} {'0':>10s}")
+    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
