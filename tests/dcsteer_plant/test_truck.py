@@ -11,10 +11,10 @@ import pytest
 
 from dcsteer_common.spec import ParameterError
 from dcsteer_plant import faults
-from dcsteer_plant.closed_loop import DEFAULT_GAINS, PositionServo, run
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
-from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckState
+from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckCommands, TruckState
+from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 DT_S = 1e-3
@@ -41,35 +41,34 @@ def vars_of(state: TruckState) -> list[object]:
     return [getattr(state, name) for name in state.__slots__]
 
 
+def wobble(k: int) -> TruckCommands:
+    """Open-loop commands of step k: a 1 Hz, 0.5 V valve sine swings beta by about +-0.25."""
+    voltage = 0.5 * math.sin(2.0 * math.pi * k * DT_S)
+    return replace(IDLE_COMMANDS, valve_voltage_v=voltage, charge_pump_speed_rpm=4562.0)
+
+
+def drive(truck: Truck, steps: int) -> None:
+    """Step ``truck`` open loop with :func:`wobble`, measuring every step as the plant node does."""
+    for k in range(steps):
+        truck.measure()
+        truck.step(wobble(k), DT_S)
+
+
 @pytest.mark.parametrize("actuator", ["single_rack", "linear"])
 def test_both_configurations_drive_the_double_lane_change(actuator: str) -> None:
-    truck = Truck(parameters(actuator), DLC, seed=3)
-    servo = PositionServo(truck, DEFAULT_GAINS)
-    widest, worst_error = 0.0, 0.0
-    for _ in range(12000):
-        reading = truck.measure()
-        truck.step(servo.commands(reading), DT_S)
-        state = truck.true_state()
-        assert finite(state)
-        widest = max(widest, state.y_m)
-        setpoint = (
-            state.handwheel_angle_rad
-            / truck.params.driver.steering_ratio
-            * truck.params.actuator.piston_per_wheel_m_rad
-        )
-        worst_error = max(worst_error, abs(setpoint - state.piston_position_m))
-    assert 3.0 < widest < 5.0
-    assert abs(truck.true_state().y_m) < 0.5
-    assert worst_error < 0.002
+    """Closed loop with the real controllers (dcsteer_tools.batch_sim): the truck changes lane and back."""
+    run = run_closed_loop(parameters(actuator), DLC, controller_parameters(actuator, "arc2"), 12.0, seed=3)
+    assert 3.0 < np.max(run.lateral_position_m) < 5.0
+    assert abs(run.lateral_position_m[-1]) < 0.5
+    assert np.max(np.abs(run.error_true_m)) < 0.002
 
 
 def run_readings(seed: int) -> list[tuple[float, ...]]:
     truck = Truck(parameters("single_rack"), SINE, seed=seed)
-    servo = PositionServo(truck, DEFAULT_GAINS)
     out = []
-    for _ in range(1500):
+    for k in range(1500):
         reading = truck.measure()
-        truck.step(servo.commands(reading), DT_S)
+        truck.step(wobble(k), DT_S)
         out.append((reading.piston_position_m, reading.beta, reading.pressure_a_pa, truck.true_state().yaw_rate_rad_s))
     return out
 
@@ -82,11 +81,10 @@ def test_same_seed_same_run_other_seed_other_noise() -> None:
 
 def test_reset_repeats_the_run() -> None:
     truck = Truck(parameters("linear"), SINE, seed=1)
-    servo = PositionServo(truck, DEFAULT_GAINS)
-    run(truck, servo, 0.5, DT_S)
+    drive(truck, 500)
     before = truck.true_state()
     truck.reset()
-    run(truck, servo, 0.5, DT_S)
+    drive(truck, 500)
     assert truck.true_state() == before
 
 
@@ -150,9 +148,8 @@ def test_no_nan_over_speeds_and_inputs_to_the_stops(actuator: str) -> None:
 @pytest.mark.parametrize("actuator", ["single_rack", "linear"])
 def test_energy_is_never_created(actuator: str) -> None:
     truck = Truck(parameters(actuator), DRY_PARK, seed=4)
-    servo = PositionServo(truck, DEFAULT_GAINS)
     for k in range(6000):
-        truck.step(servo.commands(truck.measure()), DT_S)
+        truck.step(wobble(k), DT_S)
         if k % 100 == 99:
             s = truck.true_state()
             assert s.pump_shaft_energy_j >= s.pump_hydraulic_energy_j
@@ -164,10 +161,9 @@ def test_energy_is_never_created(actuator: str) -> None:
 def test_dry_park_at_standstill_reaches_the_scrub_moment() -> None:
     params = parameters("single_rack")
     truck = Truck(params, DRY_PARK, seed=5)
-    servo = PositionServo(truck, DEFAULT_GAINS)
     largest = 0.0
-    for _ in range(4000):
-        truck.step(servo.commands(truck.measure()), DT_S)
+    for k in range(4000):
+        truck.step(wobble(k), DT_S)
         largest = max(largest, abs(truck.true_state().kingpin_moment_nm))
     geometry = params.steering_geometry
     scrub = geometry.scrub_friction_coefficient * params.vehicle.front_axle_load_n * geometry.scrub_lever_m
@@ -179,10 +175,9 @@ def sine_run(substeps: int) -> np.ndarray:
     base = parameters("single_rack")
     params = replace(base, integrator=replace(base.integrator, substeps=substeps))
     truck = Truck(params, SINE, seed=1)
-    servo = PositionServo(truck, DEFAULT_GAINS)
     positions = []
-    for _ in range(2000):
-        truck.step(servo.commands(truck.measure()), DT_S)
+    for k in range(2000):
+        truck.step(wobble(k), DT_S)
         state = truck.true_state()
         positions.append((state.piston_position_m, state.pressure_b_pa - state.pressure_a_pa))
     return np.array(positions)
@@ -200,8 +195,7 @@ def test_the_1_ms_step_against_a_ten_times_smaller_step() -> None:
 def test_pump_loss_locks_the_axle_but_it_leaks() -> None:
     params = parameters("linear")
     truck = Truck(params, SINE, seed=1)
-    servo = PositionServo(truck, DEFAULT_GAINS)
-    run(truck, servo, 0.5, DT_S)
+    drive(truck, 500)
     truck.inject(faults.Fault(faults.PUMP_LOSS, "", 0.0, True, truck.time_s))
     truck.step(replace(IDLE_COMMANDS, charge_pump_speed_rpm=4562.0), DT_S)
     held = truck.true_state().piston_position_m

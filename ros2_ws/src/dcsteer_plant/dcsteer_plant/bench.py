@@ -1,4 +1,9 @@
-"""Benchmark of the ROS-free core: a 20 s double lane change in lockstep with the stand-in servo.
+"""Benchmark of the ROS-free core alone: a 20 s double lane change, measured and stepped every 1 ms.
+
+The commands are held (valve at 0 V, the charge pump at its appendix A.2.1
+speed): the fixed-step integration costs the same whatever they are, and the
+closed loop with the real controllers is dcsteer_tools.batch_sim's (its
+benchmark, dcsteer_tools.bench_tracking, reports its wall time).
 
 ``main(["--json", FILE])`` prints the real-time factor (simulated seconds per
 wall second, median of several runs) and the integration step, and writes
@@ -13,14 +18,16 @@ import platform
 import statistics
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
-from dcsteer_plant.closed_loop import DEFAULT_GAINS, PositionServo, run
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.parameters import source_parameters
-from dcsteer_plant.truck import Truck
+from dcsteer_plant.truck import IDLE_COMMANDS, Truck
 
 CONTROL_PERIOD_S = 1e-3
+# Appendix A.2.1: the charge pump speed for a full swash-plate swing in 0.15 s.
+HELD_COMMANDS = replace(IDLE_COMMANDS, charge_pump_speed_rpm=4562.0)
 
 
 def measure(actuator: str, duration_s: float, runs: int) -> dict[str, object]:
@@ -30,9 +37,10 @@ def measure(actuator: str, duration_s: float, runs: int) -> dict[str, object]:
     factors = []
     for run_index in range(runs):
         truck = Truck(params, scenario, seed=run_index)
-        servo = PositionServo(truck, DEFAULT_GAINS)
         start = time.perf_counter()
-        run(truck, servo, duration_s, CONTROL_PERIOD_S)
+        for _ in range(round(duration_s / CONTROL_PERIOD_S)):
+            truck.measure()
+            truck.step(HELD_COMMANDS, CONTROL_PERIOD_S)
         factors.append(duration_s / (time.perf_counter() - start))
     return {
         "actuator": actuator,

@@ -52,6 +52,8 @@ from dcsteer_plant.truck import Measurements, Truck, TruckCommands
 
 #: Wall time between resends of step 0 while the graph's subscriptions are still matching.
 STARTUP_RESEND_S = 0.2
+#: Wall time between two progress lines of a lockstep run.
+PROGRESS_PERIOD_S = 2.0
 #: Wall time given to the last subscriptions to match once every output has one.
 SUBSCRIPTION_SETTLE_S = 0.3
 
@@ -288,6 +290,7 @@ class TruckSimNode(Node):
         self.publish_step(0)
         started = time.monotonic()
         next_resend = started + STARTUP_RESEND_S
+        next_progress = started + PROGRESS_PERIOD_S
         while rclpy.ok(context=self.context) and self.step < self.total_steps:
             deadline = time.monotonic() + self.timing.command_timeout_s
             while not self.commands_complete(self.step):
@@ -304,6 +307,14 @@ class TruckSimNode(Node):
             self.advance(self.commands_for(self.step))
             self.publish_step(self.step * step_ns)
             executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() >= next_progress:
+                self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.1f} of "
+                                       f"{self.sim.duration_s:g} s")
+                next_progress += PROGRESS_PERIOD_S
+        # The answer to the last step is part of the run: wait for it so every run ends alike.
+        deadline = time.monotonic() + self.timing.command_timeout_s
+        while not self.commands_complete(self.step) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.001)
         simulated_s = self.step * self.timing.control_period_s
         wall_s = time.monotonic() - started
         self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
