@@ -57,6 +57,33 @@ def run_lockstep_sim(duration_s: float, out: Path) -> dict[str, Any]:
     }
 
 
+def run_plant_realtime(duration_s: float, out: Path) -> dict[str, Any]:
+    """The plant node alone in real time at 1 kHz: its share of one core."""
+    from dcsteer_tools.launcher import Graph
+    from dcsteer_tools.profile import load_profile
+    from dcsteer_tools.run_profile import write_run_profile
+
+    profile = write_run_profile(out, [{
+        "name": "plant", "package": "dcsteer_plant", "executable": "truck_sim", "parameters": [
+            "package://dcsteer_common/config/graph_realtime.yaml",
+            "package://dcsteer_common/config/limits_single_rack.yaml",
+            "package://dcsteer_plant/config/fl60_truck.yaml",
+            "package://dcsteer_plant/config/actuator_single_rack.yaml",
+            "package://dcsteer_plant/config/simulation.yaml"]}],
+        {"plant": {"sim": {"duration_s": duration_s, "wait_for_subscribers_s": 0.0, "lockstep_inputs": ""}}},
+        "plant alone, real time")
+    with open(out / "plant.log", "w") as log:
+        graph = Graph(load_profile(str(profile)), output=log)
+        graph.start()
+        try:
+            graph.wait_ready()
+            graph.supervise(duration_s + 30.0)
+        finally:
+            graph.stop()
+    node = graph.nodes[0]
+    return {"simulated_s": duration_s, "cpu_share_of_one_core": node.cpu_s / node.wall_s if node.wall_s else None}
+
+
 def machine() -> dict[str, Any]:
     """What the figures were measured on."""
     return {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
@@ -73,7 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-") as tmp:
         floor = measure_round_trips()
         sim = run_lockstep_sim(args.duration, Path(tmp) / "run")
-    results: dict[str, Any] = {"benchmark": args.what, **machine(), "floor": floor, "graph": sim}
+        plant = run_plant_realtime(args.duration, Path(tmp) / "plant") if args.what == "graph" else {}
+    results: dict[str, Any] = {"benchmark": args.what, **machine(), "floor": floor, "graph": sim,
+                               "plant_realtime": plant}
     if args.what == "graph":
         print(f"{'figure':48s} {'value':>10s} {'target':>8s}")
         print(f"{'lockstep real-time factor (1 kHz, 5 processes)':48s} {sim['lockstep_real_time_factor']:10.3f} "
@@ -81,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'floor: 1 kHz lockstep from ping-pong (2 round trips)':48s} "
               f"{floor['lockstep_floor_real_time_factor']:10.3f}")
         print(f"{'ping-pong round trip median (us)':48s} {floor['round_trip_median_us']:10.0f}")
+        print(f"{'plant node alone, real time 1 kHz: cpu share':48s} {plant['cpu_share_of_one_core']:10.2f} "
+              f"{'<= 0.40':>8s}")
         for name, share in sim["cpu_share_of_one_core"].items():
             print(f"{'cpu share of one core: ' + name:48s} {share:10.2f}")
     else:
