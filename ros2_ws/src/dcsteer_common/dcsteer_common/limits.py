@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dcsteer_common.config import share_path
 from dcsteer_common.spec import load_yaml, quantity
 
 ACTUATORS = ("single_rack", "linear")
@@ -33,11 +34,9 @@ class SteeringLimits:
 
 def limits_file(actuator: str) -> Path:
     """The installed limits file of an actuator configuration."""
-    from ament_index_python.packages import get_package_share_directory
-
     if actuator not in ACTUATORS:
         raise ValueError(f"actuator {actuator!r} is not one of {', '.join(ACTUATORS)}")
-    return Path(get_package_share_directory("dcsteer_common")) / "config" / f"limits_{actuator}.yaml"
+    return share_path("dcsteer_common", f"config/limits_{actuator}.yaml")
 
 
 def load_limits(actuator: str) -> SteeringLimits:

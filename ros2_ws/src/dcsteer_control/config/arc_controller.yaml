@@ -17,21 +17,25 @@ steering_controller:
       # stalling and gamma is too small to steer with.
       pump_speed_min_rpm: 300.0
     arc2:
-      # Assumption: k_1 = 20 1/s; with the robust term the z_1 loop gain is
-      # k_1 + h^2/(4 eps_1) = 39.6 1/s, a quarter of the swash-plate loop's
-      # 125 rad/s (swash_plate_controller.yaml).
-      gain_k1_1_s: 20.0
-      # Assumption: eps_1 = 1e-5 m^2/s gives h^2/(4 eps_1) = 19.6 1/s with
-      # h = 0.028 m/s; the guaranteed ball sqrt(eps_1/k_1) is 0.7 mm (eq. 5.77),
-      # the worst case of bounds that are mostly not used at once.
-      epsilon_1_m2_s: 1.0e-5
+      # Tuned on the batch loop (dcsteer_tools.bench_tracking): the single rack's
+      # position comes from the Pitman-arm tilt sensor, whose output filter settles
+      # in 0.1 s (table 7.2), a lag of 43 ms; at the linear cylinder's 39.6 1/s the
+      # loop keeps 13 deg of phase and limit-cycles (7.9 deg on the sinusoid).
+      # k_1 = 15 1/s with the robust term's 2 1/s is a z_1 loop gain of 17 1/s,
+      # phase margin about 45 deg with that lag and the swash-plate loop's.
+      gain_k1_1_s: 15.0
+      # eps_1 = 1e-4 m^2/s gives h^2/(4 eps_1) = 2 1/s with h = 0.028 m/s; the
+      # guaranteed ball sqrt(eps_1/k_1) is 2.6 mm (eq. 5.77), the worst case of
+      # bounds that are mostly not used at once.
+      epsilon_1_m2_s: 1.0e-4
       # Assumption: |d~| <= 4 mm/s, a third of the eta_1 range: the variation
       # of the losses with pressure around their mean.
       disturbance_bound_m_s: 0.004
-      # Assumption: Gamma = 200 1/s^2 < K^2/4 = 392 1/s^2 keeps the (z_1,
-      # eta~) dynamics z'' + K z' + Gamma z = 0 overdamped (no overshoot from
-      # adaptation); its slow pole, 6 1/s, settles eta_1 within 10 % in 0.4 s.
-      adaptation_rate_1_s2: 200.0
+      # Gamma = 30 1/s^2 < K^2/4 = 72 1/s^2 keeps the (z_1, eta~) dynamics
+      # z'' + K z' + Gamma z = 0 overdamped, poles -2 and -15 1/s, so a step
+      # after saturation does not overshoot (tests/dcsteer_control/test_arc2.py;
+      # 60 1/s^2 overshot 0.2 mm); the slow pole settles eta_1 within 10 % in 1.2 s.
+      adaptation_rate_1_s2: 30.0
       # Assumption: pump losses of 10 % of full flow at 600 rpm (eta_vol = 0.9,
       # appendix A) times 3 for wear, 5.4e-5 m^3/s / A_A = 10 mm/s; bounds 12 mm/s.
       eta_1_min_m_s: -0.012

@@ -22,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from dcsteer_plant.driver import Scenario
-from dcsteer_plant.parameters import source_parameters
+from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_plant.truck import IDLE_COMMANDS, Truck
 
 CONTROL_PERIOD_S = 1e-3
@@ -32,7 +32,7 @@ HELD_COMMANDS = replace(IDLE_COMMANDS, charge_pump_speed_rpm=4562.0)
 
 def measure(actuator: str, duration_s: float, runs: int) -> dict[str, object]:
     """Real-time factors of ``runs`` double lane changes of ``duration_s``."""
-    params = source_parameters(actuator)
+    params = fl60_parameters(actuator)
     scenario = Scenario("double_lane_change", 15.0, 2500.0, 3.5, 0.0, 0.0)
     factors = []
     for run_index in range(runs):

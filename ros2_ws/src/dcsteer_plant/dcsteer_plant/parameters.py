@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from dcsteer_common.config import share_path
 from dcsteer_common.spec import build, choice, integer, quantity, read_parameter_file
 
 NODE_KEY = "plant"
@@ -279,13 +280,9 @@ def load_truck_parameters(*paths: Path | str) -> TruckParameters:
     return build(TruckParameters, values)
 
 
-def config_dir() -> Path:
-    """The source tree's config folder (what colcon installs to share/dcsteer_plant/config)."""
-    return Path(__file__).resolve().parents[1] / "config"
-
-
-def source_parameters(actuator: str) -> TruckParameters:
-    """The FL60 with the given actuator configuration, from the source tree's files."""
+def fl60_parameters(actuator: str) -> TruckParameters:
+    """The FL60 with the given actuator configuration, from the installed parameter files."""
     if actuator not in ("single_rack", "linear"):
         raise ValueError(f"actuator {actuator!r} is not one of single_rack, linear")
-    return load_truck_parameters(config_dir() / "fl60_truck.yaml", config_dir() / f"actuator_{actuator}.yaml")
+    config = share_path("dcsteer_plant", "config")
+    return load_truck_parameters(config / "fl60_truck.yaml", config / f"actuator_{actuator}.yaml")

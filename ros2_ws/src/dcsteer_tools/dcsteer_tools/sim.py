@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from dcsteer_tools.profile import package_prefix
+from dcsteer_common.config import share_path
 from dcsteer_tools.run_profile import launch_run, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
@@ -18,20 +18,15 @@ MODES = ("lockstep", "realtime")
 PLANTS = ("sim", "can")
 
 
-def share(package: str, relative: str) -> Path:
-    """An installed file of a package."""
-    return package_prefix(package) / "share" / package / relative
-
-
 def scenarios() -> dict[str, dict[str, Any]]:
     """The scenario presets (share/dcsteer_tools/config/scenarios.yaml)."""
-    document = yaml.safe_load(share("dcsteer_tools", "config/scenarios.yaml").read_text())
+    document = yaml.safe_load(share_path("dcsteer_tools", "config/scenarios.yaml").read_text())
     return dict(document["scenarios"])
 
 
 def fault_kinds() -> list[tuple[str, str]]:
     """Fault kinds with their one-line meaning, from the FaultInjection message definition."""
-    lines = share("dcsteer_msgs", "msg/FaultInjection.msg").read_text().splitlines()
+    lines = share_path("dcsteer_msgs", "msg/FaultInjection.msg").read_text().splitlines()
     kinds = []
     for line in lines:
         if line.startswith("string ") and "=" in line.split("#")[0]:

@@ -1,0 +1,45 @@
+# Steering position controller for the linear cylinder of the truck tests
+# (section 7.2): give it after arc_controller.yaml; only what the piston area
+# changes is here. The cylinder is dcsteer_plant config/actuator_linear.yaml.
+steering_controller:
+  ros__parameters:
+    actuator:
+      # actuator_linear.yaml: 2.5 in bore, 1.5 in through rod:
+      # pi/4 (0.0635^2 - 0.0381^2) = 2.0268e-3 m^2.
+      piston_area_a_m2: 2.0268e-3
+      # The through rod gives equal areas on both sides: alpha = 1.
+      area_ratio: 1.0
+    arc2:
+      # The linear transducer has no output filter (table 7.1): k_1 = 20 1/s, with
+      # the robust term below a z_1 loop gain of 39.6 1/s, a quarter of the
+      # swash-plate loop's 125 rad/s (swash_plate_controller.yaml).
+      gain_k1_1_s: 20.0
+      # Gamma = 200 1/s^2 < K^2/4 = 392 1/s^2: overdamped (z_1, eta~) dynamics;
+      # the slow pole, 6 1/s, settles eta_1 within 10 % in 0.4 s.
+      adaptation_rate_1_s2: 200.0
+      # The single rack's bound on the pump losses, 5.4e-5 m^3/s (arc_controller.yaml),
+      # over the smaller piston: 26.6 mm/s; bounds 30 mm/s.
+      eta_1_min_m_s: -0.030
+      eta_1_max_m_s: 0.030
+      # Assumption: |d~| <= 10 mm/s, a third of the eta_1 range, as for the single rack.
+      disturbance_bound_m_s: 0.010
+      # Assumption: eps_1 = 6.25e-5 m^2/s keeps h^2/(4 eps_1) = 19.6 1/s with
+      # h = 0.07 m/s, so the z_1 loop gain is the single rack's 39.6 1/s.
+      epsilon_1_m2_s: 6.25e-5
+    arc1:
+      # Assumption: eta_2 = 1/(m_eq C_H) with m_eq = 6 kg + 17 kg m^2 / (0.15 m)^2 = 762 kg
+      # and C_H = 0.9 L (5 m of hose, 20 cm^3 dead volume, half the 250 mm stroke) at
+      # 1.2 GPa = 7.5e-13 m^3/Pa: 1.75e9. Bulk modulus -40 % and mass +50 % give 7.0e8.
+      eta_2_initial_1_m4s2: 1.75e9
+      eta_2_max_1_m4s2: 2.5e9
+      # Assumption: eta_1 = 2 zeta omega_c with omega_c = A_A sqrt(2 eta_2) = 120 rad/s
+      # (eq. 5.13), zeta = 0.2: 48 1/s.
+      eta_1_initial_1_s: 48.0
+    pid:
+      # Loop shaping as for the single rack (arc_controller.yaml): gamma at 1000 rpm on
+      # the 20.3 cm^2 piston is 0.148 m/s, crossover 20 rad/s: K_p = 20 / gamma.
+      proportional_gain_1_m: 135.0
+      # Integral zero at a quarter of crossover, 5 rad/s: K_i = 5 K_p.
+      integral_gain_1_m_s: 676.0
+      # Velocity feedback of 10 % of the pump gain: K_d = 0.1 / gamma.
+      derivative_gain_s_m: 0.676

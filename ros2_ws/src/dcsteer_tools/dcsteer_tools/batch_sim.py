@@ -1,0 +1,300 @@
+r"""ROS-free closed loop: the real control cores on the real plant core, in lockstep at 1 kHz.
+
+:func:`run_closed_loop` computes, step by step, what the graph computes in
+lockstep mode (``graph_lockstep.yaml``). At step :math:`k`:
+
+1. the plant's readings ``truck.measure()`` of step :math:`k`, turned into the
+   fields of /actuator/state, /pump/state, /handwheel/state and (every
+   ``graph.vehicle_period_steps``) /vehicle/state by the same functions the
+   plant node uses (:class:`dcsteer_plant.truck.Measurements`);
+2. handwheel feedback from the handwheel and actuator state of step :math:`k`
+   and the vehicle state of step :math:`k - k \bmod N_{veh}` (the lockstep
+   alignment of a slow stream, :mod:`dcsteer_common.lockstep`);
+3. the steering controller from the setpoint, actuator and pump state of :math:`k`;
+4. the swash-plate controller from the beta command and pump state of :math:`k`;
+5. ``truck.step`` with the valve voltage, charge pump speed and feel torque of
+   :math:`k`; the streams nobody publishes yet (rear axle, clutch, yaw
+   request) keep the plant's held commands, as the plant node does.
+
+The inputs of each core are built by the cores' own ``from_messages`` (the
+nodes call the same), with ``input_age_s = 0`` as in lockstep.
+
+The robustness runs of issue 4 perturb the plant, never the controllers:
+:func:`perturb_plant` (bulk modulus, pump leakage, equivalent mass, viscous
+damping) and :func:`sweep_engine` (the pump speed ramp).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, TypeVar
+
+import numpy as np
+
+from dcsteer_common.config import share_path
+from dcsteer_common.graph import GraphTiming
+from dcsteer_common.limits import ACTUATORS, SteeringLimits
+from dcsteer_common.spec import build, load_yaml, quantity, read_parameter_file
+from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
+from dcsteer_control.steering import CONTROLLERS, SteeringController, SteeringControllerParameters, SteeringInputs
+from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
+from dcsteer_plant.driver import Scenario
+from dcsteer_plant.parameters import TruckParameters
+from dcsteer_plant.truck import Truck
+
+T = TypeVar("T")
+
+
+
+def _control_config() -> Path:
+    return share_path("dcsteer_control", "config")
+
+
+def _common_config() -> Path:
+    return share_path("dcsteer_common", "config")
+
+
+def load_merged(cls: type[T], node_key: str, paths: list[Path]) -> T:
+    """Build ``cls`` from parameter files of ``node_key``, later files overriding earlier ones."""
+    values: dict[str, object] = {}
+    for path in paths:
+        values.update(read_parameter_file(path, node_key))
+    return build(cls, values)
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    """The parameter sets of the three control nodes and the shared limits."""
+
+    handwheel: HandwheelFeedbackParameters
+    steering: SteeringControllerParameters
+    swash_plate: SwashPlateParameters
+    limits: SteeringLimits
+
+    def with_law(self, controller: str) -> ControllerParameters:
+        """The same set with the steering law ``controller`` (arc2, arc1, pid)."""
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller {controller!r} is not one of {', '.join(CONTROLLERS)}")
+        return replace(self, steering=replace(self.steering, controller=controller))
+
+
+def controller_parameters(actuator: str, controller: str = "arc2") -> ControllerParameters:
+    """The source tree's controller files for ``actuator`` (single_rack, linear), the law ``controller``.
+
+    The linear cylinder adds ``arc_controller_linear.yaml`` and
+    ``handwheel_feedback_linear.yaml`` over the single-rack defaults.
+    """
+    if actuator not in ACTUATORS:
+        raise ValueError(f"actuator {actuator!r} is not one of {', '.join(ACTUATORS)}")
+    overrides = (lambda name: [_control_config() / f"{name}_linear.yaml"]) if actuator == "linear" else (lambda _: [])
+    parameters = ControllerParameters(
+        handwheel=load_merged(
+            HandwheelFeedbackParameters,
+            "handwheel_feedback",
+            [_control_config() / "handwheel_feedback.yaml", *overrides("handwheel_feedback")],
+        ),
+        steering=load_merged(
+            SteeringControllerParameters,
+            "steering_controller",
+            [_control_config() / "arc_controller.yaml", *overrides("arc_controller")],
+        ),
+        swash_plate=load_merged(
+            SwashPlateParameters, "swash_plate_controller", [_control_config() / "swash_plate_controller.yaml"]
+        ),
+        limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix="limits."),
+    )
+    return parameters.with_law(controller)
+
+
+def lockstep_timing() -> GraphTiming:
+    """The graph's lockstep timing (control period, vehicle-state period) from ``graph_lockstep.yaml``."""
+    return load_yaml(GraphTiming, _common_config() / "graph_lockstep.yaml", "/**", prefix="graph.")
+
+
+@dataclass(frozen=True)
+class PlantPerturbation:
+    """How the robustness runs change the plant (the controllers keep their nominal parameters)."""
+
+    bulk_modulus_factor: float = quantity(0.1, 10.0, "1", "effective bulk modulus times this")
+    pump_leakage_factor: float = quantity(0.0, 10.0, "1", "every leakage coefficient K_Q of the pump times this")
+    equivalent_mass_factor: float = quantity(0.1, 10.0, "1", "m_eq (moving mass and wheel yaw inertia) times this")
+    viscous_damping_factor: float = quantity(0.0, 10.0, "1", "the cylinder's viscous damping b times this")
+    engine_speed_start_rpm: float = quantity(0.0, 3000.0, "rev/min", "pump speed at the start of the sweep")
+    engine_speed_end_rpm: float = quantity(0.0, 3000.0, "rev/min", "pump speed at the end of the run")
+
+
+def perturb_plant(params: TruckParameters, perturbation: PlantPerturbation) -> TruckParameters:
+    """The plant with bulk modulus, pump leakage, equivalent mass and viscous damping scaled.
+
+    The equivalent mass (4.16) is scaled exactly by scaling both of its parts,
+    the moving mass and the road wheels' yaw inertia.
+    """
+    p = perturbation
+    leak = p.pump_leakage_factor
+    pump = replace(
+        params.pump,
+        k_q_001=params.pump.k_q_001 * leak,
+        k_q_011=params.pump.k_q_011 * leak,
+        k_q_101=params.pump.k_q_101 * leak,
+        k_q_002=params.pump.k_q_002 * leak,
+    )
+    circuit = replace(params.circuit, bulk_modulus_pa=params.circuit.bulk_modulus_pa * p.bulk_modulus_factor)
+    actuator = replace(
+        params.actuator,
+        moving_mass_kg=params.actuator.moving_mass_kg * p.equivalent_mass_factor,
+        viscous_damping_n_s_m=params.actuator.viscous_damping_n_s_m * p.viscous_damping_factor,
+    )
+    geometry = replace(
+        params.steering_geometry,
+        road_wheel_yaw_inertia_kg_m2=params.steering_geometry.road_wheel_yaw_inertia_kg_m2 * p.equivalent_mass_factor,
+    )
+    return replace(params, pump=pump, circuit=circuit, actuator=actuator, steering_geometry=geometry)
+
+
+def sweep_engine(scenario: Scenario, perturbation: PlantPerturbation, duration_s: float) -> Scenario:
+    """``scenario`` with the engine (pump) speed ramped from the start to the end speed over ``duration_s``."""
+    return replace(
+        scenario,
+        engine_speed_rpm=perturbation.engine_speed_start_rpm,
+        engine_speed_end_rpm=perturbation.engine_speed_end_rpm,
+        engine_sweep_s=duration_s,
+    )
+
+
+@dataclass(frozen=True)
+class ClosedLoopRun:
+    """Time series of one closed-loop run, one sample per control step (before the plant steps).
+
+    ``position_desired_m`` is the setpoint after the controller's stroke
+    limit; ``position_measured_m`` the reading the controller used;
+    ``position_true_m`` the plant's true piston position. Errors are
+    position minus desired (:math:`z_1`).
+    """
+
+    time_s: np.ndarray
+    position_desired_m: np.ndarray
+    velocity_desired_m_s: np.ndarray
+    position_measured_m: np.ndarray
+    position_true_m: np.ndarray
+    beta_feedforward: np.ndarray
+    beta_feedback: np.ndarray
+    beta_command: np.ndarray
+    beta_true: np.ndarray
+    saturated: np.ndarray
+    valve_voltage_v: np.ndarray
+    pump_speed_rpm: np.ndarray  # true
+    pressure_difference_pa: np.ndarray  # true p_B - p_A
+    handwheel_angle_rad: np.ndarray  # true
+    lateral_position_m: np.ndarray  # true y of the centre of gravity
+    feel_torque_nm: np.ndarray
+    inputs_valid: np.ndarray  # every core used its inputs (nothing held)
+    estimates: dict[str, np.ndarray]  # the law's parameter estimates by name (eta_1_m_s for ARC II)
+
+    @property
+    def error_measured_m(self) -> np.ndarray:
+        """:math:`z_1` as the controller saw it: measured minus desired."""
+        return self.position_measured_m - self.position_desired_m
+
+    @property
+    def error_true_m(self) -> np.ndarray:
+        """True piston position minus desired (includes the sensor's linearity error)."""
+        return self.position_true_m - self.position_desired_m
+
+
+_SERIES = [f.name for f in dataclasses.fields(ClosedLoopRun) if f.name != "estimates"]
+
+
+def run_closed_loop(
+    truck_params: TruckParameters,
+    scenario: Scenario,
+    controllers: ControllerParameters,
+    duration_s: float,
+    seed: int,
+    *,
+    timing: GraphTiming | None = None,
+) -> ClosedLoopRun:
+    """Simulate ``duration_s`` of the truck with the three control cores, as the lockstep graph does.
+
+    Parameters
+    ----------
+    truck_params : TruckParameters
+        The plant (nominal, or from :func:`perturb_plant`).
+    scenario : Scenario
+        The driver's task and the engine speed (profile, :func:`sweep_engine`).
+    controllers : ControllerParameters
+        From :func:`controller_parameters`; the law is ``controllers.steering.controller``.
+    duration_s : float
+        Simulated time, s.
+    seed : int
+        Seed of the plant's sensor noise: the same seed gives the same run.
+    timing : GraphTiming, optional
+        Control period and vehicle-state period; :func:`lockstep_timing` if not given.
+
+    Returns
+    -------
+    ClosedLoopRun
+    """
+    timing = timing if timing is not None else lockstep_timing()
+    dt_s = timing.control_period_s
+    truck = Truck(truck_params, scenario, seed)
+    handwheel = HandwheelFeedback(controllers.handwheel, controllers.limits)
+    steering = SteeringController(controllers.steering, controllers.limits)
+    swash_plate = SwashPlateController(controllers.swash_plate, controllers.limits)
+    lever_m = truck_params.actuator.piston_per_wheel_m_rad
+    rows: dict[str, list[Any]] = {name: [] for name in _SERIES}
+    estimates: dict[str, list[float]] = {}
+    vehicle: SimpleNamespace | None = None
+    for k in range(round(duration_s / dt_s)):
+        m = truck.measure()
+        actuator = SimpleNamespace(**m.actuator_fields(lever_m))
+        pump = SimpleNamespace(**m.pump_fields())
+        if k % timing.vehicle_period_steps == 0:
+            vehicle = SimpleNamespace(**m.vehicle_fields(lever_m))
+        setpoint = handwheel.update(
+            HandwheelInputs.from_messages(SimpleNamespace(**m.handwheel_fields()), actuator, vehicle, 0.0), dt_s
+        )
+        steer = steering.update(SteeringInputs.from_messages(setpoint, actuator, pump, 0.0), dt_s)
+        valve = swash_plate.update(
+            SwashPlateInputs.from_messages(SimpleNamespace(beta=steer.beta_command), pump, 0.0), dt_s
+        )
+        truth = truck.true_state()
+        for name, value in (
+            ("time_s", truth.time_s),
+            ("position_desired_m", steer.position_desired_m),
+            ("velocity_desired_m_s", setpoint.velocity_m_s),
+            ("position_measured_m", m.piston_position_m),
+            ("position_true_m", truth.piston_position_m),
+            ("beta_feedforward", steer.beta_feedforward),
+            ("beta_feedback", steer.beta_feedback),
+            ("beta_command", steer.beta_command),
+            ("beta_true", truth.beta),
+            ("saturated", steer.saturated),
+            ("valve_voltage_v", valve.valve_voltage_v),
+            ("pump_speed_rpm", truth.pump_speed_rpm),
+            ("pressure_difference_pa", truth.pressure_b_pa - truth.pressure_a_pa),
+            ("handwheel_angle_rad", truth.handwheel_angle_rad),
+            ("lateral_position_m", truth.y_m),
+            ("feel_torque_nm", setpoint.feel_torque_nm),
+            ("inputs_valid", setpoint.inputs_valid and steer.inputs_valid and valve.inputs_valid),
+        ):
+            rows[name].append(value)
+        for name in estimates.keys() | steer.parameter_estimates.keys():
+            # A held step before the first good one has no estimates: NaN keeps the series aligned.
+            estimates.setdefault(name, [math.nan] * k).append(steer.parameter_estimates.get(name, math.nan))
+        truck.step(
+            replace(
+                truck.commands,
+                valve_voltage_v=valve.valve_voltage_v,
+                charge_pump_speed_rpm=valve.charge_pump_speed_rpm,
+                handwheel_torque_command_nm=setpoint.feel_torque_nm,
+            ),
+            dt_s,
+        )
+    return ClosedLoopRun(
+        **{name: np.asarray(values) for name, values in rows.items()},
+        estimates={name: np.asarray(values) for name, values in estimates.items()},
+    )

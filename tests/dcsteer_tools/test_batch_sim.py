@@ -1,0 +1,101 @@
+"""The ROS-free closed loop: real cores on the real plant, step following, determinism, perturbations."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from dcsteer_plant.driver import Scenario
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_tools.batch_sim import (
+    PlantPerturbation,
+    controller_parameters,
+    perturb_plant,
+    run_closed_loop,
+    sweep_engine,
+)
+from dcsteer_tools.bench_tracking import load_bench
+
+# Handwheel steps of +-2 rad at 1 m/s (parking ratio 12): +-25 mm of piston on the 0.15 m steering arm.
+STEP = Scenario("square", speed_m_s=1.0, engine_speed_rpm=1000.0, path_size_m=0.0, amplitude_rad=2.0, frequency_hz=0.25)
+
+
+def perturbation() -> PlantPerturbation:
+    return load_bench()[0].perturbation
+
+
+def test_arc2_follows_a_step_on_the_nominal_linear_plant() -> None:
+    """1.8 s after the step starts the piston is settled within 0.1 mm (the issue's steady-state target)."""
+    run = run_closed_loop(fl60_parameters("linear"), STEP, controller_parameters("linear", "arc2"), 2.0, seed=1)
+    settled = run.time_s >= 1.8
+    assert np.ptp(run.position_desired_m[settled]) < 1e-4  # the handwheel has (nearly) settled there
+    assert run.position_desired_m[-1] == pytest.approx(0.0125 * 2.0, rel=0.02)
+    assert np.max(np.abs(run.error_measured_m[settled])) < 1e-4
+    assert np.max(np.abs(run.error_true_m[settled])) < 2e-4  # plus the transducer's linearity
+    assert np.all(run.inputs_valid[run.time_s >= 0.02])  # after the first pump speed reading
+
+
+def test_arc2_follows_a_step_on_the_nominal_single_rack_plant_within_its_sensor() -> None:
+    """The tilt sensor's 0.1 deg resolution and 0.1 s filter leave about half a millimetre."""
+    run = run_closed_loop(
+        fl60_parameters("single_rack"), STEP, controller_parameters("single_rack", "arc2"), 2.0, seed=1
+    )
+    settled = run.time_s >= 1.5
+    assert run.position_desired_m[-1] > 0.007
+    assert np.max(np.abs(run.error_measured_m[settled])) < 1e-3
+
+
+def test_the_same_seed_gives_the_same_series_another_seed_other_noise() -> None:
+    params, controllers = fl60_parameters("linear"), controller_parameters("linear", "arc2")
+    first = run_closed_loop(params, STEP, controllers, 0.3, seed=4)
+    again = run_closed_loop(params, STEP, controllers, 0.3, seed=4)
+    other = run_closed_loop(params, STEP, controllers, 0.3, seed=5)
+    for name in ("position_measured_m", "position_true_m", "beta_command", "valve_voltage_v"):
+        assert np.array_equal(getattr(first, name), getattr(again, name)), name
+    assert np.array_equal(first.estimates["eta_1_m_s"], again.estimates["eta_1_m_s"], equal_nan=True)
+    assert not np.array_equal(first.position_measured_m, other.position_measured_m)
+
+
+@pytest.mark.parametrize("actuator", ["single_rack", "linear"])
+def test_perturbations_change_the_plant_as_issue_4_states(actuator: str) -> None:
+    nominal = fl60_parameters(actuator)
+    perturbed = perturb_plant(nominal, perturbation())
+    assert perturbed.circuit.bulk_modulus_pa == pytest.approx(0.6 * nominal.circuit.bulk_modulus_pa, rel=1e-12)
+    for name in ("k_q_001", "k_q_011", "k_q_101", "k_q_002"):
+        assert getattr(perturbed.pump, name) == pytest.approx(3.0 * getattr(nominal.pump, name), rel=1e-12)
+    assert perturbed.equivalent_mass_kg == pytest.approx(1.5 * nominal.equivalent_mass_kg, rel=1e-12)
+    assert perturbed.actuator.viscous_damping_n_s_m == pytest.approx(2.0 * nominal.actuator.viscous_damping_n_s_m)
+    # Nothing else moves: the same parameters once the four are put back.
+    restored = replace(
+        perturbed,
+        pump=nominal.pump,
+        circuit=nominal.circuit,
+        actuator=nominal.actuator,
+        steering_geometry=nominal.steering_geometry,
+    )
+    assert restored == nominal
+
+
+def test_the_pump_speed_sweeps_600_to_2000_rpm_over_the_run() -> None:
+    scenario = sweep_engine(STEP, perturbation(), duration_s=1.0)
+    assert scenario.engine_speed_at(0.0) == 600.0
+    assert scenario.engine_speed_at(0.5) == pytest.approx(1300.0)
+    assert scenario.engine_speed_at(1.0) == scenario.engine_speed_at(5.0) == 2000.0
+    run = run_closed_loop(
+        fl60_parameters("linear"), scenario, controller_parameters("linear", "arc2"), 1.0, seed=1
+    )
+    assert run.pump_speed_rpm[1] == pytest.approx(600.0, abs=2.0)
+    assert run.pump_speed_rpm[-1] == pytest.approx(2000.0, abs=5.0)  # the last sample is a step early
+
+
+def test_controllers_keep_their_nominal_parameters_and_switch_law() -> None:
+    arc2 = controller_parameters("linear", "arc2")
+    pid = arc2.with_law("pid")
+    assert pid.steering.controller == "pid" and pid.steering.arc2 == arc2.steering.arc2
+    with pytest.raises(ValueError, match="controller"):
+        arc2.with_law("lqr")
+    single = controller_parameters("single_rack")
+    assert arc2.steering.actuator.piston_area_a_m2 < single.steering.actuator.piston_area_a_m2
+    assert not arc2.handwheel.linkage.rotary_output and single.handwheel.linkage.rotary_output
