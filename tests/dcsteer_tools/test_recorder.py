@@ -82,6 +82,47 @@ def test_bag_opens_everywhere_and_holds_every_message(tmp_path: Path, ros_node: 
     assert positions == [i * 1e-6 for i in range(sent)]
 
 
+def test_no_message_lost_at_the_graphs_full_rates_over_20_s(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    """Seven 1 kHz streams and two 100 Hz streams, as the lockstep graph at real time, for 20 s."""
+    from dcsteer_msgs.msg import (
+        ControllerState,
+        GroundTruth,
+        HandwheelState,
+        PumpState,
+        SteeringSetpoint,
+        SwashPlateCommand,
+        ValveCommand,
+        VehicleState,
+    )
+
+    fast = {"/actuator/state": ActuatorState, "/pump/state": PumpState, "/handwheel/state": HandwheelState,
+            "/steering/setpoint": SteeringSetpoint, "/steering/controller_state": ControllerState,
+            "/pump/swash_plate_command": SwashPlateCommand, "/pump/valve_command": ValveCommand}
+    slow = {"/vehicle/state": VehicleState, "/sim/ground_truth": GroundTruth}
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(tmp_path, bag)
+    publishers = {t: (ros_node.create_publisher(m, t, SENSOR_QOS), m()) for t, m in {**fast, **slow}.items()}
+    sent = dict.fromkeys(publishers, 0)
+    try:
+        assert spin(ros_node, lambda: all(p.get_subscription_count() for p, _ in publishers.values()), 15.0)
+        start = time.monotonic()
+        for step in range(20_000):
+            for topic in fast if step % 10 else publishers:
+                publisher, msg = publishers[topic]
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(step * 1_000_000, 1_000_000_000)
+                publisher.publish(msg)
+                sent[topic] += 1
+            while time.monotonic() < start + (step + 1) * 1e-3:
+                pass
+        time.sleep(0.5)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        output = recorder.communicate(timeout=30)[0]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert {t: counts.get(t) for t in sent} == sent, output
+
+
 def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, ros_node: Any, spin: Any) -> None:
     bag = tmp_path / "bag"
     rate_hz, flush_s = 500.0, 0.25

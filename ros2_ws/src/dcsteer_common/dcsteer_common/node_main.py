@@ -11,6 +11,7 @@ import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from dcsteer_common.spec import ParameterError
 
@@ -39,23 +40,27 @@ def spin(node: Node, executor_kind: str | None = None) -> None:
 
 
 def run(node_factory: Callable[[], N], args: list[str] | None = None,
-        body: Callable[[N], Any] | None = None, executor_kind: str | None = None) -> int:
+        body: Callable[[N], Any] | None = None, executor_kind: str | None = None,
+        rclpy_signal_handlers: bool = True) -> int:
     """Init rclpy, build the node, spin it (or run ``body(node)``) until shutdown.
 
-    ``executor_kind`` forces an executor: the EventsExecutor cannot deliver
-    serialized messages with their info (raw subscriptions), so the recorder
-    asks for ``single``.
+    ``executor_kind`` forces an executor, else a node's own ``executor_kind``
+    attribute does: the EventsExecutor cannot deliver a message's info
+    (sequence number, source timestamp), so a node that needs it asks for
+    ``single``. With ``rclpy_signal_handlers`` false, SIGINT and SIGTERM do
+    not shut rclpy down: ``body`` handles them (the recorder drains first).
 
     A ParameterError while the node is built ends the process with code 2
     and the message on stderr, so that a launcher shows what was refused.
     Returns the process exit code.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL if rclpy_signal_handlers
+               else SignalHandlerOptions.NO)
     node: N | None = None
     try:
         node = node_factory()
         if body is None:
-            spin(node, executor_kind)
+            spin(node, executor_kind or getattr(node, "executor_kind", None))
         else:
             body(node)
     except ParameterError as exc:

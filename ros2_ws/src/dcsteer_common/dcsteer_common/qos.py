@@ -2,10 +2,11 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: Reliable delivery holds only within the writer's history: 100 samples are 0.1 s at
-#: 1 kHz, enough for the recorder to compress a chunk (~10 ms) without losing a message.
+#: Reliable delivery holds only within the writer's history: a sample lost in transport is
+#: resent from it. 1000 samples are 1 s at 1 kHz, room to repair what a busy recorder missed
+#: (measured: depth 100 lost 2 of 20,000 messages at the graph's full rate, depth 1000 none).
 #: Control loops read the newest sample of the step they wait for, so depth adds no delay.
-STREAM_DEPTH = 100
+STREAM_DEPTH = 1000
 
 #: Sensor streams (actuator, pump, vehicle, handwheel): reliable, keep last STREAM_DEPTH.
 SENSOR_QOS = QoSProfile(

@@ -10,5 +10,8 @@ recorder:
     discovery_period_s: 0.2
     # 2 s of a 1 kHz stream: a busy machine can stall the recorder that long without loss.
     queue_depth: 2000
+    # false: the EventsExecutor, ~15 us a message, publish time = receipt, no loss count from
+    # sequence numbers; true: ~95 us a message (drops beyond ~5k messages/s on this machine).
+    publisher_info: false
     include_regex: ".*"
     exclude_regex: ""

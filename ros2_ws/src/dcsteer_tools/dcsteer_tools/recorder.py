@@ -11,7 +11,10 @@ lost messages. On stop it closes the bag and prints a summary.
 from __future__ import annotations
 
 import re
+import signal
 import sys
+import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,12 +26,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dcsteer_common.diagnostics import ERROR, Diagnostics
-from dcsteer_common.node_main import run
+from dcsteer_common.node_main import make_executor, run
 from dcsteer_common.parameters import declare
-from dcsteer_common.spec import choice, integer, quantity, text
+from dcsteer_common.spec import choice, flag, integer, quantity, text
 from dcsteer_tools.bag import BagError, BagWriter, TopicInfo
 from dcsteer_tools.message_types import message_class
 from dcsteer_tools.msgdef import full_definition
+
+#: After a stop signal: record until nothing has come for DRAIN_QUIET_S, at most DRAIN_MAX_S.
+DRAIN_QUIET_S = 0.3
+DRAIN_MAX_S = 2.5
 
 
 @dataclass(frozen=True)
@@ -41,6 +48,8 @@ class RecorderParams:
     compression: str = choice(("zstd", "lz4", "none"), "chunk compression")
     discovery_period_s: float = quantity(0.05, 10.0, "s", "how often new topics are looked for")
     queue_depth: int = integer(10, 100000, "messages", "subscription queue depth per topic")
+    publisher_info: bool = flag("read each message's sequence number and source timestamp (loss count, "
+                                "publish time); costs ~6x the CPU per message, ~5k messages/s at most here")
     include_regex: str = text("only topics matching this regular expression are recorded")
     exclude_regex: str = text("topics matching this regular expression are not recorded (empty: none)")
 
@@ -105,6 +114,8 @@ class Recorder(Node):
         self._tallies: dict[str, TopicTally] = {}
         self._recorded_streams: list[Any] = []
         self._failed = False
+        # rclpy's EventsExecutor takes a raw message ~6x cheaper but cannot hand over its info.
+        self.executor_kind = "single" if self.params.publisher_info else "events"
         try:
             self.bag: BagWriter | None = BagWriter(
                 Path(self.params.bag_path), self.params.chunk_size_bytes, self.params.compression
@@ -160,22 +171,26 @@ class Recorder(Node):
                 self.create_subscription(msg_type, topic, self._writer_for(topic), qos, raw=True)
             )
 
-    def _writer_for(self, topic: str) -> Callable[[bytes, dict[str, Any]], None]:
+    def _writer_for(self, topic: str) -> Callable[..., None]:
         tally = self._tallies[topic]
 
-        def write(data: bytes, info: dict[str, Any]) -> None:
+        def write(data: bytes, info: dict[str, Any] | None = None) -> None:
             if self.bag is None or self._failed:
                 return
             log_time = self.get_clock().now().nanoseconds
-            sequence = info.get("publication_sequence_number") or 0
+            sequence = (info or {}).get("publication_sequence_number") or 0
+            publish_time = (info or {}).get("source_timestamp") or log_time
             try:
-                self.bag.write(topic, data, log_time, info.get("source_timestamp") or log_time, sequence)
+                self.bag.write(topic, data, log_time, publish_time, sequence)
             except BagError as exc:
                 self._fail(str(exc))
                 return
             tally.note(sequence)
 
-        return write
+        def write_without_info(data: bytes) -> None:
+            write(data)  # rclpy passes the info to a callback that takes two parameters
+
+        return write if self.params.publisher_info else write_without_info
 
     def _flush(self) -> None:
         if self.bag is None or self._failed:
@@ -210,6 +225,27 @@ class Recorder(Node):
         super().destroy_node()
 
 
+def record(node: Recorder) -> None:
+    """Record until SIGINT or SIGTERM, then take in what is still on its way before closing.
+
+    Stopping the moment the signal comes would drop what the publishers
+    sent just before (the recorder runs a little behind them under load).
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    executor = make_executor(node, node.executor_kind)
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    give_up = time.monotonic() + DRAIN_MAX_S
+    quiet_since, seen = time.monotonic(), -1
+    while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < give_up:
+        executor.spin_once(timeout_sec=0.02)
+        count = node.bag.message_count if node.bag is not None else 0
+        if count != seen:
+            quiet_since, seen = time.monotonic(), count
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder``."""
-    return run(Recorder, args, executor_kind="single")
+    return run(Recorder, args, body=record, rclpy_signal_handlers=False)
