@@ -141,3 +141,31 @@ def test_replay_refuses_unknown_nodes_and_bad_settings(two_runs: tuple[Path, Pat
     assert unknown.returncode == 2 and "cannot replay through steering_wheel" in unknown.stderr
     bad = _replay(run / "bag", tmp_path / "r2", "--through", "steering_controller", "--set", "gain=3")
     assert bad.returncode == 2 and "NODE.PARAMETER=VALUE" in bad.stderr
+
+
+def test_ctrl_c_stops_the_graph_and_keeps_a_whole_bag(tmp_path: Path) -> None:
+    import os
+    import signal
+    import time
+
+    sim = subprocess.Popen(
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "60", "--out", str(tmp_path / "run")],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+    )
+    try:
+        assert sim.stdout is not None
+        for line in sim.stdout:
+            if "ready:" in line:
+                break
+        time.sleep(3.0)
+        sim.send_signal(signal.SIGINT)
+        output = sim.communicate(timeout=60)[0]
+    finally:
+        if sim.poll() is None:
+            os.killpg(sim.pid, signal.SIGKILL)
+    assert "SIGINT received; stopping the graph" in output
+    bag = tmp_path / "run" / "bag"
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) == meta["message_count"] > 1000
+    assert (tmp_path / "run" / "report" / "metrics.json").is_file()
