@@ -134,3 +134,25 @@ def test_setpoint_beyond_stroke_is_limited_and_flagged(
     assert out.setpoint_limited and out.position_desired_m == limits.piston_position_max_m
     assert out.tracking_error_m == 0.0
     assert out.beta_feedforward == 0.0  # no outward velocity at the stroke limit, eta_1 estimate 0 at start
+
+
+def test_leakage_regressor_learns_a_pressure_dependent_loss(
+    steering_parameters: SteeringControllerParameters, limits: SteeringLimits
+) -> None:
+    """x' = gamma beta - c (p_B - p_A) with the load flipping: eta_2 converges to c Delta p_ref, z_1 to 0."""
+    p = steering_parameters.arc2
+    gamma = steering_parameters.actuator.gamma_m_s(PUMP_RPM)
+    eta_2_true = 0.6 * p.eta_2_max_m_s  # unknown to the controller (it starts at the nominal estimate)
+    controller = SteeringController(steering_parameters, limits)
+    x = 0.0
+    errors, estimates = [], []
+    for position_d, velocity_d in sinusoid(0.005, 0.25, 40.0):
+        dp = 1.5e7 * (1.0 if velocity_d >= 0.0 else -1.0)  # the load opposes the motion
+        inputs = SteeringInputs(position_d, velocity_d, x, 0.0, PUMP_RPM, 0.0, dp)
+        out = controller.update(inputs, DT_S)
+        errors.append(out.tracking_error_m)
+        estimates.append(out.parameter_estimates["eta_2_m_s"])
+        x += DT_S * (gamma * out.beta_command - eta_2_true * dp / p.pressure_reference_pa)
+    assert all(p.eta_2_min_m_s <= e <= p.eta_2_max_m_s for e in estimates)
+    assert math.isclose(estimates[-1], eta_2_true, rel_tol=0.05)
+    assert max(abs(z) for z in errors[-4000:]) < 0.1 * max(abs(z) for z in errors[:4000])

@@ -135,3 +135,63 @@ def test_non_finite_and_stale_inputs_never_reach_the_output(
             assert not held.inputs_valid and held.fault is InputFault.NOT_FINITE
     stale = feedback.update(replace(good, input_age_s=1.0), DT_S)
     assert stale.fault is InputFault.STALE and stale.held_count == 1 + 3 * len(names) + 1
+
+
+@settings(deadline=None, max_examples=50)
+@given(st.lists(inputs, min_size=2, max_size=40))
+def test_acceleration_limit_holds_for_any_input(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits, sequence: list[HandwheelInputs]
+) -> None:
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    a_max = handwheel_parameters.acceleration_max_m_s2
+    previous = 0.0  # the shaper starts at rest
+    for item in sequence:
+        out = feedback.update(item, DT_S)
+        assert abs(out.velocity_m_s - previous) <= a_max * DT_S * (1.0 + 1e-9)
+        assert abs(out.velocity_m_s) <= limits.piston_velocity_max_m_s
+        assert abs(out.position_m) <= feedback.position_max_m
+        previous = out.velocity_m_s
+
+
+def test_setpoint_velocity_is_the_derivative_of_the_position_and_stops_inside_the_stroke(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits
+) -> None:
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    outputs = [feedback.update(at_rest(50.0 * min(1.0, k / 500), 0.0), DT_S) for k in range(3000)]
+    for before, after in itertools.pairwise(outputs):
+        assert math.isclose(after.position_m - before.position_m, after.velocity_m_s * DT_S, abs_tol=1e-12)
+    assert max(out.position_m for out in outputs) <= feedback.position_max_m
+    assert math.isclose(outputs[-1].position_m, feedback.position_max_m, rel_tol=1e-6)
+    assert outputs[-1].velocity_m_s == 0.0
+
+
+def test_setpoint_follows_a_slow_request_exactly(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits
+) -> None:
+    """Within the limits the shaper changes nothing: the setpoint is the request."""
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    travel = handwheel_parameters.linkage.pitch_radius_m * handwheel_parameters.linkage.linkage_ratio
+    ratio = handwheel_parameters.steering_ratio(0.0)
+    w = 2.0 * math.pi * 0.1
+    for k in range(2000):
+        t = k * DT_S
+        angle, rate = 1.0 * math.sin(w * t), w * math.cos(w * t)
+        out = feedback.update(HandwheelInputs(angle, rate, 0.0, 0.0, 0.0, 1e6, 1e6, 0.0), DT_S)
+        if t > 0.5:  # after the start from rest, which the acceleration limit rounds off
+            assert math.isclose(out.position_m, travel * angle / ratio, abs_tol=1e-9)
+
+
+def test_speed_filter_step_response_is_first_order(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits
+) -> None:
+    """A step of the speed moves the ratio as 1 - exp(-w t): 63 % after one time constant, no overshoot."""
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    low, high = handwheel_parameters.schedule.speed_parking_m_s, handwheel_parameters.schedule.speed_highway_m_s
+    feedback.update(at_rest(0.0, low), DT_S)
+    tau_s = 1.0 / handwheel_parameters.speed_filter_cutoff_rad_s
+    ratios = [feedback.update(at_rest(0.0, high), DT_S).steering_ratio for _ in range(round(3.0 * tau_s / DT_S))]
+    r_low, r_high = handwheel_parameters.steering_ratio(low), handwheel_parameters.steering_ratio(high)
+    share = [(r - r_low) / (r_high - r_low) for r in ratios]
+    k_tau = round(tau_s / DT_S) - 1
+    assert math.isclose(share[k_tau], 1.0 - math.exp(-1.0), abs_tol=2e-3)
+    assert all(b >= a for a, b in itertools.pairwise(share)) and max(share) < 1.0

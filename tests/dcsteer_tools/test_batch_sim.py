@@ -31,7 +31,8 @@ def test_arc2_follows_a_step_on_the_nominal_linear_plant() -> None:
     run = run_closed_loop(fl60_parameters("linear"), STEP, controller_parameters("linear", "arc2"), 2.0, seed=1)
     settled = run.time_s >= 1.8
     assert np.ptp(run.position_desired_m[settled]) < 1e-4  # the handwheel has (nearly) settled there
-    assert run.position_desired_m[-1] == pytest.approx(0.0125 * 2.0, rel=0.02)
+    # The driver's hands give way to the feel torque: 0.8 N m over 20 N m/rad is 0.04 rad of the 2 rad step.
+    assert run.position_desired_m[-1] == pytest.approx(0.0125 * 2.0, rel=0.03)
     assert np.max(np.abs(run.error_measured_m[settled])) < 1e-4
     assert np.max(np.abs(run.error_true_m[settled])) < 2e-4  # plus the transducer's linearity
     assert np.all(run.inputs_valid[run.time_s >= 0.02])  # after the first pump speed reading

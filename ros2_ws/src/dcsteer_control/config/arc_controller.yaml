@@ -24,10 +24,11 @@ steering_controller:
       # k_1 = 15 1/s with the robust term's 2 1/s is a z_1 loop gain of 17 1/s,
       # phase margin about 45 deg with that lag and the swash-plate loop's.
       gain_k1_1_s: 15.0
-      # eps_1 = 1e-4 m^2/s gives h^2/(4 eps_1) = 2 1/s with h = 0.028 m/s; the
-      # guaranteed ball sqrt(eps_1/k_1) is 2.6 mm (eq. 5.77), the worst case of
+      # eps_1 = 2.9e-4 m^2/s keeps h^2/(4 eps_1) = 2 1/s with h = 0.024 + 2.8 x
+      # 0.0072 + 0.004 = 0.048 m/s (Arc2Parameters.uncertainty_bound_m_s); the
+      # guaranteed ball sqrt(eps_1/k_1) is 4.4 mm (eq. 5.77), the worst case of
       # bounds that are mostly not used at once.
-      epsilon_1_m2_s: 1.0e-4
+      epsilon_1_m2_s: 2.9e-4
       # Assumption: |d~| <= 4 mm/s, a third of the eta_1 range: the variation
       # of the losses with pressure around their mean.
       disturbance_bound_m_s: 0.004
@@ -42,6 +43,25 @@ steering_controller:
       eta_1_max_m_s: 0.012
       # Assumption: no loss known in advance.
       eta_1_initial_m_s: 0.0
+      # The leakage regressor phi_2 = -(p_B - p_A) / Delta p_ref (arc2.py): eta_2
+      # is the piston speed the pump's leakage costs at 10 MPa.
+      pressure_reference_pa: 1.0e7
+      # Assumption: |p_B - p_A| stays below the P1's 280 bar rating (table 7.3;
+      # the relief valve is set below it).
+      pressure_bound_pa: 2.8e7
+      # Gamma_2 = 10 1/s^2: at the 18 MPa of a reversal Gamma_2 phi_2^2 = 32 1/s^2,
+      # with Gamma_1 62 < K^2/4 = 72 1/s^2, so the (z_1, eta~) dynamics stay
+      # overdamped, as for eta_1 alone.
+      leakage_adaptation_rate_1_s2: 10.0
+      # Assumption: leakage is never negative (it always costs flow).
+      eta_2_min_m_s: 0.0
+      # Assumption: wear triples the leakage (issue 4's perturbed plant is a design
+      # case); 4x nominal leaves margin: 7.2 mm/s.
+      eta_2_max_m_s: 0.0072
+      # Assumption: a new axial-piston pump leaks 2.5 % of rated flow at rated
+      # pressure, laminar (volumetric efficiency 97.5 %): 18 cm^3 x 3600 rev/min
+      # x 0.025 x 10/28 MPa = 9.64e-6 m^3/s over A_A = 5.3587e-3 m^2: 1.8 mm/s.
+      eta_2_initial_m_s: 0.0018
     arc1:
       # Assumption: outer position loop at 15 1/s, below the rate loop k_2.
       gain_k1_1_s: 15.0

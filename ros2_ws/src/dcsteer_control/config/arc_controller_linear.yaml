@@ -23,9 +23,17 @@ steering_controller:
       eta_1_max_m_s: 0.030
       # Assumption: |d~| <= 10 mm/s, a third of the eta_1 range, as for the single rack.
       disturbance_bound_m_s: 0.010
-      # Assumption: eps_1 = 6.25e-5 m^2/s keeps h^2/(4 eps_1) = 19.6 1/s with
-      # h = 0.07 m/s, so the z_1 loop gain is the single rack's 39.6 1/s.
-      epsilon_1_m2_s: 6.25e-5
+      # Assumption: eps_1 = 1.93e-4 m^2/s keeps h^2/(4 eps_1) = 19.6 1/s with
+      # h = 0.06 + 2.8 x 0.019 + 0.010 = 0.123 m/s, so the z_1 loop gain is 39.6 1/s.
+      epsilon_1_m2_s: 1.93e-4
+      # The single rack's nominal leakage, 9.64e-6 m^3/s at 10 MPa
+      # (arc_controller.yaml), over the smaller piston: 4.76 mm/s.
+      eta_2_initial_m_s: 0.00476
+      # Assumption: 4x nominal, as for the single rack: 19 mm/s.
+      eta_2_max_m_s: 0.019
+      # Gamma_2 = 50 1/s^2: at 18 MPa Gamma_2 phi_2^2 = 162 1/s^2, with Gamma_1
+      # 362 < K^2/4 = 392 1/s^2: overdamped.
+      leakage_adaptation_rate_1_s2: 50.0
     arc1:
       # Assumption: eta_2 = 1/(m_eq C_H) with m_eq = 6 kg + 17 kg m^2 / (0.15 m)^2 = 762 kg
       # and C_H = 0.9 L (5 m of hose, 20 cm^3 dead volume, half the 250 mm stroke) at

@@ -11,6 +11,15 @@ handwheel_feedback:
     # +-10 deg of handwheel of lane keeping (section 5.2.1) is under 0.4 deg
     # of road wheel and over-corrections are damped.
     steering_ratio_highway: 26.0
+    # Half of what the swash plate delivers at idle, so the steering law keeps
+    # the other half for feedback: its slew 2 / 0.150 s = 13.3 1/s (appendix A.2,
+    # swash_plate_controller.yaml) times gamma at 600 rev/min, 18 cm^3 x 10 rev/s
+    # / 5.3587e-3 m^2 = 0.0336 m/s (arc_controller.yaml), is 0.45 m/s^2.
+    acceleration_max_m_s2: 0.22
+    # Assumption: 1 rad/s (time constant 1 s): the 0.05 m/s of wheel-speed noise,
+    # held for 100 ms (fl60_truck.yaml), shrinks to about 0.011 m/s and comes out
+    # smooth; a truck gains well under 1 m/s in that second, a small ratio lag.
+    speed_filter_cutoff_rad_s: 1.0
     schedule:
       # Assumption: parking manoeuvres, walking pace and below.
       speed_parking_m_s: 2.0

@@ -1,4 +1,4 @@
-"""Discrete filters: a first-order low-pass and a filtered differentiator (section 5.2.3)."""
+"""Discrete filters: a first-order low-pass, a filtered differentiator (section 5.2.3) and a setpoint shaper."""
 
 from __future__ import annotations
 
@@ -103,3 +103,107 @@ class StateVariableFilter:
         self._last_input = value
         y, dy = self._state
         return FilteredDerivatives(y, dy, w2 * (value - y) - 2.0 * self._z * self._w * dy)
+
+
+@dataclass(frozen=True)
+class ShapedSetpoint:
+    """One step of :class:`SetpointShaper`: position, its velocity, and whether a limit cut the request."""
+
+    position: float
+    velocity: float
+    limited: bool
+
+
+class SetpointShaper:
+    r"""Follows a requested position with bounded velocity and acceleration, stopping inside a stroke.
+
+    The setpoint :math:`x` and its velocity :math:`v` are states; each step
+
+    .. math::
+
+        v^* &= \operatorname{sat}_{[\dot r - b(|g|),\ \dot r + b(|g|)]}
+              \left(\frac{e}{\Delta t}\right), \quad e = r_k - x_{k-1}, \quad g = e - \dot r\Delta t \\
+        v^* &\leftarrow \operatorname{sat}_{[-b(x_{max} + x_{k-1}),\ b(x_{max} - x_{k-1})]}(v^*) \\
+        v_k &= \operatorname{sat}_{\dot x_{max}}\left(
+              \operatorname{sat}_{[v_{k-1} - a_{max}\Delta t,\ v_{k-1} + a_{max}\Delta t]}(v^*)\right),
+              \qquad x_k = x_{k-1} + v_k \Delta t
+
+    :math:`e/\Delta t` reaches the request in one step when the limits allow
+    (then :math:`x_k = r_k`); the first bound lets :math:`x` close on a
+    request moving at :math:`\dot r` no faster than it can brake to match
+    it (time-optimal approach, :math:`v^2 = 2 a e`), so it does not
+    overshoot, and near :math:`e = 0` makes :math:`v = \dot r`, the clean
+    rate instead of the difference of quantized samples; the second brakes
+    before the stroke :math:`\pm x_{max}`. The reported velocity is the
+    setpoint's own derivative, so a controller's feedforward of it is
+    consistent with the position, and :math:`|v_k - v_{k-1}| \le a_{max}\Delta t`,
+    :math:`|v_k| \le \dot x_{max}` at every step. :math:`b(d) \approx \sqrt{2 a_{max} d}`
+    is the braking speed of :meth:`_braking_speed`. ``limited`` is true when
+    the rate or acceleration bound changed the step.
+
+    Parameters
+    ----------
+    velocity_max : float
+        :math:`\dot x_{max}`, > 0.
+    acceleration_max : float
+        :math:`a_{max}`, > 0.
+    position_max : float
+        :math:`x_{max}`, > 0.
+    """
+
+    def __init__(self, velocity_max: float, acceleration_max: float, position_max: float) -> None:
+        if velocity_max <= 0.0 or acceleration_max <= 0.0 or position_max <= 0.0:
+            raise ValueError(
+                f"velocity_max = {velocity_max}, acceleration_max = {acceleration_max} and "
+                f"position_max = {position_max} must be > 0"
+            )
+        self._v_max = velocity_max
+        self._a_max = acceleration_max
+        self._x_max = position_max
+        self._state: tuple[float, float] | None = None
+
+    def reset(self) -> None:
+        """Forget the state; the next :meth:`start` or :meth:`update` begins at rest."""
+        self._state = None
+
+    @property
+    def started(self) -> bool:
+        """True once a start position is set."""
+        return self._state is not None
+
+    def start(self, position: float) -> None:
+        """Begin at rest at ``position`` (limited to the stroke)."""
+        self._state = (min(self._x_max, max(-self._x_max, position)), 0.0)
+
+    def update(self, request: float, request_rate: float, dt_s: float) -> ShapedSetpoint:
+        """One step toward ``request`` moving at ``request_rate``; starts at the request if not started."""
+        if self._state is None:
+            self.start(request)
+        assert self._state is not None
+        x, v = self._state
+        error = request - x
+        # The gap left if the setpoint moved at the request's rate: what the relative speed must close.
+        approach = self._braking_speed(abs(error - request_rate * dt_s), dt_s)
+        wanted = min(request_rate + approach, max(request_rate - approach, error / dt_s))
+        wanted = min(self._braking_speed(self._x_max - x, dt_s), wanted)
+        wanted = max(-self._braking_speed(self._x_max + x, dt_s), wanted)
+        step_dv = self._a_max * dt_s
+        velocity = min(v + step_dv, max(v - step_dv, wanted))
+        velocity = min(self._v_max, max(-self._v_max, velocity))
+        # The braking bounds stop exactly at the stroke up to round-off; the clip removes that too.
+        position = min(self._x_max, max(-self._x_max, x + velocity * dt_s))
+        velocity = (position - x) / dt_s
+        self._state = (position, velocity)
+        return ShapedSetpoint(position, velocity, velocity != wanted)
+
+    def _braking_speed(self, distance: float, dt_s: float) -> float:
+        r"""Largest speed from which steps of :math:`a_{max}\Delta t` less stop within ``distance``.
+
+        Braking from :math:`v` in steps covers :math:`v^2/(2a) + v\Delta t/2`, so
+        :math:`v = \sqrt{(a\Delta t/2)^2 + 2 a d} - a\Delta t/2` (the discrete
+        :math:`\sqrt{2 a d}`), and never more than ``distance`` in one step.
+        """
+        if distance <= 0.0:
+            return 0.0
+        half_step = 0.5 * self._a_max * dt_s
+        return min(distance / dt_s, math.sqrt(half_step * half_step + 2.0 * self._a_max * distance) - half_step)

@@ -16,7 +16,7 @@ from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import ParameterError, flag, quantity
-from dcsteer_control.filters import LowPassFilter
+from dcsteer_control.filters import LowPassFilter, SetpointShaper
 from dcsteer_control.guard import InputFault, LastSafeOutput, input_fault, saturate
 
 
@@ -67,6 +67,8 @@ class HandwheelFeedbackParameters:
     feel: FeelParameters
     steering_ratio_parking: float = quantity(5.0, 40.0, "1", "handwheel over road wheel angle when parking")
     steering_ratio_highway: float = quantity(5.0, 40.0, "1", "handwheel over road wheel angle at highway speed")
+    acceleration_max_m_s2: float = quantity(0.01, 100.0, "m/s^2", "piston acceleration the swash plate can deliver")
+    speed_filter_cutoff_rad_s: float = quantity(0.01, 100.0, "rad/s", "low-pass on the vehicle speed for the schedule")
 
     def __post_init__(self) -> None:
         if not self.schedule.speed_parking_m_s < self.schedule.speed_highway_m_s:
@@ -128,7 +130,7 @@ class HandwheelOutput:
     output_angle_rad: float
     road_wheel_angle_rad: float
     steering_ratio: float
-    limited: bool  # the stroke or the pump's rate cut the request
+    limited: bool  # the stroke, or the rate or acceleration the pump delivers, cut the request
     feel_torque_nm: float
     torque_saturated: bool
     inputs_valid: bool
@@ -147,13 +149,30 @@ class HandwheelFeedback:
             w(v) = \operatorname{sat}_{[0,1]}\frac{v - v_p}{v_h - v_p} \\
         x_{req} &= \operatorname{sat}_{x_{max}}\!\left(r R_{link}\frac{\theta_{hw}}{i(v)}\right), \quad
             x_{max} = r R_{link}\min\left(\delta_{max}, \frac{x_{lim}}{r R_{link}}\right) \\
-        x_k &= x_{k-1} + \operatorname{sat}_{\dot x_{max}\Delta t}(x_{req} - x_{k-1})
+        (x_k, \dot x_k) &= \mathrm{shape}_{\dot x_{max}, a_{max}, x_{max}}
+            \left(x_{req}, \dot x_{req}\right), \quad
+            \dot x_{req} = r R_{link}\frac{\dot\theta_{hw}}{i(v)} \ (0 \text{ at the stroke})
 
     with :math:`x_{lim}` the stroke, :math:`\delta_{max}` the road wheel limit and
     :math:`\dot x_{max}` the piston rate the pump delivers (appendix A:
-    2 handwheel rev/s at the worm lead), all from :class:`SteeringLimits`.
-    The desired velocity is :math:`r R_{link}\dot\theta_{hw}/i(v)` limited to
-    :math:`\pm\dot x_{max}`; :math:`\pm\dot x_{max}` while rate-limited, 0 at the stroke.
+    2 handwheel rev/s at the worm lead), all from :class:`SteeringLimits`, and
+    :math:`\mathrm{shape}` the :class:`~dcsteer_control.filters.SetpointShaper`:
+    the setpoint follows the request exactly where it can and otherwise with
+    :math:`|\dot x| \le \dot x_{max}`, :math:`|\ddot x| \le a_{max}`, braking into
+    the stroke. :math:`a_{max}` is what the swash plate can deliver: a request
+    whose velocity jumps (the corner of the dry park's triangle, the stroke,
+    the end of a rate limit) would otherwise ask for a step of :math:`\beta`
+    the swash plate slews through in tens of milliseconds (its rate limit,
+    :attr:`SwashPlateParameters.beta_rate_max_1_s`), an error of millimetres
+    that no position law can avoid. The desired velocity is the setpoint's
+    own derivative, so the feedforward :math:`\dot x_{1,d}` of the steering
+    laws is consistent with :math:`x_{1,d}`.
+
+    The speed :math:`v` of the schedule is the measured vehicle speed through a
+    first-order low-pass (:math:`\omega_v`): the wheel-speed reading is noisy
+    and held for 100 ms (J1939 CCVS), and every jump of :math:`v` steps the
+    ratio and with it the setpoint, a position step with no velocity, which
+    the steering law sees as tracking error.
 
     Feel torque (applied to the rim, positive counter-clockwise):
 
@@ -187,7 +206,10 @@ class HandwheelFeedback:
         self._position_max_m = wheel_max_rad * self._travel_per_rad_m
         self._wheel_max_rad = wheel_max_rad
         self._pressure_filter = LowPassFilter(parameters.feel.road_feel_cutoff_rad_s)
-        self._position_m: float | None = None
+        self._speed_filter = LowPassFilter(parameters.speed_filter_cutoff_rad_s)
+        self._shaper = SetpointShaper(
+            limits.piston_velocity_max_m_s, parameters.acceleration_max_m_s2, self._position_max_m
+        )
         fallback = HandwheelOutput(
             0.0, 0.0, 0.0, 0.0, parameters.steering_ratio_parking, False, 0.0, False, False, InputFault.NONE, 0
         )
@@ -199,9 +221,10 @@ class HandwheelFeedback:
         return self._position_max_m
 
     def reset(self) -> None:
-        """Forget the previous setpoint, the pressure filter and the held output."""
-        self._position_m = None
+        """Forget the previous setpoint, the speed and pressure filters and the held output."""
+        self._shaper.reset()
         self._pressure_filter.reset()
+        self._speed_filter.reset()
         self._last.reset()
 
     def update(self, inputs: HandwheelInputs, dt_s: float) -> HandwheelOutput:
@@ -209,25 +232,19 @@ class HandwheelFeedback:
         fault = input_fault(inputs, self._limits.input_timeout_s, dt_s)
         if fault is not InputFault.NONE:
             return self._last.hold(fault)
-        ratio = self._p.steering_ratio(inputs.vehicle_speed_m_s)
-        velocity_max = self._limits.piston_velocity_max_m_s
+        speed_m_s = self._speed_filter.update(inputs.vehicle_speed_m_s, dt_s)
+        ratio = self._p.steering_ratio(speed_m_s)
         requested, stroke_limited = saturate(
             self._travel_per_rad_m * inputs.handwheel_angle_rad / ratio, self._position_max_m
         )
-        if self._position_m is None:
-            self._position_m, _ = saturate(self._travel_per_rad_m * inputs.front_wheel_angle_rad, self._position_max_m)
-        change, rate_limited = saturate(requested - self._position_m, velocity_max * dt_s)
-        position = self._position_m + change
-        if rate_limited:
-            velocity = change / dt_s
-        elif stroke_limited:
-            velocity = 0.0
-        else:
-            velocity, _ = saturate(self._travel_per_rad_m * inputs.handwheel_rate_rad_s / ratio, velocity_max)
-        self._position_m = position
+        if not self._shaper.started:
+            self._shaper.start(self._travel_per_rad_m * inputs.front_wheel_angle_rad)
+        requested_rate = 0.0 if stroke_limited else self._travel_per_rad_m * inputs.handwheel_rate_rad_s / ratio
+        shaped = self._shaper.update(requested, requested_rate, dt_s)
+        position, velocity = shaped.position, shaped.velocity
         wheel_rad = position / self._travel_per_rad_m
         torque, torque_saturated = saturate(
-            self._feel_torque(inputs, ratio, dt_s), self._limits.handwheel_torque_max_nm
+            self._feel_torque(inputs, speed_m_s, ratio, dt_s), self._limits.handwheel_torque_max_nm
         )
         output = HandwheelOutput(
             position_m=position,
@@ -235,7 +252,7 @@ class HandwheelFeedback:
             output_angle_rad=self._p.linkage.linkage_ratio * wheel_rad if self._p.linkage.rotary_output else 0.0,
             road_wheel_angle_rad=wheel_rad,
             steering_ratio=ratio,
-            limited=stroke_limited or rate_limited,
+            limited=stroke_limited or shaped.limited,
             feel_torque_nm=torque,
             torque_saturated=torque_saturated,
             inputs_valid=True,
@@ -245,9 +262,9 @@ class HandwheelFeedback:
         self._last.remember(replace(output, velocity_m_s=0.0, feel_torque_nm=0.0, torque_saturated=False))
         return output
 
-    def _feel_torque(self, inputs: HandwheelInputs, ratio: float, dt_s: float) -> float:
+    def _feel_torque(self, inputs: HandwheelInputs, speed_m_s: float, ratio: float, dt_s: float) -> float:
         feel = self._p.feel
-        w = self._p.schedule.weight(inputs.vehicle_speed_m_s)
+        w = self._p.schedule.weight(speed_m_s)
         stiffness = feel.stiffness_parking_nm_rad + w * (feel.stiffness_highway_nm_rad - feel.stiffness_parking_nm_rad)
         damping = feel.damping_parking_nm_s_rad + w * (feel.damping_highway_nm_s_rad - feel.damping_parking_nm_s_rad)
         angle, rate = inputs.handwheel_angle_rad, inputs.handwheel_rate_rad_s

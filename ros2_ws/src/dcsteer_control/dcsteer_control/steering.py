@@ -47,6 +47,8 @@ class SteeringInputs:
     velocity_measured_m_s: float
     pump_speed_rpm: float
     input_age_s: float  # age of the oldest of the messages these came from
+    pressure_difference_pa: float = 0.0  # p_B - p_A of /actuator/state, the regressor of ARC II's leakage
+
 
     @classmethod
     def from_messages(cls, setpoint: Any, actuator: Any, pump: Any, input_age_s: float) -> SteeringInputs:
@@ -58,6 +60,7 @@ class SteeringInputs:
             velocity_measured_m_s=actuator.velocity_m_s if actuator else math.nan,
             pump_speed_rpm=pump.shaft_speed_rpm if pump else math.nan,
             input_age_s=input_age_s,
+            pressure_difference_pa=actuator.pressure_b_pa - actuator.pressure_a_pa if actuator else math.nan,
         )
 
 
@@ -137,7 +140,12 @@ class SteeringController:
         if position_limited and velocity_m_s * position_m > 0.0:
             velocity_m_s = 0.0
         step = TrackingStep(
-            position_m, velocity_m_s, inputs.position_measured_m, inputs.velocity_measured_m_s, inputs.pump_speed_rpm
+            position_m,
+            velocity_m_s,
+            inputs.position_measured_m,
+            inputs.velocity_measured_m_s,
+            inputs.pump_speed_rpm,
+            inputs.pressure_difference_pa,
         )
         result = self._law.update(step, dt_s)
         if not result.is_finite():

@@ -60,6 +60,7 @@ class TrackingStep:
     position_measured_m: float
     velocity_measured_m_s: float
     pump_speed_rpm: float
+    pressure_difference_pa: float = 0.0  # measured p_B - p_A, the pressure the pump leaks across (eq. 4.3)
 
     @property
     def tracking_error_m(self) -> float:
