@@ -12,6 +12,8 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
+from dcsteer_tools.contract import missing_steps
+
 pytestmark = pytest.mark.graph
 
 #: Streams the graph computes each step; their bytes must not depend on the machine's load.
@@ -59,10 +61,7 @@ def test_sim_records_every_step_of_every_stream(two_runs: tuple[Path, Path, str]
         assert counts[topic] >= steps + 1, (topic, counts[topic])
     assert counts["/vehicle/state"] >= steps // 10 + 1
     assert "stopped cleanly" in output
-    for line in output.splitlines():
-        fields = line.split()
-        if line.startswith("[recorder] /") and fields[3] != "?":
-            assert fields[4] == "0", line  # lost
+    assert missing_steps(run / "bag", steps) == 0
 
 
 def test_sim_writes_a_report_with_the_headline_figures(two_runs: tuple[Path, Path, str]) -> None:

@@ -71,3 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         document = {"machine": platform.platform(), "python": platform.python_version(), "plant_core": results}
         args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -4,7 +4,8 @@ Pressures (4.7-4.10) and piston motion (4.16) are one stiff system: the
 check valves alone have time constants of tens of microseconds against a
 1 ms control period. They are integrated by BDF2 (backward Euler on the
 first step and after a stick), with every valve a piecewise-linear
-conductance whose branch is found by re-solving until it is consistent:
+conductance whose branch is found by re-solving until it is consistent
+(at most ``_MAX_BRANCH_ITERATIONS`` solves):
 
 .. math::
 
@@ -53,6 +54,22 @@ class SteeringCylinder:
         self.relief_pa = circuit.tank_pressure_pa + circuit.relief_above_tank_pa
         self.charge_relief_pa = circuit.tank_pressure_pa + charge.relief_above_tank_pa
         self.charge_capacitance_m3_pa = charge.line_volume_m3 / circuit.bulk_modulus_pa
+        # Valve conductances and their constant flows (conductance times pressure), used every branch solve.
+        self._conductances = (
+            circuit.relief_conductance_m3_s_pa,
+            charge.check_conductance_m3_s_pa,
+            circuit.cavitation_conductance_m3_s_pa,
+            circuit.hose_burst_conductance_m3_s_pa,
+            charge.relief_conductance_m3_s_pa,
+        )
+        self._crack_pa = charge.check_cracking_pa
+        self._relief_flow_m3_s = circuit.relief_conductance_m3_s_pa * self.relief_pa
+        self._crack_flow_m3_s = charge.check_conductance_m3_s_pa * charge.check_cracking_pa
+        self._cavitation_flow_m3_s = circuit.cavitation_conductance_m3_s_pa * self.tank_pa
+        self._burst_flow_m3_s = circuit.hose_burst_conductance_m3_s_pa * self.tank_pa
+        self._charge_relief_flow_m3_s = charge.relief_conductance_m3_s_pa * self.charge_relief_pa
+        self._stop_stiffness_n_m = actuator.end_stop_stiffness_n_m
+        self._stop_damping_n_s_m = actuator.end_stop_damping_n_s_m
         self.reset(0.0)
 
     def reset(self, position_m: float) -> None:
@@ -98,7 +115,7 @@ class SteeringCylinder:
         pump leakage is implicit too. The external force (load, clutch) is
         linearized as ``F + k (x_k - x) - c v``.
         """
-        act, cir, chg = self.actuator, self.circuit, self.charge
+        act = self.actuator
         x_k, v_k = self.position_m, self.velocity_m_s
         pa_k, pb_k, pc_k = self.pressure_a_pa, self.pressure_b_pa, self.pressure_charge_pa
         history = self._history
@@ -116,77 +133,101 @@ class SteeringCylinder:
             x_s, v_s, pa_s, pb_s, pc_s = x_k, v_k, pa_k, pb_k, pc_k
         cap_a, cap_b = self.capacitances(x_k)
         area_a, area_b = self.area_a_m2, self.area_b_m2
-        tank = self.tank_pa
+        tank, relief, charge_relief = self.tank_pa, self.relief_pa, self.charge_relief_pa
+        g_relief, g_check, g_cav, g_burst, g_charge_relief = self._conductances
         g_leak = act.internal_leakage_m3_s_pa + pump_conductance_m3_s_pa
         dp_k = pb_k - pa_k
         # Pump flow at the new pressures: Q_p = q0 - g_pump (dp - dp_k); q_const = q0 + g_pump dp_k.
         q_const = pump_flow_m3_s + pump_conductance_m3_s_pa * dp_k
-        g_relief, g_check, g_cav = (
-            cir.relief_conductance_m3_s_pa,
-            chg.check_conductance_m3_s_pa,
-            cir.cavitation_conductance_m3_s_pa,
-        )
-        g_burst = cir.hose_burst_conductance_m3_s_pa
-        crack = chg.check_cracking_pa
-        mass = self.equivalent_mass_kg
+        crack = self._crack_pa
         limit = self.half_stroke_m
-        stiff_stop, damp_stop = act.end_stop_stiffness_n_m, act.end_stop_damping_n_s_m
-        breakaway = act.breakaway_friction_n if self.stuck else act.coulomb_friction_n
+        stop_stiffness = self._stop_stiffness_n_m
+        stop_m_eff = stop_stiffness * h + self._stop_damping_n_s_m
+        coulomb = act.coulomb_friction_n
+        breakaway = act.breakaway_friction_n if self.stuck else coulomb
+        # What does not depend on the valve branches: the matrix and right-hand sides without
+        # the valves, and the piston's inertia, damping and load terms.
+        cap_a_h, cap_b_h, cap_c_h = cap_a / h, cap_b / h, self.charge_capacitance_m3_pa / h
+        a11_0, a22_0 = cap_a_h + g_leak, cap_b_h + g_leak
+        r1_0, r2_0 = cap_a_h * pa_s - q_const, cap_b_h * pb_s + q_const
+        r3_0 = cap_c_h * pc_s + charge_flow_m3_s - control_flow_m3_s
+        mass_h = self.equivalent_mass_kg / h
+        m_eff_0 = mass_h + act.viscous_damping_n_s_m + external_damping_n_s_m + external_stiffness_n_m * h
+        inertia_force = mass_h * v_s
+        spring_force = external_stiffness_n_m * (x_s - x_k)
         pa, pb, pc, x_new = pa_k, pb_k, pc_k, x_k
         v = 0.0
         stuck = False
-        for _ in range(_MAX_BRANCH_ITERATIONS):
-            relief_a, relief_b = pa > self.relief_pa, pb > self.relief_pa
-            check_a, check_b = pc - pa > crack, pc - pb > crack
-            cav_a, cav_b, cav_c = pa < tank, pb < tank, pc < tank
-            relief_c = pc > self.charge_relief_pa
-            stop_high, stop_low = x_new > limit, x_new < -limit
+        branch: tuple[bool, ...] | None = None
+        previous_branch: tuple[bool, ...] | None = None
+        previous_solution = (pa, pb, pc, x_new, v, stuck)
+        for iteration in range(_MAX_BRANCH_ITERATIONS + 1):
+            new_branch = (
+                pa > relief,
+                pb > relief,
+                pc - pa > crack,
+                pc - pb > crack,
+                pa < tank,
+                pb < tank,
+                pc < tank,
+                pc > charge_relief,
+                x_new > limit,
+                x_new < -limit,
+            )
+            if new_branch == branch or iteration == _MAX_BRANCH_ITERATIONS:
+                break
+            if new_branch == previous_branch:
+                # Two branches alternating (a valve at its threshold to round-off): the iteration
+                # would swap them until its limit and end on the solution its parity gives; take
+                # that one now instead of solving both again and again.
+                if iteration % 2 == 1:
+                    pa, pb, pc, x_new, v, stuck = previous_solution
+                break
+            previous_branch, branch = branch, new_branch
+            previous_solution = (pa, pb, pc, x_new, v, stuck)
+            relief_a, relief_b, check_a, check_b, cav_a, cav_b, cav_c, relief_c, stop_high, stop_low = branch
             # Symmetric conductance matrix of (p_A, p_B, p_c) and the two right-hand sides.
-            a11 = cap_a / h + g_leak
-            a22 = cap_b / h + g_leak
-            a33 = self.charge_capacitance_m3_pa / h
+            a11, a22, a33 = a11_0, a22_0, cap_c_h
             a12 = -g_leak
             a13 = 0.0
             a23 = 0.0
-            r1 = cap_a / h * pa_s - q_const
-            r2 = cap_b / h * pb_s + q_const
-            r3 = self.charge_capacitance_m3_pa / h * pc_s + charge_flow_m3_s - control_flow_m3_s
+            r1, r2, r3 = r1_0, r2_0, r3_0
             if relief_a:
                 a11 += g_relief
-                r1 += g_relief * self.relief_pa
+                r1 += self._relief_flow_m3_s
             if relief_b:
                 a22 += g_relief
-                r2 += g_relief * self.relief_pa
+                r2 += self._relief_flow_m3_s
             if check_a:
                 a11 += g_check
                 a33 += g_check
                 a13 -= g_check
-                r1 -= g_check * crack
-                r3 += g_check * crack
+                r1 -= self._crack_flow_m3_s
+                r3 += self._crack_flow_m3_s
             if check_b:
                 a22 += g_check
                 a33 += g_check
                 a23 -= g_check
-                r2 -= g_check * crack
-                r3 += g_check * crack
+                r2 -= self._crack_flow_m3_s
+                r3 += self._crack_flow_m3_s
             if cav_a:
                 a11 += g_cav
-                r1 += g_cav * tank
+                r1 += self._cavitation_flow_m3_s
             if cav_b:
                 a22 += g_cav
-                r2 += g_cav * tank
+                r2 += self._cavitation_flow_m3_s
             if cav_c:
                 a33 += g_cav
-                r3 += g_cav * tank
+                r3 += self._cavitation_flow_m3_s
             if relief_c:
-                a33 += chg.relief_conductance_m3_s_pa
-                r3 += chg.relief_conductance_m3_s_pa * self.charge_relief_pa
+                a33 += g_charge_relief
+                r3 += self._charge_relief_flow_m3_s
             if burst_a:
                 a11 += g_burst
-                r1 += g_burst * tank
+                r1 += self._burst_flow_m3_s
             if burst_b:
                 a22 += g_burst
-                r2 += g_burst * tank
+                r2 += self._burst_flow_m3_s
             c11 = a22 * a33 - a23 * a23
             c12 = a13 * a23 - a12 * a33
             c13 = a12 * a23 - a13 * a22
@@ -201,44 +242,22 @@ class SteeringCylinder:
             p1a = (c11 * area_a - c12 * area_b) * inv_det
             p1b = (c12 * area_a - c22 * area_b) * inv_det
             p1c = (c13 * area_a - c23 * area_b) * inv_det
-            m_eff = (
-                mass / h
-                + act.viscous_damping_n_s_m
-                + external_damping_n_s_m
-                + external_stiffness_n_m * h
-                + area_a * p1a
-                - area_b * p1b
-            )
-            rest = (
-                mass / h * v_s - area_a * p0a + area_b * p0b + external_force_n - external_stiffness_n_m * (x_s - x_k)
-            )
+            m_eff = m_eff_0 + area_a * p1a - area_b * p1b
+            rest = inertia_force - area_a * p0a + area_b * p0b + external_force_n - spring_force
             if stop_high:
-                m_eff += stiff_stop * h + damp_stop
-                rest -= stiff_stop * (x_s - limit)
+                m_eff += stop_m_eff
+                rest -= stop_stiffness * (x_s - limit)
             elif stop_low:
-                m_eff += stiff_stop * h + damp_stop
-                rest -= stiff_stop * (x_s + limit)
+                m_eff += stop_m_eff
+                rest -= stop_stiffness * (x_s + limit)
             if abs(rest) <= breakaway:
                 v, stuck = 0.0, True
                 x_new = x_k
             else:
-                v = (rest - (act.coulomb_friction_n if rest > 0.0 else -act.coulomb_friction_n)) / m_eff
+                v = (rest - (coulomb if rest > 0.0 else -coulomb)) / m_eff
                 stuck = False
                 x_new = x_s + h * v
             pa, pb, pc = p0a + p1a * v, p0b + p1b * v, p0c + p1c * v
-            if (
-                relief_a == (pa > self.relief_pa)
-                and relief_b == (pb > self.relief_pa)
-                and check_a == (pc - pa > crack)
-                and check_b == (pc - pb > crack)
-                and cav_a == (pa < tank)
-                and cav_b == (pb < tank)
-                and cav_c == (pc < tank)
-                and relief_c == (pc > self.charge_relief_pa)
-                and stop_high == (x_new > limit)
-                and stop_low == (x_new < -limit)
-            ):
-                break
         # Absolute pressure never below tank, whatever the last branch iteration left.
         pa, pb, pc = max(pa, tank), max(pb, tank), max(pc, tank)
         self._history = None if stuck else (step_s, x_k, v_k, pa_k, pb_k, pc_k)
@@ -247,4 +266,4 @@ class SteeringCylinder:
         self.pressure_a_pa, self.pressure_b_pa, self.pressure_charge_pa = pa, pb, pc
         self.pump_flow_m3_s = q_const - pump_conductance_m3_s_pa * (pb - pa)
         self.leakage_flow_m3_s = act.internal_leakage_m3_s_pa * (pa - pb)
-        self.relief_flow_m3_s = g_relief * (max(0.0, pa - self.relief_pa) + max(0.0, pb - self.relief_pa))
+        self.relief_flow_m3_s = g_relief * (max(0.0, pa - relief) + max(0.0, pb - relief))

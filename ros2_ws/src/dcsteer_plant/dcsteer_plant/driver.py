@@ -28,6 +28,8 @@ KINDS = CLOSED_LOOP + OPEN_LOOP
 # ISO 3888-1 double lane change sections along the path, m: entry, out, side lane, back.
 _DLC_ENTRY_M, _DLC_OUT_M, _DLC_SIDE_M, _DLC_BACK_M = 15.0, 30.0, 25.0, 25.0
 _PATH_SPACING_M = 0.5
+# Points ahead of the last nearest one among which the driver looks for the next.
+_NEAREST_WINDOW_POINTS = 60
 
 
 @dataclass(frozen=True)
@@ -118,8 +120,11 @@ class Driver:
             points = figure_eight_path(scenario.path_size_m, laps=5)
         else:
             points = np.zeros((0, 2))
-        self._path_x = points[:, 0].tolist()
-        self._path_y = points[:, 1].tolist()
+        # Arrays for the vectorized window search, lists for the point-by-point tail of the lookahead.
+        self._path_x_array = np.ascontiguousarray(points[:, 0])
+        self._path_y_array = np.ascontiguousarray(points[:, 1])
+        self._path_x = self._path_x_array.tolist()
+        self._path_y = self._path_y_array.tolist()
         self._index = 0
 
     def reset(self) -> None:
@@ -147,17 +152,27 @@ class Driver:
         rx, ry = x_m + self.tandem_x_m * cos_h, y_m + self.tandem_x_m * sin_h
         px, py = self._path_x, self._path_y
         last = len(px) - 1
-        # Nearest point, searched forward from the last one (the path is driven in order).
-        best = self._index
-        best_d2 = (px[best] - rx) ** 2 + (py[best] - ry) ** 2
-        for i in range(self._index + 1, min(last, self._index + 60) + 1):
-            d2 = (px[i] - rx) ** 2 + (py[i] - ry) ** 2
-            if d2 < best_d2:
-                best, best_d2 = i, d2
-        self._index = best
         lookahead = self.params.lookahead_min_m + self.params.lookahead_time_s * speed_m_s
-        target = best
-        while target < last and (px[target] - rx) ** 2 + (py[target] - ry) ** 2 < lookahead * lookahead:
+        radius2 = lookahead * lookahead
+        # Squared distances in one vectorized pass over the nearest-point window and the points
+        # the lookahead usually reaches beyond it.
+        start = self._index
+        stop = min(last, start + _NEAREST_WINDOW_POINTS + int(lookahead / _PATH_SPACING_M) + 2) + 1
+        offset_x = self._path_x_array[start:stop] - rx
+        offset_y = self._path_y_array[start:stop] - ry
+        d2 = offset_x * offset_x + offset_y * offset_y
+        # Nearest point, searched forward from the last one (the path is driven in order); the first on a tie.
+        best = start + int(d2[: _NEAREST_WINDOW_POINTS + 1].argmin())
+        self._index = best
+        # Lookahead point: the first from the nearest at or beyond the lookahead circle, the last
+        # point if none; past the vectorized window (a tight curve) point by point.
+        outside = d2[best - start :] >= radius2
+        first_outside = int(outside.argmax())
+        target = best + first_outside if outside[first_outside] else stop - 1
+        while target < last:
+            ex, ey = px[target] - rx, py[target] - ry
+            if ex * ex + ey * ey >= radius2:
+                break
             target += 1
         dx, dy = px[target] - rx, py[target] - ry
         alpha = math.atan2(-sin_h * dx + cos_h * dy, cos_h * dx + sin_h * dy)

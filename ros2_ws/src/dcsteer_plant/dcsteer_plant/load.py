@@ -25,6 +25,8 @@ class KingpinLoad:
         self.mass_kg = mass_kg
         self.axis_factor = math.cos(math.sqrt(p.kingpin_inclination_rad**2 + p.caster_rad**2))
         self.trail_m = math.tan(p.caster_rad) * p.tire_radius_m
+        self._sin_inclination = math.sin(p.kingpin_inclination_rad)
+        self._sin_caster = math.sin(p.caster_rad)
         self.twist_limit_rad = (
             p.scrub_friction_coefficient * front_axle_load_n * p.scrub_lever_m / p.scrub_torsional_stiffness_nm_rad
         )
@@ -66,17 +68,14 @@ class KingpinLoad:
         transfer = load * lateral_acceleration_m_s2 * p.cg_height_m / (GRAVITY_M_S2 * p.front_track_m)
         sin_d, cos_d = math.sin(wheel_angle_rad), math.cos(wheel_angle_rad)
         d = p.kingpin_offset_m
-        m1 = (
-            -load * d * math.sin(p.kingpin_inclination_rad) * sin_d
-            - 2.0 * transfer * d * math.sin(p.caster_rad) * cos_d
-        )
+        m1 = -load * d * self._sin_inclination * sin_d - 2.0 * transfer * d * self._sin_caster * cos_d
         trail = p.pneumatic_trail_m * (1.0 - (lateral_force_n / force_limit_n) ** 2) + self.trail_m
         m2 = -lateral_force_n * trail
         m3 = traction_difference_n * d
         twist_stiffness = p.scrub_torsional_stiffness_nm_rad if abs(self.twist_rad) < self.twist_limit_rad else 0.0
         self.moment_nm = (m1 + m2 + m3) * self.axis_factor - p.scrub_torsional_stiffness_nm_rad * self.twist_rad
         stiffness = (
-            load * d * math.sin(p.kingpin_inclination_rad) * cos_d + lateral_force_slope_n_rad * trail
+            load * d * self._sin_inclination * cos_d + lateral_force_slope_n_rad * trail
         ) * self.axis_factor + twist_stiffness
         return self.moment_nm, max(stiffness, 0.0)
 

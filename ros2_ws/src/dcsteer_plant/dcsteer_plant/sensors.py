@@ -46,8 +46,14 @@ class Channel:
     def __init__(self, params: ChannelParameters, noise: NoiseSource) -> None:
         self.params = params
         self._noise = noise
+        # The parameters read on every call, as attributes of the channel itself.
+        self._range_min, self._range_max = params.range_min, params.range_max
         self._span = params.range_max - params.range_min
+        self._linearity, self._resolution = params.linearity, params.resolution
+        self._update_period_s, self._noise_std = params.update_period_s, params.noise_std
         self._time_constant_s = params.settling_time_s / math.log(10.0)
+        self._filter_step_s = math.nan
+        self._filter_gain = 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -70,33 +76,34 @@ class Channel:
         """Advance the channel's output filter by one plant step."""
         if self._filtered is None:
             self._filtered = true_value
-        else:
-            self._filtered += (true_value - self._filtered) * (1.0 - math.exp(-step_s / self._time_constant_s))
+            return
+        if step_s != self._filter_step_s:
+            self._filter_gain = 1.0 - math.exp(-step_s / self._time_constant_s)
+            self._filter_step_s = step_s
+        self._filtered += (true_value - self._filtered) * self._filter_gain
 
     def read(self, true_value: float, time_s: float) -> float:
         """The reading at ``time_s``; NaN while the channel is dropped.
 
         A filtered channel reads its tracked value, the others ``true_value``.
         """
-        p = self.params
         measured = self._filtered if self._filtered is not None else true_value
         if self.dropped:
             return math.nan
-        if self.stuck and not math.isnan(self._held):
-            return self._held
-        if time_s + 1e-9 < self._next_update_s and not math.isnan(self._held):
-            return self._held
-        self._next_update_s = time_s + p.update_period_s
+        held = self._held
+        if (self.stuck or time_s + 1e-9 < self._next_update_s) and not math.isnan(held):
+            return held
+        self._next_update_s = time_s + self._update_period_s
         value = measured
-        if p.linearity > 0.0:
-            value += p.linearity * math.sin(2.0 * math.pi * (measured - p.range_min) / self._span)
-        sigma = p.noise_std + self.extra_noise_std
+        if self._linearity > 0.0:
+            value += self._linearity * math.sin(2.0 * math.pi * (measured - self._range_min) / self._span)
+        sigma = self._noise_std + self.extra_noise_std
         if sigma > 0.0:
             value += sigma * self._noise.normal()
         if self.drift_rate != 0.0:
             value += self.drift_rate * (time_s - self.drift_start_s)
-        value = min(p.range_max, max(p.range_min, value))
-        if p.resolution > 0.0:
-            value = round(value / p.resolution) * p.resolution
+        value = min(self._range_max, max(self._range_min, value))
+        if self._resolution > 0.0:
+            value = round(value / self._resolution) * self._resolution
         self._held = value
         return value

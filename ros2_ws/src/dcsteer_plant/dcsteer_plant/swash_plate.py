@@ -35,6 +35,9 @@ class SwashPlate:
         self.params = params
         self.control_area_m2 = math.pi / 4.0 * params.control_bore_m**2
         self.control_volume_m3 = self.control_area_m2 * params.control_stroke_m
+        # Flow of the valve's pressure loss at full swing, and the centering rate it gives beta (4.12, 4.13).
+        self._spring_flow_m3_s = params.valve_pressure_gain_m3_s_pa * params.spring_pressure_full_pa
+        self._spring_rate_1_s = self._spring_flow_m3_s / self.control_volume_m3
         self._discrete_step_s = -1.0
         self._phi = (1.0, 0.0, 0.0, 1.0)
         self._gamma = (0.0, 0.0)
@@ -56,9 +59,10 @@ class SwashPlate:
         system = np.array(
             [[0.0, 1.0, 0.0], [-w * w, -2.0 * p.valve_damping_ratio * w, p.valve_gain_1_v * w * w], [0.0, 0.0, 0.0]]
         )
-        transition = expm(system * step_s)
-        self._phi = (transition[0, 0], transition[0, 1], transition[1, 0], transition[1, 1])
-        self._gamma = (transition[0, 2], transition[1, 2])
+        # Python floats, not numpy scalars: every state downstream would otherwise be a slow np.float64.
+        transition = expm(system * step_s).tolist()
+        self._phi = (transition[0][0], transition[0][1], transition[1][0], transition[1][1])
+        self._gamma = (transition[0][2], transition[1][2])
         self._discrete_step_s = step_s
 
     def step(
@@ -82,11 +86,10 @@ class SwashPlate:
         p = self.params
         mean_spool = 0.5 * (old_spool + self.spool)
         gain = p.valve_flow_gain_m3_s * math.sqrt(supply_fraction) / self.control_volume_m3
-        spring = p.valve_pressure_gain_m3_s_pa * p.spring_pressure_full_pa / self.control_volume_m3
-        new_beta = (self.beta + step_s * gain * mean_spool) / (1.0 + step_s * spring)
+        new_beta = (self.beta + step_s * gain * mean_spool) / (1.0 + step_s * self._spring_rate_1_s)
         new_beta = min(1.0, max(-1.0, new_beta))
         # The charge circuit supplies the swept volume and the valve's pressure loss.
         self.control_flow_m3_s = self.control_volume_m3 * abs(
             new_beta - self.beta
-        ) / step_s + p.valve_pressure_gain_m3_s_pa * p.spring_pressure_full_pa * abs(new_beta)
+        ) / step_s + self._spring_flow_m3_s * abs(new_beta)
         self.beta = new_beta

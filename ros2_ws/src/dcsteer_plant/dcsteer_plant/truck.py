@@ -184,6 +184,8 @@ class Truck:
         self.rear_axle = RearAxle(params.rear_axle)
         self.driver = Driver(scenario, params.driver, params.vehicle)
         self._front_share = params.vehicle.front_axle_load_n / (params.vehicle.mass_kg * 9.80665)
+        self._lever_squared_m2 = self._lever_m**2
+        self._tilt_sensor = act.position_sensor == "tilt"
         self.reset()
 
     def reset(self) -> None:
@@ -223,6 +225,7 @@ class Truck:
         self.rejected_commands = 0
         self._pending: list[faults.Fault] = []
         self.active_faults: dict[tuple[str, str], faults.Fault] = {}
+        self._refresh_fault_flags()
         self.pump_speed_rev_s = 0.0
         self.pump_torque_nm = 0.0
         self.load_force_n = 0.0
@@ -280,6 +283,17 @@ class Truck:
                 self.active_faults.pop(key, None)
             if fault.kind in faults.SENSOR_KINDS:
                 self._apply_sensor_fault(fault)
+            self._refresh_fault_flags()
+
+    def _refresh_fault_flags(self) -> None:
+        """The faults the model asks about every step, looked up once per change rather than per step."""
+        self._pump_lost = self._has(faults.PUMP_LOSS)
+        self._valve_stuck = self._has(faults.VALVE_STUCK)
+        self._plate_stuck = self._has(faults.SWASH_PLATE_STUCK)
+        burst_ab = self._has(faults.HOSE_BURST, "ab")
+        self._burst_a = burst_ab or self._has(faults.HOSE_BURST, "a")
+        self._burst_b = burst_ab or self._has(faults.HOSE_BURST, "b")
+        self._rear_axle_available = not self._has(faults.REAR_ACTUATOR_UNAVAILABLE)
 
     def _apply_sensor_fault(self, fault: faults.Fault) -> None:
         channel = self.channels[fault.target]
@@ -305,11 +319,11 @@ class Truck:
         veh = self.vehicle
 
         engine_rpm = min(p.pump.engine_max_speed_rpm, scenario.engine_speed_at(self.time_s))
-        self.pump_speed_rev_s = 0.0 if self._has(faults.PUMP_LOSS) else engine_rpm * p.pump.drive_ratio / 60.0
+        self.pump_speed_rev_s = 0.0 if self._pump_lost else engine_rpm * p.pump.drive_ratio / 60.0
         charge_above_tank = cyl.pressure_charge_pa - p.circuit.tank_pressure_pa
         supply = min(1.0, max(0.0, charge_above_tank / p.charge.relief_above_tank_pa))
         plate = self.swash_plate
-        plate.step(h, cmd.valve_voltage_v, supply, self._has(faults.VALVE_STUCK), self._has(faults.SWASH_PLATE_STUCK))
+        plate.step(h, cmd.valve_voltage_v, supply, self._valve_stuck, self._plate_stuck)
         dp = cyl.pressure_b_pa - cyl.pressure_a_pa
         pump_flow, pump_conductance = self.pump.flow(plate.beta, self.pump_speed_rev_s, dp)
         charge_flow = charge_flow_m3_s(p.charge, cmd.charge_pump_speed_rpm)
@@ -326,7 +340,7 @@ class Truck:
             traction_difference_n=traction_difference,
         )
         force = moment / lever
-        stiffness_x = stiffness / lever**2
+        stiffness_x = stiffness / self._lever_squared_m2
         damping_x = 0.0
         gear = p.steering_gear
         if cmd.clutch_engaged:
@@ -336,10 +350,9 @@ class Truck:
                 gear.clutch_stiffness_nm_rad * (mechanical_angle - wheel_angle)
                 + gear.clutch_damping_nm_s_rad * self.handwheel_rate_rad_s / ratio
             ) / lever
-            stiffness_x += gear.clutch_stiffness_nm_rad / lever**2
-            damping_x += gear.clutch_damping_nm_s_rad / lever**2
+            stiffness_x += gear.clutch_stiffness_nm_rad / self._lever_squared_m2
+            damping_x += gear.clutch_damping_nm_s_rad / self._lever_squared_m2
         self.load_force_n = force
-        burst_ab = self._has(faults.HOSE_BURST, "ab")
         cyl.step(
             h,
             pump_flow_m3_s=pump_flow,
@@ -349,8 +362,8 @@ class Truck:
             external_force_n=force,
             external_stiffness_n_m=stiffness_x,
             external_damping_n_s_m=damping_x,
-            burst_a=burst_ab or self._has(faults.HOSE_BURST, "a"),
-            burst_b=burst_ab or self._has(faults.HOSE_BURST, "b"),
+            burst_a=self._burst_a,
+            burst_b=self._burst_b,
         )
         new_wheel_angle = cyl.position_m / lever
         self.load.update_twist(new_wheel_angle - wheel_angle, scenario.speed_m_s, h)
@@ -360,7 +373,7 @@ class Truck:
             h,
             cmd.rear_wheel_angle_command_rad,
             cmd.rear_axle_active,
-            not self._has(faults.REAR_ACTUATOR_UNAVAILABLE),
+            self._rear_axle_available,
         )
         yaw_moment = cmd.yaw_moment_request_nm
         veh.step(h, new_wheel_angle, self.rear_axle.angle_rad, yaw_moment, scenario.speed_m_s)
@@ -375,8 +388,10 @@ class Truck:
         energy["piston_work"] += (
             (cyl.area_b_m2 * cyl.pressure_b_pa - cyl.area_a_m2 * cyl.pressure_a_pa) * cyl.velocity_m_s * h
         )
-        for channel in self._filtered_channels:
-            channel.track(self._position_sensor_value(), h)
+        if self._filtered_channels:
+            position_value = self._position_sensor_value()
+            for channel in self._filtered_channels:
+                channel.track(position_value, h)
         self.time_s += h
 
     def _advance_handwheel(self, h: float, wheel_angle: float, wheel_rate: float) -> None:
@@ -407,7 +422,7 @@ class Truck:
 
     def _position_sensor_value(self) -> float:
         """What the position sensor sees: Pitman arm angle (tilt) or piston position."""
-        if self.params.actuator.position_sensor == "tilt":
+        if self._tilt_sensor:
             return self.cylinder.position_m / self.params.actuator.pitch_radius_m
         return self.cylinder.position_m
 
@@ -457,7 +472,7 @@ class Truck:
             handwheel_rate_rad_s=self.handwheel_rate_rad_s,
             driver_torque_nm=self.driver_torque_nm,
             clutch_engaged=self.commands.clutch_engaged,
-            rear_axle_available=not self._has(faults.REAR_ACTUATOR_UNAVAILABLE),
+            rear_axle_available=self._rear_axle_available,
             pump_shaft_energy_j=energy["pump_shaft"],
             pump_hydraulic_energy_j=energy["pump_hydraulic"],
             charge_hydraulic_energy_j=energy["charge_hydraulic"],
@@ -473,7 +488,7 @@ class Truck:
         ch = self.channels
         cyl, veh = self.cylinder, self.vehicle
         position_reading = ch["piston_position"].read(self._position_sensor_value(), t)
-        if self.params.actuator.position_sensor == "tilt":
+        if self._tilt_sensor:
             output_angle = position_reading
             position = position_reading * self.params.actuator.pitch_radius_m
         else:
@@ -497,7 +512,7 @@ class Truck:
             yaw_rate_rad_s=ch["yaw_rate"].read(veh.yaw_rate_rad_s, t),
             lateral_acceleration_m_s2=ch["lateral_acceleration"].read(veh.lateral_acceleration_m_s2, t),
             rear_wheel_angle_rad=ch["rear_wheel_angle"].read(self.rear_axle.angle_rad, t),
-            rear_axle_available=not self._has(faults.REAR_ACTUATOR_UNAVAILABLE),
+            rear_axle_available=self._rear_axle_available,
             handwheel_angle_rad=ch["handwheel_angle"].read(self.handwheel_angle_rad, t),
             handwheel_rate_rad_s=self.handwheel_rate_rad_s,
             handwheel_torque_nm=ch["handwheel_torque"].read(self.driver_torque_nm, t),

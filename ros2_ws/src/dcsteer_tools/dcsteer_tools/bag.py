@@ -15,6 +15,7 @@ counts of the last flush; :func:`repair` rewrites such a bag whole.
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,17 @@ from mcap.writer import CompressionType, Writer
 
 ROSBAG2_VERSION = 9
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+_CDR_LE = b"\x00\x01"
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """The header stamp of a serialized message whose first field is a std_msgs/Header."""
+    if cdr[:2] != _CDR_LE:
+        raise ValueError("only little-endian CDR is supported")
+    sec, nanosec = struct.unpack_from("<iI", cdr, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class BagError(OSError):

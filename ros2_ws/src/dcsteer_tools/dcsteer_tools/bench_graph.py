@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from dcsteer_tools.contract import missing_steps
 from dcsteer_tools.pingpong import measure_round_trips
 
 _RTF = re.compile(r"simulated ([0-9.]+) s in ([0-9.]+) s of wall time")
@@ -39,11 +40,7 @@ def run_lockstep_sim(duration_s: float, out: Path) -> dict[str, Any]:
         raise RuntimeError(f"sim failed with code {result.returncode}:\n{output[-3000:]}")
     simulated, wall = (float(v) for v in _RTF.search(output).groups())  # type: ignore[union-attr]
     cpu_line = next(line for line in output.splitlines() if "cpu (share of one core)" in line)
-    lost = 0
-    for line in output.splitlines():
-        fields = line.split()
-        if line.startswith("[recorder] /") and len(fields) == 5 and fields[4].isdigit():
-            lost += int(fields[4])
+    lost = missing_steps(out / "bag", round(simulated * 1000))
     meta = yaml.safe_load((out / "bag/metadata.yaml").read_text())["rosbag2_bagfile_information"]
     bag_bytes = sum(p.stat().st_size for p in (out / "bag").glob("*.mcap"))
     return {
@@ -127,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'messages per second recorded':40s} {r['messages_per_s']:10.0f}")
         print(f"{'MB per second written (compressed)':40s} {r['mb_per_s']:10.3f}")
         print(f"{'recorder cpu share of one core':40s} {r['cpu_share_of_one_core']:10.2f} {'<= 0.30':>10s}")
-        print(f"{'messages lost':40s} {r['lost_messages']:10d} {'0':>10s}")
+        print(f"{'lockstep steps missing from the bag':40s} {r['lost_messages']:10d} {'0':>10s}")
     print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))

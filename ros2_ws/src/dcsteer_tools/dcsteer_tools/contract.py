@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.reader import make_reader
+
+from dcsteer_tools.bag import header_stamp_ns, mcap_file
 
 
 @dataclass(frozen=True)
@@ -43,3 +48,21 @@ def replay_topics(nodes: list[str]) -> tuple[list[str], list[str]]:
     outputs = [t for n in nodes for t in CONTROL_NODES[n].outputs]
     feeds = sorted({t for n in nodes for t in CONTROL_NODES[n].inputs} - set(outputs))
     return feeds, outputs
+
+
+#: Streams with one message a step (1 kHz) and one every ten steps, as the lockstep graph sends them.
+EVERY_STEP = ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/setpoint", "/steering/controller_state",
+              "/pump/swash_plate_command", "/pump/valve_command", "/pump/charge_pump_command",
+              "/handwheel/torque_command")
+EVERY_TENTH_STEP = ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth")
+
+
+def missing_steps(bag: Path, steps: int) -> int:
+    """Steps 0..steps of the lockstep streams that the bag does not hold (each step once is enough)."""
+    stamps: dict[str, set[int]] = {t: set() for t in (*EVERY_STEP, *EVERY_TENTH_STEP)}
+    with open(mcap_file(bag), "rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages(topics=list(stamps)):
+            stamps[channel.topic].add(header_stamp_ns(message.data) // 1_000_000)
+    expected = {t: set(range(steps + 1)) for t in EVERY_STEP}
+    expected.update({t: set(range(0, steps + 1, 10)) for t in EVERY_TENTH_STEP})
+    return sum(len(expected[t] - stamps[t]) for t in stamps)

@@ -10,7 +10,6 @@ same outputs, bit for bit.
 
 from __future__ import annotations
 
-import struct
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -27,18 +26,8 @@ from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, quantity, text
 from dcsteer_common.step_inputs import to_time_msg
-from dcsteer_tools.bag import read_messages
+from dcsteer_tools.bag import header_stamp_ns, read_messages
 from dcsteer_tools.message_types import message_class
-
-_CDR_LE = b"\x00\x01"
-
-
-def header_stamp_ns(cdr: bytes) -> int:
-    """The header stamp of a serialized message whose first field is a std_msgs/Header."""
-    if cdr[:2] != _CDR_LE:
-        raise ValueError("only little-endian CDR is supported")
-    sec, nanosec = struct.unpack_from("<iI", cdr, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 @dataclass(frozen=True)

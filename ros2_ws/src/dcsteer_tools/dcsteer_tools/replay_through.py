@@ -20,9 +20,8 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from dcsteer_tools.bag import mcap_file
+from dcsteer_tools.bag import header_stamp_ns, mcap_file
 from dcsteer_tools.contract import CONTROL_NODES, replay_topics
-from dcsteer_tools.lockstep_player import header_stamp_ns
 from dcsteer_tools.run_profile import launch_run, write_run_profile
 
 
