@@ -204,7 +204,11 @@ class Recorder(Node):
         self._diagnostics.set_value("topics", len(self.bag.topics))
 
     def summary(self) -> str:
-        """Per topic: received, sent (from sequence numbers), lost."""
+        """Per topic: received; with publisher_info also sent (from sequence numbers) and lost."""
+        if not self.params.publisher_info:
+            lines = [f"{'topic':40s} {'received':>9s}   (sent and lost need publisher_info: true)"]
+            lines += [f"{topic:40s} {tally.received:9d}" for topic, tally in sorted(self._tallies.items())]
+            return "\n".join(lines)
         lines = [f"{'topic':40s} {'received':>9s} {'sent':>9s} {'lost':>6s}"]
         for topic, tally in sorted(self._tallies.items()):
             sent = tally.sent()
