@@ -95,6 +95,31 @@ def double_lane_change_path(lane_offset_m: float, length_m: float) -> np.ndarray
     return np.column_stack((s, y))
 
 
+@dataclass(frozen=True)
+class Gate:
+    """A lane of cones of the ISO 3888-1 layout: from ``x_start_m`` to ``x_end_m``, centred on ``y_m``."""
+
+    x_start_m: float
+    x_end_m: float
+    y_m: float
+    width_m: float
+
+
+def double_lane_change_gates(lane_offset_m: float, vehicle_width_m: float) -> tuple[Gate, Gate, Gate]:
+    """The entry, side and exit lanes of :func:`double_lane_change_path` (ISO 3888-1 widths).
+
+    ISO 3888-1 widens the lanes with the vehicle: 1.1 w + 0.25 m, 1.2 w + 0.25 m
+    and 1.3 w + 0.25 m for the entry, side and exit lanes.
+    """
+    side_start = _DLC_ENTRY_M + _DLC_OUT_M
+    exit_start = side_start + _DLC_SIDE_M + _DLC_BACK_M
+    return (
+        Gate(0.0, _DLC_ENTRY_M, 0.0, 1.1 * vehicle_width_m + 0.25),
+        Gate(side_start, side_start + _DLC_SIDE_M, lane_offset_m, 1.2 * vehicle_width_m + 0.25),
+        Gate(exit_start, exit_start + _DLC_OUT_M, 0.0, 1.3 * vehicle_width_m + 0.25),
+    )
+
+
 def figure_eight_path(radius_m: float, laps: int) -> np.ndarray:
     """Two tangent circles through the origin (left loop, then right loop), ``laps`` times."""
     count = max(16, int(2.0 * math.pi * radius_m / _PATH_SPACING_M))

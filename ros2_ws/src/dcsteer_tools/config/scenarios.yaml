@@ -1,5 +1,7 @@
 # Scenarios of `scripts/dcsteer sim`: what each sets on the plant (sim.* parameters).
 # speed and duration can be changed with --speed and --duration.
+# Assumption: FL60 body width 96 in (2.44 m); sets the ISO 3888-1 lane widths in the report.
+vehicle_width_m: 2.44
 scenarios:
   double_lane_change:
     description: ISO 3888-1 double lane change, closed loop (pure pursuit driver)

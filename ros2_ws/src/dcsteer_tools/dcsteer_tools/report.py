@@ -14,9 +14,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from dcsteer_common.config import share_path
+from dcsteer_plant.driver import Gate, double_lane_change_gates
 from dcsteer_tools.bag import mcap_file
 
 #: Time series by name: header stamps (s) and values.
@@ -106,7 +109,7 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
     return out
 
 
-def _plots(series: Series, faults: list[tuple[float, str]], out: Path) -> list[Path]:
+def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tuple[Gate, ...]) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -149,6 +152,13 @@ def _plots(series: Series, faults: list[tuple[float, str]], out: Path) -> list[P
     if "x_m" in series:
         fig, ax = plt.subplots(figsize=(9, 3.2))
         ax.plot(series["x_m"][1], series["y_m"][1], linewidth=1, label="path driven")
+        for gate in gates:
+            for edge in (-0.5, 0.5):
+                y = gate.y_m + edge * gate.width_m
+                ax.plot([gate.x_start_m, gate.x_end_m], [y, y], color="orange", linewidth=2)
+        if gates:
+            ax.plot([], [], color="orange", linewidth=2, label="ISO 3888-1 lanes")
+            ax.legend(loc="best", fontsize=8)
         ax.set_title("Path (world frame)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
@@ -184,13 +194,25 @@ def summary_table(figures: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def lane_change_gates(bag: Path) -> tuple[Gate, ...]:
+    """The lanes of the double lane change the bag's run drove, if it was one (from its run directory)."""
+    run_file = bag.parent / "run_parameters.yaml"
+    if not run_file.is_file():
+        return ()
+    sim = (yaml.safe_load(run_file.read_text()).get("plant", {}).get("ros__parameters", {}).get("sim", {}))
+    if sim.get("scenario") != "double_lane_change":
+        return ()
+    width = yaml.safe_load(share_path("dcsteer_tools", "config/scenarios.yaml").read_text())["vehicle_width_m"]
+    return double_lane_change_gates(float(sim["path_size_m"]), float(width))
+
+
 def write_report(bag: Path, out: Path) -> str:
     """Write the PNGs, metrics.json and report.html into ``out``; return the summary table."""
     out.mkdir(parents=True, exist_ok=True)
     series, counts, faults = load_series(bag)
     figures = metrics(series, counts)
     figures["faults_injected"] = [f"{what}@{when:.3f}" for when, what in faults]
-    plots = _plots(series, faults, out)
+    plots = _plots(series, faults, out, lane_change_gates(bag))
     (out / "metrics.json").write_text(json.dumps(figures, indent=2, sort_keys=True))
     (out / "report.html").write_text(_html(plots, figures, bag))
     return summary_table(figures)
