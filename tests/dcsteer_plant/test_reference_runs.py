@@ -24,7 +24,9 @@ from dcsteer_plant.driver import Scenario
 from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckCommands
 
-CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
+# The parameter files as they were when the reference was recorded: tuning the shipped ones must not
+# look like a change of the code's results.
+CONFIG = Path(__file__).resolve().parent / "data"
 REFERENCE = Path(__file__).resolve().parent / "data/reference_runs.json"
 DT_S = 1e-3
 STEPS = 2000

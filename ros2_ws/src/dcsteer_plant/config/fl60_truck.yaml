@@ -176,12 +176,14 @@ plant:
       # Assumption: a strong driver manages 30 N m at the rim.
       hands_torque_max_nm: 30.0
     driver:
-      # Assumption: the driver expects the conventional FL60 gear ratio, about 21:1.
-      steering_ratio: 21.0
+      # Assumption: the driver has learnt the steer-by-wire's ratio at lane-change speed, about
+      # 24:1 at 20 m/s (handwheel_feedback.yaml schedules 12:1 parking to 26:1 at 25 m/s).
+      steering_ratio: 24.0
       # Assumption: pure pursuit preview 4 m at standstill.
       lookahead_min_m: 4.0
-      # Assumption: plus 0.8 s of travel.
-      lookahead_time_s: 0.8
+      # Assumption: plus 1.2 s of travel; with 0.8 s the 20 m/s lane change overshot the side
+      # lane by 0.7 m and the exit lane by 1.3 m, with 1.2 s by -0.1 m and 0.8 m (batch runs).
+      lookahead_time_s: 1.2
     integrator:
       # The pressure, piston, valve and vehicle equations are solved implicitly (BDF2) at
       # the control period (1 ms), one internal step; tests compare against 0.1 ms.
