@@ -168,3 +168,20 @@ def test_ctrl_c_stops_the_graph_and_keeps_a_whole_bag(tmp_path: Path) -> None:
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == meta["message_count"] > 1000
     assert (tmp_path / "run" / "report" / "metrics.json").is_file()
+
+
+def test_linear_cylinder_follows_a_step_on_the_graph(tmp_path: Path) -> None:
+    """Square handwheel on the linear cylinder: every node its own process, lockstep."""
+    import numpy as np
+
+    from dcsteer_tools.report import load_series
+
+    result = _sim(tmp_path / "run", "--scenario", "square", "--actuator", "linear", "--duration", "3.8")
+    assert result.returncode == 0, result.stdout + result.stderr
+    series, _, _ = load_series(tmp_path / "run" / "bag")
+    t, error = series["tracking_error_m"]
+    _, desired = series["setpoint_m"]
+    plateau = (t > 1.5) & (t < 1.9)
+    assert np.min(np.abs(desired[plateau])) > 0.02  # on the first plateau of the square
+    assert np.ptp(desired[plateau]) < 1e-4  # the driver's hands settle there within 0.1 mm
+    assert np.max(np.abs(error[plateau])) < 1e-4  # issue 4: under 0.1 mm at steady state

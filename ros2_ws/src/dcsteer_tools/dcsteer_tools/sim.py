@@ -36,6 +36,14 @@ def fault_kinds() -> list[tuple[str, str]]:
     return kinds
 
 
+def control_files(name: str, actuator: str) -> list[str]:
+    """A control node's parameter files: the single-rack set, then the linear cylinder's overrides."""
+    files = [f"package://dcsteer_control/config/{name}.yaml"]
+    if actuator == "linear":
+        files.append(f"package://dcsteer_control/config/{name}_linear.yaml")
+    return files
+
+
 def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The nodes of a simulation run, each with its installed parameter files."""
     graph = f"package://dcsteer_common/config/graph_{args.mode}.yaml"
@@ -52,9 +60,9 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
              f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
              "package://dcsteer_plant/config/simulation.yaml"),
         node("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
-             "package://dcsteer_control/config/handwheel_feedback.yaml"),
+             *control_files("handwheel_feedback", args.actuator)),
         node("steering_controller", "dcsteer_control", "steering_controller",
-             "package://dcsteer_control/config/arc_controller.yaml"),
+             *control_files("arc_controller", args.actuator)),
         node("swash_plate_controller", "dcsteer_control", "swash_plate_controller",
              "package://dcsteer_control/config/swash_plate_controller.yaml"),
     ]
