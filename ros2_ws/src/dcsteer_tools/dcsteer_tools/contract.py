@@ -57,12 +57,16 @@ EVERY_STEP = ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/s
 EVERY_TENTH_STEP = ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth")
 
 
-def missing_steps(bag: Path, steps: int) -> int:
-    """Steps 0..steps of the lockstep streams that the bag does not hold (each step once is enough)."""
+def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_steps: int = 10) -> int:
+    """Steps 0..steps of the lockstep streams that the bag does not hold (each step once is enough).
+
+    ``step_ns`` and ``slow_period_steps`` are the graph's ``graph.control_period_s`` and
+    ``graph.vehicle_period_steps`` (1 ms and 10 in graph_lockstep.yaml).
+    """
     stamps: dict[str, set[int]] = {t: set() for t in (*EVERY_STEP, *EVERY_TENTH_STEP)}
     with open(mcap_file(bag), "rb") as stream:
         for _, channel, message in make_reader(stream).iter_messages(topics=list(stamps)):
-            stamps[channel.topic].add(header_stamp_ns(message.data) // 1_000_000)
+            stamps[channel.topic].add(header_stamp_ns(message.data) // step_ns)
     expected = {t: set(range(steps + 1)) for t in EVERY_STEP}
-    expected.update({t: set(range(0, steps + 1, 10)) for t in EVERY_TENTH_STEP})
+    expected.update({t: set(range(0, steps + 1, slow_period_steps)) for t in EVERY_TENTH_STEP})
     return sum(len(expected[t] - stamps[t]) for t in stamps)

@@ -10,6 +10,7 @@ from typing import Any
 import yaml
 
 from dcsteer_common.config import share_path
+from dcsteer_tools.contract import missing_steps
 from dcsteer_tools.run_profile import launch_run, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
@@ -121,6 +122,11 @@ def run_sim(args: argparse.Namespace) -> int:
 
     summary = write_report(bag, run_dir / "report")
     print(summary)
+    if args.mode == "lockstep":
+        steps = round(sim["duration_s"] * 1000)
+        missing = missing_steps(bag, steps) if code == 0 else None
+        print(f"dcsteer sim: steps of the lockstep streams missing from the bag: "
+              f"{missing if missing is not None else 'not checked (the run did not end by itself)'}")
     print(f"dcsteer sim: bag {bag}\ndcsteer sim: report {run_dir / 'report'}")
     return code
 
