@@ -6,6 +6,8 @@ import importlib
 import json
 from pathlib import Path
 
+import pytest
+
 LAYOUT = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_tools/config/dcsteer.foxglove-layout.json"
 TOPIC_TYPES = {
     "/steering/setpoint": "SteeringSetpoint", "/actuator/state": "ActuatorState", "/sim/ground_truth": "GroundTruth",
@@ -48,3 +50,36 @@ def test_layout_places_every_panel() -> None:
 
     walk(layout["layout"])
     assert placed == set(layout["configById"])
+
+
+def test_scheduled_faults_and_lanes_come_from_the_run_directory(tmp_path: Path) -> None:
+    import yaml
+
+    from dcsteer_tools.report import lane_change_gates, scheduled_faults
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (tmp_path / "run_parameters.yaml").write_text(yaml.safe_dump({"plant": {"ros__parameters": {"sim": {
+        "scenario": "double_lane_change", "path_size_m": 3.5,
+        "faults": "pump_loss@2;sensor_stuck:beta@1.5;-sensor_stuck:beta@3"}}}}))
+    assert scheduled_faults(bag) == [(2.0, "pump_loss:"), (1.5, "sensor_stuck:beta"), (3.0, "-sensor_stuck:beta")]
+    entry, side, exit_lane = lane_change_gates(bag)
+    assert side.y_m == 3.5 and entry.y_m == exit_lane.y_m == 0.0
+    assert entry.width_m < side.width_m < exit_lane.width_m  # ISO 3888-1 widens the lanes in turn
+    assert entry.x_end_m < side.x_start_m < side.x_end_m < exit_lane.x_start_m
+
+
+def test_metrics_of_known_series() -> None:
+    import numpy as np
+
+    from dcsteer_tools.report import metrics
+
+    t = np.arange(0.0, 1.0, 0.001)
+    desired = 0.01 * np.sin(t)
+    series = {"setpoint_m": (t, desired), "position_measured_m": (t, desired + 2e-4),
+              "true_position_m": (t[::10], desired[::10] - 1e-4),
+              "beta_feedforward": (t, np.full_like(t, 0.3)), "beta_feedback": (t, np.full_like(t, -0.1))}
+    figures = metrics(series, {})
+    assert figures["measured_tracking_error_max_m"] == pytest.approx(2e-4)
+    assert figures["true_tracking_error_rms_m"] == pytest.approx(1e-4)
+    assert figures["feedforward_share"] == pytest.approx(0.75)

@@ -89,10 +89,12 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
         error = truth - desired
         out["true_tracking_error_max_m"] = float(np.max(np.abs(error))) if error.size else math.nan
         out["true_tracking_error_rms_m"] = float(np.sqrt(np.mean(error**2))) if error.size else math.nan
-    if "tracking_error_m" in series:
-        _, e = series["tracking_error_m"]
-        out["measured_tracking_error_max_m"] = float(np.max(np.abs(e)))
-        out["measured_tracking_error_rms_m"] = float(np.sqrt(np.mean(e**2)))
+    if "position_measured_m" in series and "setpoint_m" in series:
+        # From the sensor and the setpoint themselves: a controller that holds its output also holds its report.
+        _, measured, desired = _aligned(series, "position_measured_m", "setpoint_m")
+        e = measured - desired
+        out["measured_tracking_error_max_m"] = float(np.max(np.abs(e))) if e.size else math.nan
+        out["measured_tracking_error_rms_m"] = float(np.sqrt(np.mean(e**2))) if e.size else math.nan
     if "beta_feedforward" in series and "beta_feedback" in series:
         _, ff = series["beta_feedforward"]
         _, fb = series["beta_feedback"]
@@ -194,12 +196,25 @@ def summary_table(figures: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def lane_change_gates(bag: Path) -> tuple[Gate, ...]:
-    """The lanes of the double lane change the bag's run drove, if it was one (from its run directory)."""
+def _run_sim_parameters(bag: Path) -> dict[str, Any]:
+    """The plant's sim.* parameters of the run that recorded ``bag`` (empty if not a run directory)."""
     run_file = bag.parent / "run_parameters.yaml"
     if not run_file.is_file():
-        return ()
-    sim = (yaml.safe_load(run_file.read_text()).get("plant", {}).get("ros__parameters", {}).get("sim", {}))
+        return {}
+    return dict(yaml.safe_load(run_file.read_text()).get("plant", {}).get("ros__parameters", {}).get("sim", {}))
+
+
+def scheduled_faults(bag: Path) -> list[tuple[float, str]]:
+    """The faults the run scheduled in the plant (``sim --fault``), as (time, what)."""
+    from dcsteer_plant.fault_schedule import parse_schedule
+
+    return [(f.time_s, f"{'' if f.active else '-'}{f.kind}:{f.target}")
+            for f in parse_schedule(_run_sim_parameters(bag).get("faults", ""))]
+
+
+def lane_change_gates(bag: Path) -> tuple[Gate, ...]:
+    """The lanes of the double lane change the bag's run drove, if it was one (from its run directory)."""
+    sim = _run_sim_parameters(bag)
     if sim.get("scenario") != "double_lane_change":
         return ()
     width = yaml.safe_load(share_path("dcsteer_tools", "config/scenarios.yaml").read_text())["vehicle_width_m"]
@@ -211,6 +226,7 @@ def write_report(bag: Path, out: Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
     series, counts, faults = load_series(bag)
     figures = metrics(series, counts)
+    faults = sorted(faults + scheduled_faults(bag))
     figures["faults_injected"] = [f"{what}@{when:.3f}" for when, what in faults]
     plots = _plots(series, faults, out, lane_change_gates(bag))
     (out / "metrics.json").write_text(json.dumps(figures, indent=2, sort_keys=True))
