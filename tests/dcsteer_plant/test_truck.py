@@ -106,10 +106,24 @@ def test_bad_commands_are_refused_held_and_counted(bad: dict[str, float]) -> Non
     truck.step(good, DT_S)
     for _ in range(200):
         truck.step(replace(good, **bad), DT_S)
-    assert truck.commands == good
+    (name, value), = bad.items()
+    # The refused command keeps its last valid value, but a refused valve voltage falls to 0 V.
+    assert truck.commands == (replace(good, valve_voltage_v=0.0) if name == "valve_voltage_v" else good)
+    assert truck.last_refusal is not None and truck.last_refusal.name == name
+    assert str(value) in str(truck.last_refusal) and "allowed" in str(truck.last_refusal)
     state = truck.true_state()
     assert state.rejected_commands == 200
     assert finite(state)
+
+
+def test_one_bad_command_does_not_freeze_the_others() -> None:
+    truck = Truck(parameters("single_rack"), SINE, seed=1)
+    truck.step(replace(IDLE_COMMANDS, valve_voltage_v=2.0, charge_pump_speed_rpm=4562.0), DT_S)
+    truck.step(replace(IDLE_COMMANDS, valve_voltage_v=-3.0, charge_pump_speed_rpm=4000.0,
+                       handwheel_torque_command_nm=math.nan), DT_S)
+    assert truck.commands.valve_voltage_v == -3.0
+    assert truck.commands.charge_pump_speed_rpm == 4000.0
+    assert truck.commands.handwheel_torque_command_nm == 0.0  # its last valid value
 
 
 def test_a_refused_parameter_names_itself(tmp_path: Path) -> None:

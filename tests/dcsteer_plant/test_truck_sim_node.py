@@ -48,9 +48,11 @@ def test_nan_command_is_refused_held_and_reported(tmp_path: Path, ros_node: Any,
         if not started:
             plant.terminate()
             raise AssertionError(f"the plant never published: {plant.communicate(timeout=20)[0][-3000:]}")
-        valve.publish(ValveCommand(voltage_v=math.nan))
         valve.publish(ValveCommand(voltage_v=55.0))
-        assert spin(ros_node, lambda: any("refused command" in r for r in reports), 10.0), reports
+        assert spin(ros_node, lambda: any("valve_voltage_v = 55.0 refused, allowed -10..10" in r for r in reports),
+                    10.0), reports
+        valve.publish(ValveCommand(voltage_v=math.nan))
+        assert spin(ros_node, lambda: any("valve_voltage_v = nan refused" in r for r in reports), 10.0), reports
         count = len(positions)
         assert spin(ros_node, lambda: len(positions) > count + 100, 10.0)
         assert all(math.isfinite(p) for p in positions)

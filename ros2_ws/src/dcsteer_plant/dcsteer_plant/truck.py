@@ -17,7 +17,7 @@ The same seed and the same commands give the same run, bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dcsteer_plant import faults
 from dcsteer_plant.cylinder import SteeringCylinder
@@ -52,6 +52,23 @@ IDLE_COMMANDS = TruckCommands(
     yaw_moment_request_nm=0.0,
     handwheel_torque_command_nm=0.0,
 )
+
+
+#: Table 7.4: the proportional valve takes -10..10 V.
+VALVE_VOLTAGE_MAX_V = 10.0
+
+
+@dataclass(frozen=True, slots=True)
+class CommandRefusal:
+    """A command the truck refused: its name, the value and the allowed range."""
+
+    name: str
+    value: object
+    low: float
+    high: float
+
+    def __str__(self) -> str:
+        return f"{self.name} = {self.value!r} refused, allowed {self.low:g}..{self.high:g}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -223,6 +240,7 @@ class Truck:
         self.commands = IDLE_COMMANDS
         self._last_position_reading = (0.0, 0.0)
         self.rejected_commands = 0
+        self.last_refusal: CommandRefusal | None = None
         self._pending: list[faults.Fault] = []
         self.active_faults: dict[tuple[str, str], faults.Fault] = {}
         self._refresh_fault_flags()
@@ -240,22 +258,29 @@ class Truck:
         self._pending.append(fault)
         self._pending.sort(key=lambda f: f.time_s)
 
+    def refusals(self, commands: TruckCommands) -> list[CommandRefusal]:
+        """The commands that are not finite or outside their physical range, each with its range."""
+        p = self.params
+        ranges = (
+            ("valve_voltage_v", -VALVE_VOLTAGE_MAX_V, VALVE_VOLTAGE_MAX_V),
+            ("charge_pump_speed_rpm", 0.0, p.charge.max_speed_rpm),
+            ("rear_wheel_angle_command_rad", -p.rear_axle.angle_max_rad, p.rear_axle.angle_max_rad),
+            ("yaw_moment_request_nm", -p.vehicle.yaw_moment_max_nm, p.vehicle.yaw_moment_max_nm),
+            ("handwheel_torque_command_nm", -p.handwheel.device_torque_max_nm, p.handwheel.device_torque_max_nm),
+        )
+        refused = [
+            CommandRefusal(name, value, low, high)
+            for name, low, high in ranges
+            if not isinstance(value := getattr(commands, name), (int, float)) or not low <= value <= high
+        ]
+        refused += [CommandRefusal(name, getattr(commands, name), 0.0, 1.0)
+                    for name in ("rear_axle_active", "clutch_engaged")
+                    if not isinstance(getattr(commands, name), bool)]
+        return refused
+
     def validate(self, commands: TruckCommands) -> bool:
         """True if every command is finite and inside its physical range."""
-        p = self.params
-        numbers = (
-            (commands.valve_voltage_v, 10.0),
-            (commands.rear_wheel_angle_command_rad, p.rear_axle.angle_max_rad),
-            (commands.yaw_moment_request_nm, p.vehicle.yaw_moment_max_nm),
-            (commands.handwheel_torque_command_nm, p.handwheel.device_torque_max_nm),
-        )
-        for value, largest in numbers:
-            if not isinstance(value, (int, float)) or not -largest <= value <= largest:
-                return False
-        speed = commands.charge_pump_speed_rpm
-        if not isinstance(speed, (int, float)) or not 0.0 <= speed <= p.charge.max_speed_rpm:
-            return False
-        return isinstance(commands.rear_axle_active, bool) and isinstance(commands.clutch_engaged, bool)
+        return not self.refusals(commands)
 
     # ------------------------------------------------------------- stepping
 
@@ -263,10 +288,17 @@ class Truck:
         """Advance by ``dt_s`` with ``commands`` held (the last valid ones if these are refused)."""
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise ValueError(f"step dt_s = {dt_s!r} must be a positive finite number")
-        if self.validate(commands):
-            self.commands = commands
-        else:
+        refused = self.refusals(commands)
+        if refused:
+            # Each refused command keeps its last valid value, but the valve goes to 0 V: a held
+            # voltage would drive the swash plate to its stop, 0 V lets the springs centre it.
+            held = {r.name: getattr(self.commands, r.name) for r in refused}
+            if "valve_voltage_v" in held:
+                held["valve_voltage_v"] = 0.0
+            commands = replace(commands, **held)
             self.rejected_commands += 1
+            self.last_refusal = refused[0]
+        self.commands = commands
         substeps = self.params.integrator.substeps
         h = dt_s / substeps
         for _ in range(substeps):

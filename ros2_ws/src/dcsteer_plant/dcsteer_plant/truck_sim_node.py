@@ -277,7 +277,8 @@ class TruckSimNode(Node):
         """One control step of the core, counting refused commands."""
         self.truck.step(commands, self.timing.control_period_s)
         if self.truck.rejected_commands != self._rejected_seen:
-            self.diagnostics.count("refused command (NaN, inf or out of range); last valid held", level=ERROR)
+            self.diagnostics.count("refused command", level=ERROR,
+                                   message=f"refused command: {self.truck.last_refusal}; last valid held (valve: 0 V)")
             self._rejected_seen = self.truck.rejected_commands
         self.step += 1
 
