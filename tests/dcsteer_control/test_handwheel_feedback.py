@@ -6,11 +6,12 @@ import itertools
 import math
 from dataclasses import replace
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dcsteer_common.limits import SteeringLimits
-from dcsteer_control.guard import InputFault
+from dcsteer_control.guard import InputFault, all_finite
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
 
 DT_S = 0.001
@@ -195,3 +196,18 @@ def test_speed_filter_step_response_is_first_order(
     k_tau = round(tau_s / DT_S) - 1
     assert math.isclose(share[k_tau], 1.0 - math.exp(-1.0), abs_tol=2e-3)
     assert all(b >= a for a, b in itertools.pairwise(share)) and max(share) < 1.0
+
+
+
+
+@pytest.mark.parametrize("angle_rad", [1e308, -1e308, 1e150])
+@pytest.mark.parametrize("rate_rad_s", [1e308, -1e308, 0.0])
+def test_huge_finite_inputs_give_finite_limited_outputs(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits, angle_rad: float, rate_rad_s: float
+) -> None:
+    """Finite but absurd sensor values (overflowing products inside the feel) never send inf or NaN."""
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    out = feedback.update(HandwheelInputs(angle_rad, rate_rad_s, 0.0, 20.0, 0.0, 1e6, 1e6, 0.0), DT_S)
+    assert all_finite(out)
+    assert abs(out.feel_torque_nm) <= limits.handwheel_torque_max_nm
+    assert abs(out.position_m) <= limits.piston_position_max_m

@@ -41,6 +41,12 @@ def input_fault(inputs: Any, timeout_s: float, dt_s: float) -> InputFault:
     return InputFault.NONE
 
 
+def all_finite(output: object) -> bool:
+    """True if every number of an output dataclass is finite (huge finite inputs can still make inf - inf)."""
+    values = [getattr(output, f.name) for f in dataclasses.fields(output)]  # type: ignore[arg-type]
+    return all(math.isfinite(v) for v in values if isinstance(v, float | int) and not isinstance(v, bool))
+
+
 def saturate(value: float, limit: float) -> tuple[float, bool]:
     """``value`` limited to ``[-limit, limit]`` and whether the limit was hit."""
     if value > limit:

@@ -17,7 +17,7 @@ from typing import Any
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import ParameterError, flag, quantity
 from dcsteer_control.filters import LowPassFilter, SetpointShaper
-from dcsteer_control.guard import InputFault, LastSafeOutput, input_fault, saturate
+from dcsteer_control.guard import InputFault, LastSafeOutput, all_finite, input_fault, saturate
 
 
 @dataclass(frozen=True)
@@ -259,6 +259,8 @@ class HandwheelFeedback:
             fault=InputFault.NONE,
             held_count=self._last.held_count,
         )
+        if not all_finite(output):
+            return self._last.hold(InputFault.OUTPUT_NOT_FINITE)
         self._last.remember(replace(output, velocity_m_s=0.0, feel_torque_nm=0.0, torque_saturated=False))
         return output
 

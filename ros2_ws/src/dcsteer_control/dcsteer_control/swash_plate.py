@@ -25,7 +25,7 @@ from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import ParameterError, quantity
-from dcsteer_control.guard import InputFault, LastSafeOutput, input_fault, saturate
+from dcsteer_control.guard import InputFault, LastSafeOutput, all_finite, input_fault, saturate
 
 # Below this share of the valve's natural frequency the valve is a near-unity gain at crossover.
 _VALVE_SEPARATION = 4.0
@@ -216,6 +216,8 @@ class SwashPlateController:
         output = SwashPlateOutput(
             voltage, reference, saturated, self._charge_pump_speed_rpm, True, InputFault.NONE, self._last.held_count
         )
+        if not all_finite(output):
+            return self._last.hold(InputFault.OUTPUT_NOT_FINITE)
         self._last.remember(replace(output, valve_voltage_v=0.0, saturated=False))
         return output
 
