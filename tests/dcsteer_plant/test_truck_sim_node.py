@@ -68,6 +68,13 @@ def test_out_of_range_parameter_stops_the_plant_at_start(tmp_path: Path) -> None
     assert "sim.speed_m_s" in output and "80" in output and "35" in output
 
 
+def test_lockstep_without_controllers_ends_naming_the_silent_streams(tmp_path: Path) -> None:
+    plant = _plant(tmp_path, "lockstep", lockstep_inputs="valve,charge_pump", startup_timeout_s=2.0)
+    output = plant.communicate(timeout=60)[0]
+    assert plant.returncode == 4
+    assert "no answer to step 0 on pump/valve_command, pump/charge_pump_command after 2 s" in output
+
+
 def test_unknown_lockstep_input_is_refused_by_name(tmp_path: Path) -> None:
     plant = _plant(tmp_path, "lockstep", lockstep_inputs="valve,steering_wheel")
     output = plant.communicate(timeout=60)[0]

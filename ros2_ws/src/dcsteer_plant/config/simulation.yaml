@@ -14,5 +14,7 @@ plant:
       faults: ""
       # Wait for the recorder before step 0 so that the bag starts at t = 0.
       wait_for_subscribers_s: 30.0
+      # The control nodes answer step 0 within a second of starting; 60 s means one is missing.
+      startup_timeout_s: 60.0
       # The control chain answers every step; the supervisor's streams join with issue 6.
       lockstep_inputs: "valve,charge_pump,handwheel_torque"

@@ -78,6 +78,8 @@ class SimulationParameters:
         "lockstep: wait up to this long until every output "
         "topic has a subscriber (the recorder) before step 0; 0: do not wait",
     )
+    startup_timeout_s: float = quantity(0.5, 600.0, "s", "lockstep: wall time the graph has to answer step 0 "
+                                        "before the run ends with an error naming the silent streams")
     lockstep_inputs: str = text(
         "command streams waited for each step: "
         + ", ".join(("valve", "charge_pump", "handwheel_torque", "rear_axle", "clutch", "yaw_request"))
@@ -296,6 +298,13 @@ class TruckSimNode(Node):
             deadline = time.monotonic() + self.timing.command_timeout_s
             while not self.commands_complete(self.step):
                 now = time.monotonic()
+                if self.step == 0 and now - started > self.sim.startup_timeout_s:
+                    silent = [s.topic for s in self.waited if 0 not in self._by_step[s.name]]
+                    message = f"no answer to step 0 on {', '.join(silent)} after {self.sim.startup_timeout_s:g} s"
+                    self.diagnostics.count("startup timeout", level=ERROR, message=message)
+                    self.diagnostics.publish()
+                    self.get_logger().error(message)
+                    raise SystemExit(4)
                 if self.step == 0 and now >= next_resend:
                     self.publish_step(0)  # subscriptions may still be matching: say step 0 again
                     next_resend = now + STARTUP_RESEND_S
