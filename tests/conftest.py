@@ -1,19 +1,10 @@
-"""Shared test helpers: where the repo is, and a private ROS domain per run."""
+"""Shared test fixtures: a private ROS domain per run, a probe node, spinning until a condition holds."""
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import pytest
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
-SRC = REPO_ROOT / "ros2_ws" / "src"
-
-
-def source_config(package: str, name: str) -> Path:
-    """A parameter file as it is in the source tree (what colcon installs)."""
-    return SRC / package / "config" / name
 
 
 @pytest.fixture(scope="session", autouse=True)

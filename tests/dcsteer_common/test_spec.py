@@ -81,3 +81,11 @@ def test_shipped_limit_files_are_complete_and_in_range() -> None:
         limits = load_yaml(SteeringLimits, path, "/**", prefix="limits.")
         assert 0 < limits.piston_position_max_m < 0.5
         assert limits.valve_voltage_max_v <= 10.0
+
+
+def test_load_yaml_refuses_a_misspelt_parameter(tmp_path: Path) -> None:
+    path = tmp_path / "p.yaml"
+    path.write_text("ctrl:\n  ros__parameters:\n    enabled: true\n    mode: pid\n"
+                    "    inner: {bulk_modulus_pa: 1.0e9, stepz: 2, steps: 2}\n")
+    with pytest.raises(ParameterError, match=r"unknown parameter\(s\) inner.stepz"):
+        load_yaml(Outer, path, "ctrl")

@@ -222,6 +222,6 @@ def load_yaml(cls: type[T], path: Path | str, node_name: str, prefix: str = "") 
     """Build ``cls`` from the entries a parameter file gives ``node_name`` (ROS-free runs)."""
     values = read_parameter_file(path, node_name)
     try:
-        return _build(cls, values, prefix)
+        return build(cls, values, prefix)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {exc}") from exc
