@@ -17,8 +17,8 @@ from dcsteer_common.spec import ParameterError
 
 N = TypeVar("N", bound=Node)
 
-#: Executors a node can spin with; ``events`` (rclpy's C++ EventsExecutor) halves the
-#: per-message overhead (ping-pong median 129 us against 242 us, docs/performance.md).
+#: Executors a node can spin with; ``events`` (rclpy's C++ EventsExecutor) takes a raw message
+#: at about a sixth of the single-threaded executor's CPU (README, Performance).
 EXECUTORS = ("events", "single")
 
 
