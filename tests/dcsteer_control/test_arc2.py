@@ -106,11 +106,25 @@ def test_non_finite_inputs_hold_last_safe_output(
         "velocity_measured_m_s",
         "pump_speed_rpm",
         "input_age_s",
+        "pressure_difference_pa",
     ):
         held = controller.update(replace(good, **{field: bad}), DT_S)
         assert held.beta_command == last_good.beta_command
         assert not held.inputs_valid and held.fault is InputFault.NOT_FINITE
-    assert held.held_count == 7
+    assert held.held_count == 8
+
+
+def test_a_pressure_reading_beyond_the_bound_keeps_beta_within_the_robust_design(
+    steering_parameters: SteeringControllerParameters, limits: SteeringLimits
+) -> None:
+    """A transducer reading 10x the relief pressure acts as the bound, not as a tenfold leakage."""
+    bound = steering_parameters.arc2.pressure_bound_pa
+    at_bound = SteeringController(steering_parameters, limits)
+    beyond = SteeringController(steering_parameters, limits)
+    for _ in range(50):
+        a = at_bound.update(SteeringInputs(0.001, 0.0, 0.0, 0.0, PUMP_RPM, 0.0, bound), DT_S)
+        b = beyond.update(SteeringInputs(0.001, 0.0, 0.0, 0.0, PUMP_RPM, 0.0, 10.0 * bound), DT_S)
+    assert a == b
 
 
 def test_stale_inputs_and_stopped_pump_are_missing(

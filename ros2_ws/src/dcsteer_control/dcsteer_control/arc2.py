@@ -167,7 +167,10 @@ class Arc2Controller:
         gamma = self._actuator.gamma_m_s(step.pump_speed_rpm)
         p = self._p
         z1 = step.tracking_error_m
-        phi_2 = -step.pressure_difference_pa / p.pressure_reference_pa
+        # The proof's bound h holds for |dp| <= pressure_bound_pa; a reading beyond it (a spike, a bad
+        # transducer) is limited there, explicitly, so the robust term keeps its guarantee.
+        pressure_difference_pa, _ = saturate(step.pressure_difference_pa, p.pressure_bound_pa)
+        phi_2 = -pressure_difference_pa / p.pressure_reference_pa
         loss_m_s = self._eta_1_m_s + phi_2 * self._eta_2_m_s
         beta_a = (-loss_m_s + step.velocity_desired_m_s) / gamma
         beta_s = -(p.gain_k1_1_s + p.robust_gain_1_s) * z1 / gamma
