@@ -114,7 +114,9 @@ def test_no_message_lost_at_the_graphs_full_rates_over_20_s(tmp_path: Path, ros_
                 sent[topic] += 1
             while time.monotonic() < start + (step + 1) * 1e-3:
                 pass
-        time.sleep(0.5)
+        # A sample lost in transport at the very end has no later sample to reveal the gap: the writer's
+        # next heartbeat (Fast DDS: 3 s) does, and the repair comes from its history.
+        time.sleep(3.5)
     finally:
         recorder.send_signal(signal.SIGINT)
         output = recorder.communicate(timeout=30)[0]
