@@ -26,8 +26,9 @@ STOP_GRACE_S = 3.0
 _CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 #: Seconds between two CPU samples of the nodes.
 CPU_SAMPLE_S = 0.5
-#: Seconds between the end of the other nodes and the stop of the ``stop_last`` ones.
-DRAIN_S = 0.5
+#: Seconds between the end of the other nodes and the stop of the ``stop_last`` ones: more than
+#: Fast DDS's 3 s heartbeat, which reveals (and has resent) a sample lost at the very end.
+DRAIN_S = 3.5
 
 
 @dataclass
