@@ -35,9 +35,3 @@ def test_pump_displacement_as_printed_with_0_9(rack) -> None:  # type: ignore[no
     stated = sizing.pump_displacement_m3_rev(rack, sizing.HANDWHEEL_RATE_REV_S, sizing.STATED_PUMP_EFFICIENCY)
     assert stated * 1e6 == pytest.approx(14.94, abs=0.01)
     assert printed < rack.pump.displacement_m3_rev
-
-
-def test_control_flow_and_charge_pump_speed(rack) -> None:  # type: ignore[no-untyped-def]
-    assert sizing.control_flow_m3_s(rack) / L_MIN == pytest.approx(8.21, abs=0.005)
-    assert sizing.charge_pump_speed_rpm(rack) == pytest.approx(4562.0, abs=1.0)
-    assert sizing.charge_pump_speed_rpm(rack) <= rack.charge.max_speed_rpm

@@ -1,4 +1,8 @@
-"""Appendix A: the sizing of the DC steer-by-wire system, recomputed from the parameters.
+"""Appendix A: the sizing of the steering pump (A.1-A.3), recomputed from the plant's parameters.
+
+The swash-plate control flow and the charge pump speed (A.4, A.5) are the
+swash-plate controller's to compute (dcsteer_control.swash_plate), which
+commands the charge pump.
 
 The dissertation states eta_vol = 0.98 for the DC pump but divides by 0.9
 (16.27 cm^3/rev); :func:`pump_displacement_m3_rev` takes the efficiency as
@@ -6,8 +10,6 @@ an argument so both readings can be reproduced.
 """
 
 from __future__ import annotations
-
-import math
 
 from dcsteer_plant.parameters import TruckParameters
 
@@ -30,15 +32,3 @@ def pump_displacement_m3_rev(params: TruckParameters, handwheel_rate_rev_s: floa
     """:math:`V_p = Q / (n_{e,idle}\\,\\eta_{vol})` (A.3)."""
     idle_rev_s = params.pump.engine_idle_speed_rpm / 60.0
     return required_flow_m3_s(params, handwheel_rate_rev_s) / (idle_rev_s * efficiency)
-
-
-def control_flow_m3_s(params: TruckParameters) -> float:
-    """:math:`Q_{DC} = \\frac{\\pi}{4} D_{DC}^2 H_{DC} / \\Delta t_{min}` (A.4)."""
-    s = params.swash_plate
-    return math.pi / 4.0 * s.control_bore_m**2 * s.control_stroke_m / s.full_swing_time_s
-
-
-def charge_pump_speed_rpm(params: TruckParameters) -> float:
-    """:math:`n_{CP} = Q_{DC} / (V_{CP}\\,\\eta_{vol})` (A.5 solved for the speed)."""
-    c = params.charge
-    return control_flow_m3_s(params) / (c.displacement_m3_rev * c.volumetric_efficiency) * 60.0
