@@ -67,8 +67,9 @@ steering_controller:
       gain_k1_1_s: 15.0
       # Assumption: sliding line at 40 1/s.
       gain_k2_1_s: 40.0
-      # Assumption: k_3 = 60 1/s: eta_2/eta_2min (up to 3) times it stays
-      # below the derivative filter (section 5.2.3).
+      # Assumption: k_3 = 60 1/s. Section 5.2.3 wants k_3 eta_2/eta_2min below the
+      # derivative filter: 183 1/s at the nominal eta_2 (6.1e8, 3x eta_2min),
+      # 600 1/s at eta_2max, which the 400 rad/s filter below does not cover.
       gain_k3_1_s: 60.0
       # Assumption: eps_3 = 2e4 m^2/s^5: h_3^2/(4 eps_3) = 17 1/s at rest.
       epsilon_3_m2_s5: 2.0e4
@@ -97,8 +98,10 @@ steering_controller:
       eta_3_initial_m_s3: 0.0
       # Assumption: scaled so eta_3 moves by hundreds of m/s^3 in a second.
       adaptation_rate_eta_3_1_s2: 5.0e3
-      # Assumption: 400 rad/s, above k_3 eta_2max/eta_2min and below the
-      # 1 kHz control rate's Nyquist (3142 rad/s) with margin for noise.
+      # Assumption: 400 rad/s, above k_3 eta_2/eta_2min for eta_2 up to 1.3e9
+      # (twice nominal) but not at eta_2max (600 1/s: the condition of section
+      # 5.2.3 is not met there), and below the 1 kHz control rate's Nyquist
+      # (3142 rad/s) with margin for the position noise it differentiates.
       derivative_filter_cutoff_rad_s: 400.0
       # Assumption: critically damped derivative filter (no ringing).
       derivative_filter_damping: 1.0
