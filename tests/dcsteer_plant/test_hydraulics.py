@@ -12,6 +12,7 @@ import pytest
 from dcsteer_plant.cylinder import SteeringCylinder
 from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.pump import charge_flow_m3_s
+from dcsteer_plant.swash_plate import SwashPlate
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 DT_S = 1e-3
@@ -183,3 +184,28 @@ def test_position_response_to_an_effective_flow_follows_the_simplest_model() -> 
         largest_error = max(largest_error, abs(cyl.position_m - simple))
     travel = gain * APPENDIX_FLOW_M3_S / (math.pi * 0.5)
     assert largest_error < 0.02 * travel
+
+
+def test_swash_plate_stroke_spans_beta_minus_one_to_one_at_the_valve_flow() -> None:
+    """Full spool: beta moves at C_Q / (A_c H_c / 2) (appendix A.1.3), so -1 to 1 takes A_c H_c / C_Q."""
+    sp = replace(parameters("linear").swash_plate, spring_pressure_full_pa=0.0)
+    plate = SwashPlate(sp)
+    plate.beta = -1.0
+    expected_rate_1_s = sp.valve_flow_gain_m3_s / (0.5 * math.pi / 4.0 * sp.control_bore_m**2 * sp.control_stroke_m)
+    for _ in range(50):  # the spool settles at 10 V
+        plate.step(DT_S, 10.0, 1.0, valve_stuck=False, plate_stuck=False)
+    before = plate.beta
+    plate.step(DT_S, 10.0, 1.0, valve_stuck=False, plate_stuck=False)
+    assert (plate.beta - before) / DT_S == pytest.approx(expected_rate_1_s, rel=1e-3)
+    assert plate.control_flow_m3_s == pytest.approx(sp.valve_flow_gain_m3_s, rel=1e-3)
+
+
+@pytest.mark.parametrize("voltage_v", [0.47, -0.47])
+def test_swash_plate_valve_overlap_passes_no_flow(voltage_v: float) -> None:
+    """Inside the 5 % spool overlap (0.5 V at 0.1 /V; 0.47 V leaves room for the spool's 5 % overshoot) beta stays."""
+    sp = parameters("linear").swash_plate
+    plate = SwashPlate(sp)
+    for _ in range(500):
+        plate.step(DT_S, voltage_v, 1.0, valve_stuck=False, plate_stuck=False)
+    assert abs(plate.spool) == pytest.approx(abs(voltage_v) * sp.valve_gain_1_v, rel=1e-3)
+    assert plate.beta == 0.0

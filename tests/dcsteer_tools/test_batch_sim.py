@@ -28,11 +28,14 @@ def perturbation() -> PlantPerturbation:
 
 def test_arc2_follows_a_step_on_the_nominal_linear_plant() -> None:
     """1.8 s after the step starts the piston is settled within 0.1 mm (the issue's steady-state target)."""
-    run = run_closed_loop(fl60_parameters("linear"), STEP, controller_parameters("linear", "arc2"), 2.0, seed=1)
+    params = fl60_parameters("linear")
+    run = run_closed_loop(params, STEP, controller_parameters("linear", "arc2"), 2.0, seed=1)
     settled = run.time_s >= 1.8
     assert np.ptp(run.position_desired_m[settled]) < 1e-4  # the handwheel has (nearly) settled there
-    # The driver's hands give way to the feel torque: 0.8 N m over 20 N m/rad is 0.04 rad of the 2 rad step.
-    assert run.position_desired_m[-1] == pytest.approx(0.0125 * 2.0, rel=0.03)
+    # The driver's hands give way to the feel torque (centring and road feel) at their stiffness.
+    give_way_rad = run.feel_torque_nm[-1] / params.handwheel.hands_stiffness_nm_rad
+    assert run.handwheel_angle_rad[-1] == pytest.approx(2.0 + give_way_rad, abs=0.005)
+    assert run.position_desired_m[-1] == pytest.approx(0.0125 * run.handwheel_angle_rad[-1], rel=1e-3)
     assert np.max(np.abs(run.error_measured_m[settled])) < 1e-4
     assert np.max(np.abs(run.error_true_m[settled])) < 2e-4  # plus the transducer's linearity
     assert np.all(run.inputs_valid[run.time_s >= 0.02])  # after the first pump speed reading

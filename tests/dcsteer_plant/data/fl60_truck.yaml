@@ -80,16 +80,17 @@ plant:
       # charge pressure split over two edges and the spring load about 8 bar per edge
       # remain: 40 x sqrt(8/35) = 19.1 L/min.
       valve_flow_gain_m3_s: 3.19e-4
+      # Assumption: 5 % spool overlap (0.5 V), typical of a proportional, not a servo, valve;
+      # the swash-plate controller inverts the same nominal deadband.
+      valve_overlap_fraction: 0.05
       # Assumption: pressure gain of the linearized valve (4.12), 0.12 L/min per 10 bar.
       valve_pressure_gain_m3_s_pa: 2.0e-12
       # Appendix A.1.3: D_DC = 0.022 m.
       control_bore_m: 0.022
-      # Appendix A.1.3: H_DC = 0.054 m.
+      # Appendix A.1.3: H_DC = 0.054 m from -100 % to +100 % (the stroke spans beta -1..1).
       control_stroke_m: 0.054
       # Assumption: the centering springs need 8 bar across the control piston at full stroke.
       spring_pressure_full_pa: 8.0e5
-      # Appendix A.1.3: -100 % to +100 % in 0.150 s.
-      full_swing_time_s: 0.150
     steering_geometry:
       # Assumption: 7 degrees kingpin inclination, typical of a US medium-duty I-beam axle.
       kingpin_inclination_rad: 0.122
@@ -176,12 +177,14 @@ plant:
       # Assumption: a strong driver manages 30 N m at the rim.
       hands_torque_max_nm: 30.0
     driver:
-      # Assumption: the driver expects the conventional FL60 gear ratio, about 21:1.
-      steering_ratio: 21.0
+      # Assumption: the driver has learnt the steer-by-wire's ratio at lane-change speed, about
+      # 24:1 at 20 m/s (handwheel_feedback.yaml schedules 12:1 parking to 26:1 at 25 m/s).
+      steering_ratio: 24.0
       # Assumption: pure pursuit preview 4 m at standstill.
       lookahead_min_m: 4.0
-      # Assumption: plus 0.8 s of travel.
-      lookahead_time_s: 0.8
+      # Assumption: plus 1.2 s of travel; with 0.8 s the 20 m/s lane change overshot the side
+      # lane by 0.7 m and the exit lane by 1.3 m, with 1.2 s by -0.1 m and 0.8 m (batch runs).
+      lookahead_time_s: 1.2
     integrator:
       # The pressure, piston, valve and vehicle equations are solved implicitly (BDF2) at
       # the control period (1 ms), one internal step; tests compare against 0.1 ms.

@@ -80,16 +80,17 @@ plant:
       # charge pressure split over two edges and the spring load about 8 bar per edge
       # remain: 40 x sqrt(8/35) = 19.1 L/min.
       valve_flow_gain_m3_s: 3.19e-4
+      # Assumption: 5 % spool overlap (0.5 V), typical of a proportional, not a servo, valve;
+      # the swash-plate controller inverts the same nominal deadband.
+      valve_overlap_fraction: 0.05
       # Assumption: pressure gain of the linearized valve (4.12), 0.12 L/min per 10 bar.
       valve_pressure_gain_m3_s_pa: 2.0e-12
       # Appendix A.1.3: D_DC = 0.022 m.
       control_bore_m: 0.022
-      # Appendix A.1.3: H_DC = 0.054 m.
+      # Appendix A.1.3: H_DC = 0.054 m from -100 % to +100 % (the stroke spans beta -1..1).
       control_stroke_m: 0.054
       # Assumption: the centering springs need 8 bar across the control piston at full stroke.
       spring_pressure_full_pa: 8.0e5
-      # Appendix A.1.3: -100 % to +100 % in 0.150 s.
-      full_swing_time_s: 0.150
     steering_geometry:
       # Assumption: 7 degrees kingpin inclination, typical of a US medium-duty I-beam axle.
       kingpin_inclination_rad: 0.122

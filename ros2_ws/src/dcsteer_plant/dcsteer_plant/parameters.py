@@ -78,11 +78,11 @@ class SwashPlateParameters:
     valve_natural_frequency_rad_s: float = quantity(10.0, 5000.0, "rad/s", "omega_sv")
     valve_damping_ratio: float = quantity(0.1, 2.0, "1", "zeta_sv")
     valve_flow_gain_m3_s: float = quantity(1e-6, 1e-2, "m^3/s", "C_Q, flow at full spool and nominal charge pressure")
+    valve_overlap_fraction: float = quantity(0.0, 0.5, "1", "spool overlap: share of the spool travel without flow")
     valve_pressure_gain_m3_s_pa: float = quantity(0.0, 1e-9, "m^3/(s Pa)", "C_QP, flow lost per Pa of load pressure")
     control_bore_m: float = quantity(0.005, 0.1, "m", "control cylinder bore (appendix A)")
-    control_stroke_m: float = quantity(0.005, 0.2, "m", "H_c, control cylinder stroke (appendix A)")
+    control_stroke_m: float = quantity(0.005, 0.2, "m", "H_c, control cylinder stroke for beta -1 to 1 (appendix A)")
     spring_pressure_full_pa: float = quantity(0.0, 5e6, "Pa", "P_L that holds the swash plate at beta = 1")
-    full_swing_time_s: float = quantity(0.01, 2.0, "s", "desired time from beta = -1 to +1 (appendix A)")
 
 
 @dataclass(frozen=True)

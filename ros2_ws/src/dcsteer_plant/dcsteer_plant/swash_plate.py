@@ -23,10 +23,16 @@ class SwashPlate:
 
     .. math::
 
-        \\dot\\beta = \\frac{1}{H_c A_c}\\left(C_Q s_p y_{sv} - C_{Q,P} P_L\\right),\\qquad
-        P_L = P_{spring}\\,\\beta,
+        \\dot\\beta = \\frac{1}{A_c H_c / 2}\\left(C_Q s_p \\frac{\\mathrm{dz}_o(y_{sv})}{1 - o}
+        - C_{Q,P} P_L\\right),\\qquad P_L = P_{spring}\\,\\beta,
 
-    implicitly in :math:`\\beta`, limited to -1..1. :math:`s_p` scales the flow
+    implicitly in :math:`\\beta`, limited to -1..1. The stroke :math:`H_c`
+    spans :math:`\\beta = -1 \\dots 1`, as appendix A.1.3 sizes it (the whole
+    volume :math:`A_c H_c` for a -100 % to +100 % swing), so
+    :math:`\\beta = 2 x_c / H_c`; (4.13) as printed, :math:`\\beta = x_c/H_c`,
+    would need twice the stroke. :math:`\\mathrm{dz}_o` is the spool overlap
+    :math:`o` (no flow while :math:`|y_{sv}| \\le o`), scaled so that
+    :math:`C_Q` stays the flow at full spool. :math:`s_p` scales the flow
     gain with the square root of the available charge pressure (no charge
     pressure, no control flow).
     """
@@ -35,9 +41,12 @@ class SwashPlate:
         self.params = params
         self.control_area_m2 = math.pi / 4.0 * params.control_bore_m**2
         self.control_volume_m3 = self.control_area_m2 * params.control_stroke_m
+        # Control volume per unit beta: the stroke spans beta -1..1 (appendix A.1.3).
+        self._volume_per_beta_m3 = 0.5 * self.control_volume_m3
         # Flow of the valve's pressure loss at full swing, and the centering rate it gives beta (4.12, 4.13).
         self._spring_flow_m3_s = params.valve_pressure_gain_m3_s_pa * params.spring_pressure_full_pa
-        self._spring_rate_1_s = self._spring_flow_m3_s / self.control_volume_m3
+        self._spring_rate_1_s = self._spring_flow_m3_s / self._volume_per_beta_m3
+        self._open_spool_scale = 1.0 / (1.0 - params.valve_overlap_fraction)
         self._discrete_step_s = -1.0
         self._phi = (1.0, 0.0, 0.0, 1.0)
         self._gamma = (0.0, 0.0)
@@ -85,11 +94,12 @@ class SwashPlate:
             return
         p = self.params
         mean_spool = 0.5 * (old_spool + self.spool)
-        gain = p.valve_flow_gain_m3_s * math.sqrt(supply_fraction) / self.control_volume_m3
-        new_beta = (self.beta + step_s * gain * mean_spool) / (1.0 + step_s * self._spring_rate_1_s)
+        open_spool = math.copysign(max(abs(mean_spool) - p.valve_overlap_fraction, 0.0), mean_spool)
+        gain = p.valve_flow_gain_m3_s * math.sqrt(supply_fraction) * self._open_spool_scale / self._volume_per_beta_m3
+        new_beta = (self.beta + step_s * gain * open_spool) / (1.0 + step_s * self._spring_rate_1_s)
         new_beta = min(1.0, max(-1.0, new_beta))
         # The charge circuit supplies the swept volume and the valve's pressure loss.
-        self.control_flow_m3_s = self.control_volume_m3 * abs(
+        self.control_flow_m3_s = self._volume_per_beta_m3 * abs(
             new_beta - self.beta
         ) / step_s + self._spring_flow_m3_s * abs(new_beta)
         self.beta = new_beta
