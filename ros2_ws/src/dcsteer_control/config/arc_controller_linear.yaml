@@ -10,12 +10,15 @@ steering_controller:
       # The through rod gives equal areas on both sides: alpha = 1.
       area_ratio: 1.0
     arc2:
-      # The linear transducer has no output filter (table 7.1): k_1 = 20 1/s, with
-      # the robust term below a z_1 loop gain of 39.6 1/s, a quarter of the
-      # swash-plate loop's 125 rad/s (swash_plate_controller.yaml).
-      gain_k1_1_s: 20.0
-      # Gamma = 200 1/s^2 < K^2/4 = 392 1/s^2: overdamped (z_1, eta~) dynamics;
-      # the slow pole, 6 1/s, settles eta_1 within 10 % in 0.4 s.
+      # Tuned on the batch loop (dcsteer_tools.bench_tracking): the linear transducer
+      # has no output filter (table 7.1), but at standstill the tires' twist (2e5 N m/rad)
+      # and the oil make a stiff, lightly damped load; a z_1 loop gain of 39.6 1/s
+      # limit-cycled at 10 Hz in the perturbed dry park (1 mm at steady state) against the
+      # swash plate's rate limit. k_1 = 10 1/s with the robust term below gives 19.5 1/s.
+      gain_k1_1_s: 10.0
+      # Gamma = 200 1/s^2 against K = 19.5 1/s: the (z_1, eta~) dynamics
+      # z'' + K z' + Gamma z = 0 are damped at K / (2 sqrt(Gamma)) = 0.69; slower
+      # adaptation (60 1/s^2, overdamped) raised the perturbed sinusoid's error by 30 %.
       adaptation_rate_1_s2: 200.0
       # The single rack's bound on the pump losses, 5.4e-5 m^3/s (arc_controller.yaml),
       # over the smaller piston: 26.6 mm/s; bounds 30 mm/s.
@@ -23,16 +26,17 @@ steering_controller:
       eta_1_max_m_s: 0.030
       # Assumption: |d~| <= 10 mm/s, a third of the eta_1 range, as for the single rack.
       disturbance_bound_m_s: 0.010
-      # Assumption: eps_1 = 1.93e-4 m^2/s keeps h^2/(4 eps_1) = 19.6 1/s with
-      # h = 0.06 + 2.8 x 0.019 + 0.010 = 0.123 m/s, so the z_1 loop gain is 39.6 1/s.
-      epsilon_1_m2_s: 1.93e-4
+      # eps_1 = 4e-4 m^2/s keeps h^2/(4 eps_1) = 9.5 1/s with
+      # h = 0.06 + 2.8 x 0.019 + 0.010 = 0.123 m/s, so the z_1 loop gain is 19.5 1/s;
+      # the guaranteed ball sqrt(eps_1/k_1) is 6.3 mm (eq. 5.77), the worst case.
+      epsilon_1_m2_s: 4.0e-4
       # The single rack's nominal leakage, 9.64e-6 m^3/s at 10 MPa
       # (arc_controller.yaml), over the smaller piston: 4.76 mm/s.
       eta_2_initial_m_s: 0.00476
       # Assumption: 4x nominal, as for the single rack: 19 mm/s.
       eta_2_max_m_s: 0.019
       # Gamma_2 = 50 1/s^2: at 18 MPa Gamma_2 phi_2^2 = 162 1/s^2, with Gamma_1
-      # 362 < K^2/4 = 392 1/s^2: overdamped.
+      # 362 1/s^2 in all: damping 0.51 at a reversal.
       leakage_adaptation_rate_1_s2: 50.0
     arc1:
       # Assumption: eta_2 = 1/(m_eq C_H) with m_eq = 6 kg + 17 kg m^2 / (0.15 m)^2 = 762 kg
