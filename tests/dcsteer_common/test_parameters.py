@@ -12,7 +12,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from dcsteer_common.parameters import declare
+from dcsteer_common.parameters import declare, refuse_undeclared
 from dcsteer_common.spec import ParameterError, integer, quantity
 
 
@@ -66,4 +66,28 @@ def test_missing_and_mistyped_values_refused(context: Context) -> None:
     node = _node(context, gain_k1="fast", window=4)
     with pytest.raises(ParameterError, match="'gain_k1' has the wrong type: expected float"):
         declare(node, Gains)
+    node.destroy_node()
+
+
+SHARED = ("graph.", "limits.")
+
+
+def test_a_value_that_names_no_parameter_is_refused(context: Context) -> None:
+    node = _node(context, gain_k1=12.5, window=4, gain_k2=3.0)
+    declare(node, Gains)
+    with pytest.raises(ParameterError, match="node 'gains_node' has no parameter 'gain_k2': misspelt"):
+        refuse_undeclared(node, SHARED)
+    node.destroy_node()
+
+
+def test_shared_files_may_go_unused_but_not_misspelt_where_used(context: Context) -> None:
+    """A node that reads no limits ignores the limits file; one that reads them refuses a stray name there."""
+    node = _node(context, gain_k1=12.5, window=4, **{"limits.beta_max": 1.0, "graph.mode": "lockstep"})
+    declare(node, Gains)
+    refuse_undeclared(node, SHARED)
+    node.destroy_node()
+    node = _node(context, **{"limits.gain_k1": 1.0, "limits.window": 4, "limits.gain_k3": 2.0})
+    declare(node, Gains, "limits.")
+    with pytest.raises(ParameterError, match=r"has no parameter 'limits\.gain_k3'"):
+        refuse_undeclared(node, SHARED)
     node.destroy_node()

@@ -42,7 +42,7 @@ def vars_of(state: TruckState) -> list[object]:
 
 
 def wobble(k: int) -> TruckCommands:
-    """Open-loop commands of step k: a 1 Hz, 1 V valve cosine (half of it past the 0.5 V overlap): beta swings about 0."""
+    """Open-loop commands of step k: a 1 Hz, 1 V valve cosine, half of it past the 0.5 V overlap."""
     voltage = math.cos(2.0 * math.pi * k * DT_S)
     return replace(IDLE_COMMANDS, valve_voltage_v=voltage, charge_pump_speed_rpm=4562.0)
 

@@ -90,8 +90,14 @@ def test_profile_starts_separate_processes_and_stops_on_sigint_within_5_s() -> N
 
 
 @pytest.mark.graph
-def test_node_refusing_its_parameter_is_reported_by_name(tmp_path: Path) -> None:
-    _write(tmp_path, {"bad_relay": {"ros__parameters": {"depth": 5000}}}, "bad.yaml")
+@pytest.mark.parametrize(("bad_parameters", "said"), [
+    ({"depth": 5000}, ("depth", "5000", "1000")),  # which parameter, which value, which range
+    ({"depht": 5}, ("has no parameter 'depht': misspelt",)),
+])
+def test_node_refusing_its_parameter_is_reported_by_name(
+    tmp_path: Path, bad_parameters: dict[str, int], said: tuple[str, ...]
+) -> None:
+    _write(tmp_path, {"bad_relay": {"ros__parameters": bad_parameters}}, "bad.yaml")
     profile = _write(tmp_path, {"nodes": [
         {"name": "good_relay", **RELAY},
         {"name": "bad_relay", **RELAY, "parameters": ["bad.yaml"]},
@@ -101,8 +107,7 @@ def test_node_refusing_its_parameter_is_reported_by_name(tmp_path: Path) -> None
     assert launcher.returncode == 1
     assert "node bad_relay exited with code" in output
     assert "failed: bad_relay" in output
-    # The node itself says which parameter, which value and which range.
-    assert "depth" in output and "5000" in output and "1000" in output
+    assert all(text in output for text in said), output
 
 
 @pytest.mark.graph

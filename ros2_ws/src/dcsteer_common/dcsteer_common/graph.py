@@ -7,6 +7,9 @@ from dataclasses import dataclass
 from dcsteer_common.spec import choice, integer, quantity
 from dcsteer_common.step_inputs import MODES
 
+#: Where GraphTiming's parameters live: graph_<mode>.yaml gives them to every node under ``/**``.
+GRAPH_PREFIX = "graph."
+
 
 @dataclass(frozen=True)
 class GraphTiming:

@@ -9,8 +9,8 @@ from typing import Any
 from rclpy.node import Node
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
-from dcsteer_common.graph import GraphTiming
-from dcsteer_common.limits import SteeringLimits
+from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
+from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.parameters import declare
 from dcsteer_common.step_inputs import InputStream, StepInputs, stamp_ns, to_time_msg
 
@@ -20,8 +20,8 @@ class GraphNode(Node):
 
     def __init__(self, name: str) -> None:
         super().__init__(name)
-        self.timing = declare(self, GraphTiming, "graph.")
-        self.limits = declare(self, SteeringLimits, "limits.")
+        self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
+        self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         self.diagnostics = Diagnostics(self)
         self.diagnostics.set_value("mode", self.timing.mode)
         self._inputs: StepInputs | None = None

@@ -15,6 +15,8 @@ from dcsteer_common.config import share_path
 from dcsteer_common.spec import load_yaml, quantity
 
 ACTUATORS = ("single_rack", "linear")
+#: Where SteeringLimits' parameters live: limits_<actuator>.yaml gives them to every node under ``/**``.
+LIMITS_PREFIX = "limits."
 
 
 @dataclass(frozen=True)
@@ -41,4 +43,4 @@ def limits_file(actuator: str) -> Path:
 
 def load_limits(actuator: str) -> SteeringLimits:
     """Read the limits of ``actuator`` for a ROS-free run."""
-    return load_yaml(SteeringLimits, limits_file(actuator), "/**", prefix="limits.")
+    return load_yaml(SteeringLimits, limits_file(actuator), "/**", prefix=LIMITS_PREFIX)

@@ -13,6 +13,9 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from dcsteer_common.graph import GRAPH_PREFIX
+from dcsteer_common.limits import LIMITS_PREFIX
+from dcsteer_common.parameters import refuse_undeclared
 from dcsteer_common.spec import ParameterError
 
 N = TypeVar("N", bound=Node)
@@ -50,8 +53,9 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     ``single``. With ``rclpy_signal_handlers`` false, SIGINT and SIGTERM do
     not shut rclpy down: ``body`` handles them (the recorder drains first).
 
-    A ParameterError while the node is built ends the process with code 2
-    and the message on stderr, so that a launcher shows what was refused.
+    A ParameterError while the node is built, or a parameter file value the
+    node has no parameter for, ends the process with code 2 and the message
+    on stderr, so that a launcher shows what was refused.
     Returns the process exit code.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL if rclpy_signal_handlers
@@ -59,6 +63,7 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     node: N | None = None
     try:
         node = node_factory()
+        refuse_undeclared(node, (GRAPH_PREFIX, LIMITS_PREFIX))
         if body is None:
             spin(node, executor_kind or getattr(node, "executor_kind", None))
         else:

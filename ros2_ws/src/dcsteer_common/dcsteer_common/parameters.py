@@ -48,6 +48,30 @@ def descriptor_for(name: str, spec: FieldSpec) -> ParameterDescriptor:
     return descriptor
 
 
+def refuse_undeclared(node: Node, shared_prefixes: tuple[str, ...]) -> None:
+    """Refuse a value from the node's parameter files that names no parameter of the node.
+
+    A misspelt name, or a file meant for another node, would otherwise be kept
+    silently by rclpy while the node runs on another value. Only names under
+    ``shared_prefixes`` (the graph-wide files every node is given under
+    ``/**``) may go unused, and only by a node that declares none of that prefix.
+    Raises ParameterError naming the parameters.
+    """
+    declared = node.list_parameters([], 0).names
+    used_shared = {p for p in shared_prefixes if any(name.startswith(p) for name in declared)}
+    # rclpy (Jazzy) has no public accessor for the overrides it was given.
+    unknown = sorted(
+        name for name in node._parameter_overrides
+        if not node.has_parameter(name)
+        and not any(name.startswith(p) and p not in used_shared for p in shared_prefixes)
+    )
+    if unknown:
+        raise ParameterError(
+            f"node '{node.get_name()}' has no parameter {', '.join(repr(n) for n in unknown)}: "
+            "misspelt, or in a parameter file meant for another node"
+        )
+
+
 def declare(node: Node, cls: type[T], prefix: str = "") -> T:
     """Declare every field of ``cls`` on ``node`` and build it from the node's values.
 

@@ -191,19 +191,33 @@ class SetpointShaper:
         velocity = min(v + step_dv, max(v - step_dv, wanted))
         velocity = min(self._v_max, max(-self._v_max, velocity))
         # The braking bounds stop exactly at the stroke up to round-off; the clip removes that too.
-        position = min(self._x_max, max(-self._x_max, x + velocity * dt_s))
-        velocity = (position - x) / dt_s
+        unclipped = x + velocity * dt_s
+        position = min(self._x_max, max(-self._x_max, unclipped))
+        if position != unclipped:
+            velocity = (position - x) / dt_s
         self._state = (position, velocity)
         return ShapedSetpoint(position, velocity, velocity != wanted)
 
     def _braking_speed(self, distance: float, dt_s: float) -> float:
-        r"""Largest speed from which steps of :math:`a_{max}\Delta t` less stop within ``distance``.
+        r"""Largest speed from which steps that slow by at most :math:`a_{max}\Delta t` stop exactly at ``distance``.
 
-        Braking from :math:`v` in steps covers :math:`v^2/(2a) + v\Delta t/2`, so
-        :math:`v = \sqrt{(a\Delta t/2)^2 + 2 a d} - a\Delta t/2` (the discrete
-        :math:`\sqrt{2 a d}`), and never more than ``distance`` in one step.
+        The speeds :math:`v, v - a\Delta t, \dots, r` with :math:`0 < r \le a\Delta t`,
+        then 0, cover :math:`\Delta t\,(m r + a\Delta t\, m(m-1)/2)` in :math:`m` steps:
+        :math:`m` is the least whole number with :math:`a\Delta t^2 m(m+1)/2 \ge d`, and
+        :math:`v = r + (m-1)a\Delta t` (the discrete :math:`\sqrt{2 a d}`). One step
+        later the rest of the same sequence is left, so a setpoint that keeps to
+        this speed stops at ``distance`` without ever slowing by more than
+        :math:`a\Delta t` a step (a continuous braking curve would, at the last step).
         """
         if distance <= 0.0:
             return 0.0
-        half_step = 0.5 * self._a_max * dt_s
-        return min(distance / dt_s, math.sqrt(half_step * half_step + 2.0 * self._a_max * distance) - half_step)
+        step_dv = self._a_max * dt_s
+        area = distance / (step_dv * dt_s)  # the distance in units of a dt^2
+        steps = max(1, math.ceil((math.sqrt(1.0 + 8.0 * area) - 1.0) / 2.0))
+        # Round-off of the square root may put m one off the least whole number.
+        if steps * (steps + 1) / 2.0 < area:
+            steps += 1
+        elif steps > 1 and (steps - 1) * steps / 2.0 >= area:
+            steps -= 1
+        remainder = (distance / dt_s - step_dv * steps * (steps - 1) / 2.0) / steps
+        return remainder + (steps - 1) * step_dv

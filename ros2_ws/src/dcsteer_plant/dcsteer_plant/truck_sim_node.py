@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
-from dcsteer_common.graph import GraphTiming
+from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.node_main import make_executor, run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
@@ -138,7 +138,7 @@ class TruckSimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("plant")
-        self.timing = declare(self, GraphTiming, "graph.")
+        self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.sim = declare(self, SimulationParameters, "sim.")
         self.truck_params = declare(self, TruckParameters)
         try:

@@ -36,8 +36,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from dcsteer_common.config import share_path
-from dcsteer_common.graph import GraphTiming
-from dcsteer_common.limits import ACTUATORS, SteeringLimits
+from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
+from dcsteer_common.limits import ACTUATORS, LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.spec import build, load_yaml, quantity, read_parameter_file
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
 from dcsteer_control.steering import CONTROLLERS, SteeringController, SteeringControllerParameters, SteeringInputs
@@ -105,14 +105,14 @@ def controller_parameters(actuator: str, controller: str = "arc2") -> Controller
         swash_plate=load_merged(
             SwashPlateParameters, "swash_plate_controller", [_control_config() / "swash_plate_controller.yaml"]
         ),
-        limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix="limits."),
+        limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix=LIMITS_PREFIX),
     )
     return parameters.with_law(controller)
 
 
 def lockstep_timing() -> GraphTiming:
     """The graph's lockstep timing (control period, vehicle-state period) from ``graph_lockstep.yaml``."""
-    return load_yaml(GraphTiming, _common_config() / "graph_lockstep.yaml", "/**", prefix="graph.")
+    return load_yaml(GraphTiming, _common_config() / "graph_lockstep.yaml", "/**", prefix=GRAPH_PREFIX)
 
 
 @dataclass(frozen=True)

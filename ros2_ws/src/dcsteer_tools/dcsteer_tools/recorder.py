@@ -173,13 +173,15 @@ class Recorder(Node):
 
     def _writer_for(self, topic: str) -> Callable[..., None]:
         tally = self._tallies[topic]
+        # The clock's C handle: Clock.now() would build a Python Time object for every message.
+        clock = self.get_clock().handle
 
         def write(data: bytes, info: dict[str, Any] | None = None) -> None:
             if self.bag is None or self._failed:
                 return
-            log_time = self.get_clock().now().nanoseconds
-            sequence = (info or {}).get("publication_sequence_number") or 0
-            publish_time = (info or {}).get("source_timestamp") or log_time
+            log_time = clock.get_now().nanoseconds
+            sequence = info.get("publication_sequence_number") or 0 if info else 0
+            publish_time = info.get("source_timestamp") or log_time if info else log_time
             try:
                 self.bag.write(topic, data, log_time, publish_time, sequence)
             except BagError as exc:
