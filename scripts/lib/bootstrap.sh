@@ -25,6 +25,8 @@ _check_prerequisites() {
   command -v cmake >/dev/null 2>&1 || _die "cmake not found (Debian 12 package: cmake)"
   command -v g++ >/dev/null 2>&1 || _die "g++ not found (Debian 12 package: g++)"
   command -v make >/dev/null 2>&1 || _die "make not found (Debian 12 package: make)"
+  # mypyc compiles the plant core with the C compiler Python was built with (sysconfig CC).
+  command -v gcc >/dev/null 2>&1 || _die "gcc not found (Debian 12 package: gcc)"
 }
 
 _hash_files() { sha256sum "$@" | sha256sum | cut -c1-64; }

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +38,7 @@ def finite(state: TruckState) -> bool:
 
 
 def vars_of(state: TruckState) -> list[object]:
-    return [getattr(state, name) for name in state.__slots__]
+    return [getattr(state, f.name) for f in fields(state)]
 
 
 def wobble(k: int) -> TruckCommands:

@@ -25,7 +25,7 @@ def _path_without(tmp_path: Path, missing: str) -> str:
     return str(tools)
 
 
-@pytest.mark.parametrize(("tool", "package"), [("cmake", "cmake"), ("g++", "g++"), ("make", "make")])
+@pytest.mark.parametrize(("tool", "package"), [("cmake", "cmake"), ("g++", "g++"), ("make", "make"), ("gcc", "gcc")])
 def test_missing_build_tool_is_named_with_its_package(tmp_path: Path, tool: str, package: str) -> None:
     python = shutil.which("python3.11")
     assert python is not None

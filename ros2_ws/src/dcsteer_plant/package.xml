@@ -7,6 +7,8 @@
   <maintainer email="dcsteer@example.com">dcsteer developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- mypyc compiles the hot modules of the core (setup.py) -->
+  <build_depend>python3-mypy</build_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>dcsteer_common</exec_depend>
   <exec_depend>dcsteer_msgs</exec_depend>

@@ -145,11 +145,9 @@ class Driver:
             points = figure_eight_path(scenario.path_size_m, laps=5)
         else:
             points = np.zeros((0, 2))
-        # Arrays for the vectorized window search, lists for the point-by-point tail of the lookahead.
-        self._path_x_array = np.ascontiguousarray(points[:, 0])
-        self._path_y_array = np.ascontiguousarray(points[:, 1])
-        self._path_x = self._path_x_array.tolist()
-        self._path_y = self._path_y_array.tolist()
+        # Python floats: the search below runs point by point, compiled (dcsteer_plant/setup.py).
+        self._path_x: list[float] = points[:, 0].tolist()
+        self._path_y: list[float] = points[:, 1].tolist()
         self._index = 0
 
     def reset(self) -> None:
@@ -179,21 +177,17 @@ class Driver:
         last = len(px) - 1
         lookahead = self.params.lookahead_min_m + self.params.lookahead_time_s * speed_m_s
         radius2 = lookahead * lookahead
-        # Squared distances in one vectorized pass over the nearest-point window and the points
-        # the lookahead usually reaches beyond it.
-        start = self._index
-        stop = min(last, start + _NEAREST_WINDOW_POINTS + int(lookahead / _PATH_SPACING_M) + 2) + 1
-        offset_x = self._path_x_array[start:stop] - rx
-        offset_y = self._path_y_array[start:stop] - ry
-        d2 = offset_x * offset_x + offset_y * offset_y
-        # Nearest point, searched forward from the last one (the path is driven in order); the first on a tie.
-        best = start + int(d2[: _NEAREST_WINDOW_POINTS + 1].argmin())
+        # Nearest point in a window searched forward from the last one (the path is driven in order);
+        # the first on a tie.
+        best, best_d2 = self._index, math.inf
+        for i in range(self._index, min(last, self._index + _NEAREST_WINDOW_POINTS) + 1):
+            ex, ey = px[i] - rx, py[i] - ry
+            d2 = ex * ex + ey * ey
+            if d2 < best_d2:
+                best, best_d2 = i, d2
         self._index = best
-        # Lookahead point: the first from the nearest at or beyond the lookahead circle, the last
-        # point if none; past the vectorized window (a tight curve) point by point.
-        outside = d2[best - start :] >= radius2
-        first_outside = int(outside.argmax())
-        target = best + first_outside if outside[first_outside] else stop - 1
+        # Lookahead point: the first from the nearest at or beyond the lookahead circle, the last point if none.
+        target = best
         while target < last:
             ex, ey = px[target] - rx, py[target] - ry
             if ex * ex + ey * ey >= radius2:

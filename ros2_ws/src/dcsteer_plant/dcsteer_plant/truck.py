@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 from dcsteer_plant import faults
 from dcsteer_plant.cylinder import SteeringCylinder
@@ -63,7 +64,7 @@ class CommandRefusal:
     """A command the truck refused: its name, the value and the allowed range."""
 
     name: str
-    value: object
+    value: Any  # what came: any type (mypyc cannot resolve a field annotated ``object``)
     low: float
     high: float
 

@@ -18,8 +18,10 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import Executor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
@@ -56,6 +58,8 @@ STARTUP_RESEND_S = 0.2
 PROGRESS_PERIOD_S = 2.0
 #: Wall time given to the last subscriptions to match once every output has one.
 SUBSCRIPTION_SETTLE_S = 0.3
+#: Wall time the node waits at the end for its readers to acknowledge every sample it sent.
+ACKNOWLEDGE_WAIT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -332,11 +336,10 @@ class TruckSimNode(Node):
                                f"(real-time factor {simulated_s / wall_s:.3f})")
         self.diagnostics.publish()
 
-    def wait_for_subscribers(self, executor: Executor) -> None:
-        """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
-        if self.sim.wait_for_subscribers_s <= 0.0:
-            return
-        outputs = [
+    @property
+    def outputs(self) -> list[Publisher]:
+        """The publishers of the plant's side of the contract, /clock included."""
+        return [
             self.clock_pub,
             self.actuator_pub,
             self.pump_pub,
@@ -345,6 +348,27 @@ class TruckSimNode(Node):
             self.rear_pub,
             self.truth_pub,
         ]
+
+    def wait_for_acknowledgements(self) -> None:
+        """At the end: every reliable reader has every sample, which a writer that is gone cannot resend.
+
+        A sample lost on its way (a full shared-memory queue of a busy
+        recorder) is repaired from the writer's history when the reader asks;
+        ending at once would leave the bag without the last second or so.
+        """
+        wait = Duration(seconds=ACKNOWLEDGE_WAIT_S)
+        unacknowledged = [p.topic_name for p in self.outputs if not p.wait_for_all_acked(wait)]
+        if unacknowledged:
+            message = f"not acknowledged by every reader after {ACKNOWLEDGE_WAIT_S:g} s: {', '.join(unacknowledged)}"
+            self.diagnostics.count(message, level=WARN)
+            self.diagnostics.publish()
+            self.get_logger().warning(message)
+
+    def wait_for_subscribers(self, executor: Executor) -> None:
+        """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
+        if self.sim.wait_for_subscribers_s <= 0.0:
+            return
+        outputs = self.outputs
         deadline = time.monotonic() + self.sim.wait_for_subscribers_s
         while rclpy.ok(context=self.context) and time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in outputs):
@@ -377,6 +401,7 @@ class TruckSimNode(Node):
             self.run_lockstep()
         else:
             self.run_realtime()
+        self.wait_for_acknowledgements()
 
 
 def main(args: list[str] | None = None) -> int:
