@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -23,6 +26,12 @@ N = TypeVar("N", bound=Node)
 #: Executors a node can spin with; ``events`` (rclpy's C++ EventsExecutor) takes a raw message
 #: at about a sixth of the single-threaded executor's CPU (README, Performance).
 EXECUTORS = ("events", "single")
+#: Wall time a node waits as it ends for its readers to acknowledge what it published; below the
+#: 3 s the launcher gives a stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
+ACKNOWLEDGE_WAIT_S = 2.5
+
+# Set by SIGINT or SIGTERM in a node started by run(): its loops end, then it hands over what it sent.
+_stop_requested = threading.Event()
 
 
 def make_executor(node: Node, kind: str | None = None) -> Executor:
@@ -35,31 +44,54 @@ def make_executor(node: Node, kind: str | None = None) -> Executor:
     return executor
 
 
+def running(node: Node) -> bool:
+    """True until SIGINT or SIGTERM came (see :func:`run`) or the node's context shut down."""
+    return not _stop_requested.is_set() and rclpy.ok(context=node.context)
+
+
 def spin(node: Node, executor_kind: str | None = None) -> None:
-    """Spin ``node`` until its context shuts down."""
+    """Spin ``node`` while it is :func:`running`."""
     executor = make_executor(node, executor_kind)
-    while rclpy.ok(context=node.context):
+    while running(node):
         executor.spin_once(timeout_sec=0.1)
+
+
+def wait_for_acknowledgements(node: Node, timeout_s: float = ACKNOWLEDGE_WAIT_S) -> list[str]:
+    """Wait until every reliable reader has every sample ``node`` published; the topics that did not.
+
+    A sample lost on its way (the full shared-memory queue of a busy
+    recorder) is resent from the writer's history when the reader asks for
+    it; a writer that is gone cannot resend it, so a node waits before it goes.
+    """
+    if not rclpy.ok(context=node.context):
+        return []
+    wait = Duration(seconds=timeout_s)
+    return [p.topic_name for p in list(node.publishers) if not p.wait_for_all_acked(wait)]
 
 
 def run(node_factory: Callable[[], N], args: list[str] | None = None,
         body: Callable[[N], Any] | None = None, executor_kind: str | None = None,
-        rclpy_signal_handlers: bool = True) -> int:
-    """Init rclpy, build the node, spin it (or run ``body(node)``) until shutdown.
+        stop_on_signal: bool = True) -> int:
+    """Init rclpy, build the node, spin it (or run ``body(node)``) until it stops.
 
     ``executor_kind`` forces an executor, else a node's own ``executor_kind``
     attribute does: the EventsExecutor cannot deliver a message's info
     (sequence number, source timestamp), so a node that needs it asks for
-    ``single``. With ``rclpy_signal_handlers`` false, SIGINT and SIGTERM do
-    not shut rclpy down: ``body`` handles them (the recorder drains first).
+    ``single``. SIGINT and SIGTERM end :func:`running` (with
+    ``stop_on_signal`` false ``body`` handles them: the recorder drains
+    first); rclpy's own handlers, which would shut the context down at
+    once, are not installed. Before the node is destroyed it waits for its
+    readers' acknowledgements (:func:`wait_for_acknowledgements`).
 
     A ParameterError while the node is built, or a parameter file value the
     node has no parameter for, ends the process with code 2 and the message
     on stderr, so that a launcher shows what was refused.
     Returns the process exit code.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL if rclpy_signal_handlers
-               else SignalHandlerOptions.NO)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if stop_on_signal:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda *_: _stop_requested.set())
     node: N | None = None
     try:
         node = node_factory()
@@ -75,6 +107,10 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
         pass
     finally:
         if node is not None:
+            unacknowledged = wait_for_acknowledgements(node)
+            if unacknowledged:
+                print(f"[{node.get_name()}] not acknowledged by every reader after {ACKNOWLEDGE_WAIT_S:g} s: "
+                      f"{', '.join(unacknowledged)}", file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -17,8 +17,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-import rclpy
-from rclpy.duration import Duration
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -26,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
-from dcsteer_common.node_main import make_executor, run
+from dcsteer_common.node_main import make_executor, run, running
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
@@ -58,8 +56,6 @@ STARTUP_RESEND_S = 0.2
 PROGRESS_PERIOD_S = 2.0
 #: Wall time given to the last subscriptions to match once every output has one.
 SUBSCRIPTION_SETTLE_S = 0.3
-#: Wall time the node waits at the end for its readers to acknowledge every sample it sent.
-ACKNOWLEDGE_WAIT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -298,7 +294,7 @@ class TruckSimNode(Node):
         started = time.monotonic()
         next_resend = started + STARTUP_RESEND_S
         next_progress = started + PROGRESS_PERIOD_S
-        while rclpy.ok(context=self.context) and self.step < self.total_steps:
+        while running(self) and self.step < self.total_steps:
             deadline = time.monotonic() + self.timing.command_timeout_s
             while not self.commands_complete(self.step):
                 now = time.monotonic()
@@ -349,28 +345,13 @@ class TruckSimNode(Node):
             self.truth_pub,
         ]
 
-    def wait_for_acknowledgements(self) -> None:
-        """At the end: every reliable reader has every sample, which a writer that is gone cannot resend.
-
-        A sample lost on its way (a full shared-memory queue of a busy
-        recorder) is repaired from the writer's history when the reader asks;
-        ending at once would leave the bag without the last second or so.
-        """
-        wait = Duration(seconds=ACKNOWLEDGE_WAIT_S)
-        unacknowledged = [p.topic_name for p in self.outputs if not p.wait_for_all_acked(wait)]
-        if unacknowledged:
-            message = f"not acknowledged by every reader after {ACKNOWLEDGE_WAIT_S:g} s: {', '.join(unacknowledged)}"
-            self.diagnostics.count(message, level=WARN)
-            self.diagnostics.publish()
-            self.get_logger().warning(message)
-
     def wait_for_subscribers(self, executor: Executor) -> None:
         """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
         if self.sim.wait_for_subscribers_s <= 0.0:
             return
         outputs = self.outputs
         deadline = time.monotonic() + self.sim.wait_for_subscribers_s
-        while rclpy.ok(context=self.context) and time.monotonic() < deadline:
+        while running(self) and time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in outputs):
                 settled = time.monotonic() + SUBSCRIPTION_SETTLE_S  # matching of the last ones completes
                 while time.monotonic() < settled:
@@ -385,7 +366,7 @@ class TruckSimNode(Node):
         executor = make_executor(self)
         start = time.monotonic()
         period = self.timing.control_period_s
-        while rclpy.ok(context=self.context) and self.step < self.total_steps:
+        while running(self) and self.step < self.total_steps:
             self.advance(self.commands_for(self.step))
             self.publish_step(self.get_clock().now().nanoseconds)
             due = start + self.step * period
@@ -401,7 +382,6 @@ class TruckSimNode(Node):
             self.run_lockstep()
         else:
             self.run_realtime()
-        self.wait_for_acknowledgements()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,12 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import WARN, Diagnostics
-from dcsteer_common.node_main import make_executor, run
+from dcsteer_common.node_main import make_executor, run, running
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, quantity, text
@@ -97,7 +96,7 @@ class LockstepPlayer(Node):
             executor.spin_once(timeout_sec=0.01)
         answered = 0
         for stamp in sorted(self.steps):
-            if not rclpy.ok(context=self.context):
+            if not running(self):
                 break
             self.clock_pub.publish(Clock(clock=to_time_msg(stamp)))
             for topic, data in self.steps[stamp]:

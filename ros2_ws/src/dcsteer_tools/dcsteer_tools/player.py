@@ -13,14 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rclpy
 import yaml
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import Diagnostics
-from dcsteer_common.node_main import run
+from dcsteer_common.node_main import run, running
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS
 from dcsteer_common.spec import flag, quantity, text
@@ -97,7 +96,7 @@ class Player(Node):
         first = self.messages[0][0] + int(self.params.start_offset_s * 1e9)
         clock_period_ns = int(self.params.clock_period_s * 1e9)
         published = 0
-        while rclpy.ok(context=self.context):
+        while running(self):
             wall_start = time.monotonic()
             last_clock = -clock_period_ns
             for log_time, topic, data in self.messages:
@@ -111,7 +110,7 @@ class Player(Node):
                     last_clock = log_time
                 self._publishers[topic].publish(data)
                 published += 1
-                if not rclpy.ok(context=self.context):
+                if not running(self):
                     break
             if not self.params.loop:
                 break

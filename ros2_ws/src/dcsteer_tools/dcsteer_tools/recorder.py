@@ -254,4 +254,4 @@ def record(node: Recorder) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder``."""
-    return run(Recorder, args, body=record, rclpy_signal_handlers=False)
+    return run(Recorder, args, body=record, stop_on_signal=False)
