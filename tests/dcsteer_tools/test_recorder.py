@@ -11,12 +11,13 @@ from typing import Any
 
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 
-from dcsteer_common.qos import SENSOR_QOS, STATUS_QOS
+from dcsteer_common.qos import DIAGNOSTICS_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_msgs.msg import ActuatorState, FailSafeStatus
 from dcsteer_tools.bag import iter_complete_records, repair
 from dcsteer_tools.profile import package_prefix
@@ -155,6 +156,24 @@ def test_unwritable_directory_is_a_clear_error(tmp_path: Path) -> None:
     output = recorder.communicate(timeout=30)[0]
     assert recorder.returncode != 0
     assert "cannot create bag" in output and str(bag.parent) in output
+
+
+def test_a_nearly_full_disk_closes_the_bag_and_says_so(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    """Below min_free_bytes (here 1 PiB, more than any disk has) the bag is closed, readable, and the error shown."""
+    reports: list[str] = []
+    ros_node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: reports.extend(s.message for s in m.status if s.level == DiagnosticStatus.ERROR), DIAGNOSTICS_QOS,
+    )
+    bag = tmp_path / "bag"
+    recorder = _start_recorder(tmp_path, bag, min_free_bytes=1 << 50)
+    output = recorder.communicate(timeout=30)[0]
+    assert recorder.returncode == 3, output
+    assert f"below min_free_bytes = {1 << 50}: bag closed, recording stopped" in output
+    assert spin(ros_node, lambda: any("below min_free_bytes" in r for r in reports), 10.0), reports
+    assert (bag / "metadata.yaml").exists()
+    with open(next(bag.glob("*.mcap")), "rb") as stream:
+        assert make_reader(stream).get_summary() is not None  # closed with its summary and index
 
 
 def test_float_arrays_and_definitions_roundtrip(tmp_path: Path, ros_node: Any, spin: Any) -> None:

@@ -13,5 +13,8 @@ recorder:
     # false: the EventsExecutor, ~15 us a message, publish time = receipt, no loss count from
     # sequence numbers; true: ~95 us a message (drops beyond ~5k messages/s on this machine).
     publisher_info: false
+    # Assumption: 64 MiB, about a minute of the graph at its full real-time rate uncompressed
+    # (about 1 MB/s): the bag is closed with its index while there is still room for it.
+    min_free_bytes: 67108864
     include_regex: ".*"
     exclude_regex: ""

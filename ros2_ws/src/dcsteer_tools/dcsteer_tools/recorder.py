@@ -11,6 +11,7 @@ lost messages. On stop it closes the bag and prints a summary.
 from __future__ import annotations
 
 import re
+import shutil
 import signal
 import sys
 import threading
@@ -52,6 +53,8 @@ class RecorderParams:
                                 "publish time); costs ~6x the CPU per message, ~5k messages/s at most here")
     include_regex: str = text("only topics matching this regular expression are recorded")
     exclude_regex: str = text("topics matching this regular expression are not recorded (empty: none)")
+    min_free_bytes: int = integer(0, 1 << 50, "bytes", "free space on the bag's file system below which the bag "
+                                  "is closed and the recorder stops (a full disk leaves no room for the index)")
 
 
 @dataclass
@@ -114,6 +117,9 @@ class Recorder(Node):
         self._tallies: dict[str, TopicTally] = {}
         self._recorded_streams: list[Any] = []
         self._failed = False
+        #: Set when recording has to end (disk space); record() stops as for SIGINT, with exit_code.
+        self.stop_requested = threading.Event()
+        self.exit_code = 0
         # rclpy's EventsExecutor takes a raw message ~6x cheaper but cannot hand over its info.
         self.executor_kind = "single" if self.params.publisher_info else "events"
         try:
@@ -194,7 +200,25 @@ class Recorder(Node):
 
         return write if self.params.publisher_info else write_without_info
 
+    def _check_free_space(self) -> None:
+        """Below ``min_free_bytes`` free: close the bag while there is room for its index, and stop.
+
+        Checked at every flush, the first one ``flush_interval_s`` after the start.
+        """
+        if self.bag is None or self._failed:
+            return
+        free = shutil.disk_usage(self.bag.directory).free
+        if free >= self.params.min_free_bytes:
+            return
+        directory = self.bag.directory
+        self.close_bag()
+        self._fail(f"only {free} bytes free on the file system of {directory}, below min_free_bytes = "
+                   f"{self.params.min_free_bytes}: bag closed, recording stopped")
+        self.exit_code = 3
+        self.stop_requested.set()
+
     def _flush(self) -> None:
+        self._check_free_space()
         if self.bag is None or self._failed:
             return
         try:
@@ -218,16 +242,21 @@ class Recorder(Node):
             lines.append(f"{topic:40s} {tally.received:9d} {sent if sent is not None else '?':>9} {lost:>6s}")
         return "\n".join(lines)
 
+    def close_bag(self) -> None:
+        """Finish the bag (summary, index, metadata.yaml) and print what it holds."""
+        if self.bag is None:
+            return
+        try:
+            self.bag.close()
+        except BagError as exc:
+            print(f"[recorder] error: {exc}", file=sys.stderr, flush=True)
+        print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages\n{self.summary()}",
+              flush=True)
+        self.bag = None
+
     def destroy_node(self) -> None:
-        """Close the bag before the node goes: summary, index, metadata.yaml."""
-        if self.bag is not None:
-            try:
-                self.bag.close()
-            except BagError as exc:
-                print(f"[recorder] error: {exc}", file=sys.stderr, flush=True)
-            print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages\n{self.summary()}",
-                  flush=True)
-            self.bag = None
+        """Close the bag before the node goes."""
+        self.close_bag()
         super().destroy_node()
 
 
@@ -241,8 +270,10 @@ def record(node: Recorder) -> None:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     executor = make_executor(node, node.executor_kind)
-    while not stop.is_set():
+    while not stop.is_set() and not node.stop_requested.is_set():
         executor.spin_once(timeout_sec=0.1)
+    if node.stop_requested.is_set():
+        raise SystemExit(node.exit_code)
     give_up = time.monotonic() + DRAIN_MAX_S
     quiet_since, seen = time.monotonic(), -1
     while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < give_up:
