@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
-from dcsteer_plant.vehicle import RearAxle, Vehicle, yaw_rate_transfer
+from dcsteer_plant.vehicle import RearAxle, Vehicle, steer_per_curvature_m, yaw_rate_transfer
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 DT_S = 1e-3
@@ -116,3 +117,17 @@ def test_rear_axle_servo_is_rate_limited_and_returns_straight_when_inactive(para
     for _ in range(2000):
         rear.step(DT_S, 0.14, False, True)
     assert abs(rear.angle_rad) < 1e-6
+
+
+def test_steer_per_curvature_is_the_wheelbase_at_a_crawl_and_grows_with_understeer(params: TruckParameters) -> None:
+    """Two axles (no drive-axle stiffness): L = x_1 - x_3 at a crawl; the FL60 understeers (K_us > 0)."""
+    two_axles = replace(params.vehicle, drive_cornering_stiffness_n_rad=1e-6)
+    wheelbase = two_axles.front_axle_x_m - two_axles.rear_axle_x_m
+    assert steer_per_curvature_m(two_axles, 0.0) == pytest.approx(wheelbase, rel=1e-4)
+    crawl, highway = steer_per_curvature_m(params.vehicle, 0.0), steer_per_curvature_m(params.vehicle, 20.0)
+    assert highway > crawl > 0.0
+    # Closed loop of the same number: steering it makes the model's steady-state yaw rate v * kappa.
+    curvature = 1.0 / 200.0
+    assert yaw_rate_transfer(params.vehicle, 20.0, 0j, "front").real * highway * curvature == pytest.approx(
+        20.0 * curvature, rel=1e-12
+    )

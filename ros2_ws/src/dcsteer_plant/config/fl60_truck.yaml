@@ -182,9 +182,12 @@ plant:
       steering_ratio: 24.0
       # Assumption: pure pursuit preview 4 m at standstill.
       lookahead_min_m: 4.0
-      # Assumption: plus 1.2 s of travel; with 0.8 s the 20 m/s lane change overshot the side
-      # lane by 0.7 m and the exit lane by 1.3 m, with 1.2 s by -0.1 m and 0.8 m (batch runs).
-      lookahead_time_s: 1.2
+      # Assumption: plus 0.6 s of travel (12 m at 20 m/s). With the understeer in the
+      # driver's steering (driver.py) the 20 m/s lane change's worst cone clearance was
+      # -0.17 / +0.18 / +0.16 m (entry / side / exit lane, > 0 hits) at 0.6 s, +0.12 / +0.16 at
+      # 0.7 s, +0.55 / +0.89 at 1.2 s (batch runs, single rack); without the understeer
+      # +1.1 / +1.9 m at 1.2 s. Pure pursuit lags a truck at 20 m/s: it clips the cones.
+      lookahead_time_s: 0.6
     integrator:
       # The pressure, piston, valve and vehicle equations are solved implicitly (BDF2) at
       # the control period (1 ms), one internal step; tests compare against 0.1 ms.

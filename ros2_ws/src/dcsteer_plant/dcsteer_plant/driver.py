@@ -2,11 +2,17 @@
 
 Closed loop (double lane change after ISO 3888-1's layout, figure 8), the
 driver looks ahead along the path from the middle of the tandem and asks
-for the pure-pursuit wheel angle
+for the wheel angle that puts the truck on pure pursuit's arc to the
+lookahead point at steady state,
 
-.. math:: \\delta = \\arctan\\frac{2 L \\sin\\alpha}{l_d}, \\qquad l_d = l_{min} + v_x t_{preview}
+.. math:: \\delta = \\arctan\\left(\\frac{\\delta_1}{\\kappa}(v_x)\\,\\frac{2\\sin\\alpha}{l_d}\\right),
+   \\qquad l_d = l_{min} + v_x t_{preview}
 
-times the steering ratio he expects, at the handwheel. Open loop, the
+with :math:`\\delta_1/\\kappa = L_{eff} + K_{us}v_x^2` from (6.7) at s = 0
+(:func:`dcsteer_plant.vehicle.steer_per_curvature_m`: the kinematic
+:math:`2L\\sin\\alpha/l_d` at a crawl, and the understeer a driver of the
+truck has learnt at speed), times the steering ratio he expects, at the
+handwheel. Open loop, the
 handwheel target is a sinusoid, a square wave or (dry park, at standstill)
 a triangle wave. The hands pull the rim toward the target through an
 impedance (:class:`dcsteer_plant.parameters.HandwheelParameters`).
@@ -20,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcsteer_plant.parameters import DriverParameters, VehicleParameters
+from dcsteer_plant.vehicle import steer_per_curvature_m
 
 CLOSED_LOOP = ("double_lane_change", "figure_eight")
 OPEN_LOOP = ("sinusoid", "square", "dry_park")
@@ -137,7 +144,8 @@ class Driver:
         self.scenario = scenario
         self.params = driver
         self.tandem_x_m = 0.5 * (vehicle.drive_axle_x_m + vehicle.rear_axle_x_m)
-        self.wheelbase_m = vehicle.front_axle_x_m - self.tandem_x_m
+        # The driver knows how the truck understeers at the scenario's (constant) speed.
+        self.steer_per_curvature_m = steer_per_curvature_m(vehicle, scenario.speed_m_s)
         if scenario.kind == "double_lane_change":
             length = 40.0 * max(scenario.speed_m_s, 1.0) + 200.0
             points = double_lane_change_path(scenario.path_size_m, length)
@@ -195,4 +203,6 @@ class Driver:
             target += 1
         dx, dy = px[target] - rx, py[target] - ry
         alpha = math.atan2(-sin_h * dx + cos_h * dy, cos_h * dx + sin_h * dy)
-        return math.atan(2.0 * self.wheelbase_m * math.sin(alpha) / lookahead)
+        # Pure pursuit's arc to the lookahead point, steered with the truck's steady-state gain.
+        curvature_1_m = 2.0 * math.sin(alpha) / lookahead
+        return math.atan(self.steer_per_curvature_m * curvature_1_m)

@@ -8,6 +8,8 @@ from dcsteer_plant.parameters import RearAxleParameters, VehicleParameters
 from dcsteer_plant.tire import lateral_force_n
 
 GRAVITY_M_S2 = 9.80665
+#: Speed at which the steady-state steering per curvature is taken when the truck stands (the limit of v -> 0).
+_CRAWL_M_S = 0.1
 
 
 class Vehicle:
@@ -119,6 +121,18 @@ def yaw_rate_transfer(params: VehicleParameters, speed_m_s: float, s: complex, a
     numerator = ci * v * (s * xi * m * v + xi * ca - cb)
     denominator = s * s * m * v * v * inertia + s * v * (m * cc + inertia * ca) + ca * cc - cb * cb - cb * m * v * v
     return complex(numerator / denominator)
+
+
+def steer_per_curvature_m(params: VehicleParameters, speed_m_s: float) -> float:
+    """Front wheel angle per unit path curvature at steady state, rad m: the inverse of (6.7) at s = 0 over v.
+
+    .. math:: \\frac{\\delta_1}{\\kappa} = \\frac{v_x}{r/\\delta_1(0)} = L_{eff} + K_{us} v_x^2
+
+    The kinematic wheelbase at a crawl, more with the understeer at speed.
+    Below 0.1 m/s it is taken at 0.1 m/s, where the understeer is nil.
+    """
+    speed = max(speed_m_s, _CRAWL_M_S)
+    return speed / yaw_rate_transfer(params, speed, 0j, "front").real
 
 
 class RearAxle:
