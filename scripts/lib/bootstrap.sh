@@ -51,9 +51,10 @@ _ensure_venv() {
 }
 
 _package_hash() {
-  # Sources only: build products and caches inside a package never count.
-  (cd "$1" && find . -type f -not -path '*/__pycache__/*' -not -name '*.pyc' -print0 \
-    | sort -z | xargs -0 sha256sum) | sha256sum | cut -c1-64
+  # Sources only: build products and caches inside a package never count; the build switch does.
+  { (cd "$1" && find . -type f -not -path '*/__pycache__/*' -not -name '*.pyc' -print0 \
+      | sort -z | xargs -0 sha256sum)
+    echo "DCSTEER_PURE_PYTHON=${DCSTEER_PURE_PYTHON:-}"; } | sha256sum | cut -c1-64
 }
 
 _ensure_build() {
@@ -70,6 +71,10 @@ _ensure_build() {
     return 0
   fi
   _say "building ${changed[*]} (and what depends on it) with colcon"
+  # colcon's install only adds: a module compiled before would still shadow its changed Python.
+  for name in "${changed[@]}"; do
+    rm -rf "${DCSTEER_WS}/install/${name}" "${DCSTEER_WS}/build/${name}"
+  done
   local log="${DCSTEER_STATE}/colcon-build.log"
   mkdir -p "${DCSTEER_STATE}"
   if ! (

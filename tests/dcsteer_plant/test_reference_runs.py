@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from dataclasses import fields, replace
 from pathlib import Path
@@ -180,3 +181,13 @@ if __name__ == "__main__":
         raise SystemExit("usage: test_reference_runs.py --write   (records data/reference_runs.json anew)")
     REFERENCE.parent.mkdir(exist_ok=True)
     REFERENCE.write_text(json.dumps({case: record(case) for case in sorted(CASES)}, indent=0) + "\n")
+
+
+def test_the_plant_core_runs_compiled_unless_built_interpreted() -> None:
+    """bench plant's speed rests on mypyc (dcsteer_plant/setup.py); DCSTEER_PURE_PYTHON=1 builds it interpreted."""
+    import dcsteer_plant.cylinder
+    import dcsteer_plant.truck
+
+    expected = ".py" if os.environ.get("DCSTEER_PURE_PYTHON") == "1" else ".so"
+    for module in (dcsteer_plant.truck, dcsteer_plant.cylinder):
+        assert Path(module.__file__ or "").suffix == expected, module.__file__

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import signal
 import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
@@ -80,3 +82,19 @@ def test_unknown_lockstep_input_is_refused_by_name(tmp_path: Path) -> None:
     output = plant.communicate(timeout=60)[0]
     assert plant.returncode == 2
     assert "sim.lockstep_inputs" in output and "steering_wheel" in output
+
+
+def test_sigint_while_waiting_for_step_0_ends_the_plant_at_once(tmp_path: Path) -> None:
+    """The step-0 wait would last startup_timeout_s (60 s); a stop signal ends it well inside the launcher's 3 s."""
+    plant = _plant(tmp_path, "lockstep", lockstep_inputs="valve,charge_pump", startup_timeout_s=60.0)
+    try:
+        time.sleep(3.0)  # started and waiting
+        assert plant.poll() is None
+        stopped = time.monotonic()
+        plant.send_signal(signal.SIGINT)
+        output = plant.communicate(timeout=10)[0]
+        assert time.monotonic() - stopped < 3.0, output
+        assert plant.returncode == 0, output
+    finally:
+        if plant.poll() is None:
+            plant.kill()

@@ -126,8 +126,9 @@ def test_steer_per_curvature_is_the_wheelbase_at_a_crawl_and_grows_with_underste
     assert steer_per_curvature_m(two_axles, 0.0) == pytest.approx(wheelbase, rel=1e-4)
     crawl, highway = steer_per_curvature_m(params.vehicle, 0.0), steer_per_curvature_m(params.vehicle, 20.0)
     assert highway > crawl > 0.0
-    # Closed loop of the same number: steering it makes the model's steady-state yaw rate v * kappa.
-    curvature = 1.0 / 200.0
-    assert yaw_rate_transfer(params.vehicle, 20.0, 0j, "front").real * highway * curvature == pytest.approx(
-        20.0 * curvature, rel=1e-12
-    )
+    # Steered with it, the simulated truck settles on the curve: yaw rate v * kappa (linear regime, 1 km radius).
+    curvature = 1.0 / 1000.0
+    vehicle = Vehicle(params.vehicle)
+    for _ in range(round(15.0 / DT_S)):
+        vehicle.step(DT_S, highway * curvature, 0.0, 0.0, 20.0)
+    assert vehicle.yaw_rate_rad_s == pytest.approx(20.0 * curvature, rel=0.01)

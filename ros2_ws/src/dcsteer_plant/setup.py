@@ -1,4 +1,5 @@
 import os
+import sys
 import tempfile
 from glob import glob
 
@@ -8,7 +9,7 @@ package_name = "dcsteer_plant"
 
 # The plant core's hot modules, compiled to C by mypyc from the same typed Python: 5-6x the speed,
 # the same results (tests/dcsteer_plant/test_reference_runs.py). DCSTEER_PURE_PYTHON=1 builds without it
-# (to profile or debug the Python).
+# (to profile or debug the Python; scripts/lib/bootstrap.sh rebuilds when it changes).
 COMPILED_MODULES = [
     f"{package_name}/{module}.py"
     for module in (
@@ -18,11 +19,21 @@ COMPILED_MODULES = [
 ]
 
 
+# The setup.py commands that build; colcon also runs this file only to read the package's metadata.
+BUILD_COMMANDS = {"build", "build_ext", "build_py", "install", "develop", "bdist_wheel", "bdist_egg"}
+
+
 def compiled(generated_c_dir: str) -> list:
     """The extension modules mypyc makes of COMPILED_MODULES, its C sources and cache in ``generated_c_dir``."""
-    if os.environ.get("DCSTEER_PURE_PYTHON") == "1":
+    if os.environ.get("DCSTEER_PURE_PYTHON") == "1" or not BUILD_COMMANDS & set(sys.argv[1:]):
         return []
-    from mypyc.build import mypycify
+    try:
+        from mypyc.build import mypycify
+    except ImportError as exc:
+        raise SystemExit(
+            f"dcsteer_plant: mypyc (part of mypy) is needed to compile the plant core and is missing ({exc}); "
+            "install mypy, or build with DCSTEER_PURE_PYTHON=1 to leave the core interpreted"
+        ) from exc
 
     options = ["--ignore-missing-imports", f"--cache-dir={generated_c_dir}/mypy-cache"]
     return mypycify([*options, *COMPILED_MODULES], opt_level="3", target_dir=generated_c_dir)

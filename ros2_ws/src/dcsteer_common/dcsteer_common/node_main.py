@@ -6,6 +6,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -26,12 +27,34 @@ N = TypeVar("N", bound=Node)
 #: Executors a node can spin with; ``events`` (rclpy's C++ EventsExecutor) takes a raw message
 #: at about a sixth of the single-threaded executor's CPU (README, Performance).
 EXECUTORS = ("events", "single")
-#: Wall time a node waits as it ends for its readers to acknowledge what it published; below the
-#: 3 s the launcher gives a stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
-ACKNOWLEDGE_WAIT_S = 2.5
+#: Wall time a node that ends on its own (the plant at the end of its run) waits, in all, for its
+#: readers to acknowledge what it published: longer than Fast DDS's 3 s heartbeat, which asks for repairs.
+ACKNOWLEDGE_WAIT_S = 5.0
+#: The same after SIGINT or SIGTERM, counted from the signal: inside the 3 s the launcher gives a
+#: stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
+STOPPED_ACKNOWLEDGE_WAIT_S = 2.0
 
-# Set by SIGINT or SIGTERM in a node started by run(): its loops end, then it hands over what it sent.
-_stop_requested = threading.Event()
+
+class _StopSignal:
+    """SIGINT or SIGTERM once: loops see :func:`running` turn false; twice: KeyboardInterrupt."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.time_s = 0.0
+
+    def install(self) -> None:
+        self.event.clear()
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._handle)
+
+    def _handle(self, *_: object) -> None:
+        if self.event.is_set():
+            raise KeyboardInterrupt
+        self.time_s = time.monotonic()
+        self.event.set()
+
+
+_stop = _StopSignal()
 
 
 def make_executor(node: Node, kind: str | None = None) -> Executor:
@@ -46,7 +69,12 @@ def make_executor(node: Node, kind: str | None = None) -> Executor:
 
 def running(node: Node) -> bool:
     """True until SIGINT or SIGTERM came (see :func:`run`) or the node's context shut down."""
-    return not _stop_requested.is_set() and rclpy.ok(context=node.context)
+    return not _stop.event.is_set() and rclpy.ok(context=node.context)
+
+
+def wait_unless_stopped(timeout_s: float) -> bool:
+    """Sleep ``timeout_s`` unless SIGINT or SIGTERM comes first; True if it came."""
+    return _stop.event.wait(timeout_s)
 
 
 def spin(node: Node, executor_kind: str | None = None) -> None:
@@ -56,8 +84,9 @@ def spin(node: Node, executor_kind: str | None = None) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
-def wait_for_acknowledgements(node: Node, timeout_s: float = ACKNOWLEDGE_WAIT_S) -> list[str]:
-    """Wait until every reliable reader has every sample ``node`` published; the topics that did not.
+def wait_for_acknowledgements(node: Node, deadline_s: float) -> list[str]:
+    """Wait until every reliable reader has every sample ``node`` published, until ``deadline_s``
+    (``time.monotonic()``) at the latest for all publishers together; the topics that were not.
 
     A sample lost on its way (the full shared-memory queue of a busy
     recorder) is resent from the writer's history when the reader asks for
@@ -65,23 +94,35 @@ def wait_for_acknowledgements(node: Node, timeout_s: float = ACKNOWLEDGE_WAIT_S)
     """
     if not rclpy.ok(context=node.context):
         return []
-    wait = Duration(seconds=timeout_s)
-    return [p.topic_name for p in list(node.publishers) if not p.wait_for_all_acked(wait)]
+    unacknowledged = []
+    for publisher in list(node.publishers):
+        remaining_s = max(0.0, deadline_s - time.monotonic())
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=round(remaining_s * 1e9))):
+            unacknowledged.append(publisher.topic_name)
+    return unacknowledged
+
+
+def _acknowledgement_deadline_s() -> float:
+    """Till when a node that is ending waits for acknowledgements (after a signal: counted from it)."""
+    if _stop.event.is_set():
+        return _stop.time_s + STOPPED_ACKNOWLEDGE_WAIT_S
+    return time.monotonic() + ACKNOWLEDGE_WAIT_S
 
 
 def run(node_factory: Callable[[], N], args: list[str] | None = None,
-        body: Callable[[N], Any] | None = None, executor_kind: str | None = None,
-        stop_on_signal: bool = True) -> int:
+        body: Callable[[N], Any] | None = None, executor_kind: str | None = None) -> int:
     """Init rclpy, build the node, spin it (or run ``body(node)``) until it stops.
 
     ``executor_kind`` forces an executor, else a node's own ``executor_kind``
     attribute does: the EventsExecutor cannot deliver a message's info
     (sequence number, source timestamp), so a node that needs it asks for
-    ``single``. SIGINT and SIGTERM end :func:`running` (with
-    ``stop_on_signal`` false ``body`` handles them: the recorder drains
-    first); rclpy's own handlers, which would shut the context down at
-    once, are not installed. Before the node is destroyed it waits for its
-    readers' acknowledgements (:func:`wait_for_acknowledgements`).
+    ``single``. The first SIGINT or SIGTERM ends :func:`running` (every
+    loop of a node checks it, and waits through :func:`wait_unless_stopped`),
+    a second one raises KeyboardInterrupt; rclpy's own handlers, which would
+    shut the context down at once, are not installed. Before the node is
+    destroyed it waits for its readers' acknowledgements
+    (:func:`wait_for_acknowledgements`; 5 s in all when it ended on its own,
+    until 2 s after the signal when it was stopped).
 
     A ParameterError while the node is built, or a parameter file value the
     node has no parameter for, ends the process with code 2 and the message
@@ -89,9 +130,7 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     Returns the process exit code.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    if stop_on_signal:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, lambda *_: _stop_requested.set())
+    _stop.install()
     node: N | None = None
     try:
         node = node_factory()
@@ -107,9 +146,9 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
         pass
     finally:
         if node is not None:
-            unacknowledged = wait_for_acknowledgements(node)
+            unacknowledged = wait_for_acknowledgements(node, _acknowledgement_deadline_s())
             if unacknowledged:
-                print(f"[{node.get_name()}] not acknowledged by every reader after {ACKNOWLEDGE_WAIT_S:g} s: "
+                print(f"[{node.get_name()}] not acknowledged by every reader as it ended: "
                       f"{', '.join(unacknowledged)}", file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -297,6 +297,8 @@ class TruckSimNode(Node):
         while running(self) and self.step < self.total_steps:
             deadline = time.monotonic() + self.timing.command_timeout_s
             while not self.commands_complete(self.step):
+                if not running(self):
+                    return
                 now = time.monotonic()
                 if self.step == 0 and now - started > self.sim.startup_timeout_s:
                     silent = [s.topic for s in self.waited if 0 not in self._by_step[s.name]]
@@ -323,7 +325,7 @@ class TruckSimNode(Node):
                 next_progress += PROGRESS_PERIOD_S
         # The answer to the last step is part of the run: wait for it so every run ends alike.
         deadline = time.monotonic() + self.timing.command_timeout_s
-        while not self.commands_complete(self.step) and time.monotonic() < deadline:
+        while not self.commands_complete(self.step) and time.monotonic() < deadline and running(self):
             executor.spin_once(timeout_sec=0.001)
         simulated_s = self.step * self.timing.control_period_s
         wall_s = time.monotonic() - started

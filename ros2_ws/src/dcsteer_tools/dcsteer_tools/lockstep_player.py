@@ -89,10 +89,10 @@ class LockstepPlayer(Node):
         """Feed every step; return the number of steps answered in full."""
         executor = make_executor(self, "single")
         deadline = time.monotonic() + self.params.startup_timeout_s
-        while time.monotonic() < deadline and not self._graph_connected():
+        while time.monotonic() < deadline and not self._graph_connected() and running(self):
             executor.spin_once(timeout_sec=0.05)
         settled = time.monotonic() + 0.3  # the last matches complete
-        while time.monotonic() < settled:
+        while time.monotonic() < settled and running(self):
             executor.spin_once(timeout_sec=0.01)
         answered = 0
         for stamp in sorted(self.steps):
@@ -103,6 +103,8 @@ class LockstepPlayer(Node):
                 self.publishers_by_topic[topic].publish(data)
             timeout = time.monotonic() + self.params.answer_timeout_s
             while not all(stamp in got for got in self.answers.values()):
+                if not running(self):
+                    break
                 if time.monotonic() > timeout:
                     self.diagnostics.count("step not answered in time", level=WARN)
                     break

@@ -19,7 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import Diagnostics
-from dcsteer_common.node_main import run, running
+from dcsteer_common.node_main import run, running, wait_unless_stopped
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS
 from dcsteer_common.spec import flag, quantity, text
@@ -92,7 +92,8 @@ class Player(Node):
         """Publish every selected message at its time; return how many were published."""
         if not self.messages:
             return 0
-        time.sleep(self.params.start_delay_s)
+        if wait_unless_stopped(self.params.start_delay_s):
+            return 0
         first = self.messages[0][0] + int(self.params.start_offset_s * 1e9)
         clock_period_ns = int(self.params.clock_period_s * 1e9)
         published = 0
@@ -103,8 +104,8 @@ class Player(Node):
                 if log_time < first:
                     continue
                 due = wall_start + (log_time - first) / 1e9 / self.params.rate
-                while (delay := due - time.monotonic()) > 0:
-                    time.sleep(min(delay, 0.05))
+                while (delay := due - time.monotonic()) > 0 and running(self):
+                    wait_unless_stopped(min(delay, 0.05))
                 if self._clock is not None and log_time - last_clock >= clock_period_ns:
                     self._clock.publish(Clock(clock=to_time_msg(log_time)))
                     last_clock = log_time

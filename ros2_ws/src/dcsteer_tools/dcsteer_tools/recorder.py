@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import signal
 import sys
 import threading
 import time
@@ -27,7 +26,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dcsteer_common.diagnostics import ERROR, Diagnostics
-from dcsteer_common.node_main import make_executor, run
+from dcsteer_common.node_main import make_executor, run, running
 from dcsteer_common.parameters import declare
 from dcsteer_common.spec import choice, flag, integer, quantity, text
 from dcsteer_tools.bag import BagError, BagWriter, TopicInfo
@@ -186,8 +185,8 @@ class Recorder(Node):
             if self.bag is None or self._failed:
                 return
             log_time = clock.get_now().nanoseconds
-            sequence = info.get("publication_sequence_number") or 0 if info else 0
-            publish_time = info.get("source_timestamp") or log_time if info else log_time
+            sequence = (info.get("publication_sequence_number") or 0) if info else 0
+            publish_time = (info.get("source_timestamp") or log_time) if info else log_time
             try:
                 self.bag.write(topic, data, log_time, publish_time, sequence)
             except BagError as exc:
@@ -207,7 +206,11 @@ class Recorder(Node):
         """
         if self.bag is None or self._failed:
             return
-        free = shutil.disk_usage(self.bag.directory).free
+        try:
+            free = shutil.disk_usage(self.bag.directory).free
+        except OSError as exc:
+            self._fail(f"cannot read the free space of {self.bag.directory}: {exc.strerror}")
+            return
         if free >= self.params.min_free_bytes:
             return
         directory = self.bag.directory
@@ -266,11 +269,8 @@ def record(node: Recorder) -> None:
     Stopping the moment the signal comes would drop what the publishers
     sent just before (the recorder runs a little behind them under load).
     """
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
     executor = make_executor(node, node.executor_kind)
-    while not stop.is_set() and not node.stop_requested.is_set():
+    while running(node) and not node.stop_requested.is_set():
         executor.spin_once(timeout_sec=0.1)
     if node.stop_requested.is_set():
         raise SystemExit(node.exit_code)
@@ -281,8 +281,10 @@ def record(node: Recorder) -> None:
         count = node.bag.message_count if node.bag is not None else 0
         if count != seen:
             quiet_since, seen = time.monotonic(), count
+    # Closed here, before the node waits for acknowledgements and goes: inside the launcher's grace.
+    node.close_bag()
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder``."""
-    return run(Recorder, args, body=record, stop_on_signal=False)
+    return run(Recorder, args, body=record)
