@@ -19,7 +19,6 @@ from typing import Any
 
 from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
@@ -334,10 +333,11 @@ class TruckSimNode(Node):
                                f"(real-time factor {simulated_s / wall_s:.3f})")
         self.diagnostics.publish()
 
-    @property
-    def outputs(self) -> list[Publisher]:
-        """The publishers of the plant's side of the contract, /clock included."""
-        return [
+    def wait_for_subscribers(self, executor: Executor) -> None:
+        """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
+        if self.sim.wait_for_subscribers_s <= 0.0:
+            return
+        outputs = [
             self.clock_pub,
             self.actuator_pub,
             self.pump_pub,
@@ -346,12 +346,6 @@ class TruckSimNode(Node):
             self.rear_pub,
             self.truth_pub,
         ]
-
-    def wait_for_subscribers(self, executor: Executor) -> None:
-        """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
-        if self.sim.wait_for_subscribers_s <= 0.0:
-            return
-        outputs = self.outputs
         deadline = time.monotonic() + self.sim.wait_for_subscribers_s
         while running(self) and time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in outputs):
