@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from collections import defaultdict
@@ -185,3 +186,44 @@ def test_linear_cylinder_follows_a_step_on_the_graph(tmp_path: Path) -> None:
     assert np.min(np.abs(desired[plateau])) > 0.02  # on the first plateau of the square
     assert np.ptp(desired[plateau]) < 1e-4  # the driver's hands settle there within 0.1 mm
     assert np.max(np.abs(error[plateau])) < 1e-4  # issue 4: under 0.1 mm at steady state
+
+
+def test_the_graph_behind_the_can_bridge_drives_the_truck_as_on_the_simulated_plant(
+        two_runs: tuple[Path, Path, str], tmp_path: Path) -> None:
+    """``--plant can``: the truck behind its bus and the bridge on the plant's topics, nothing else changed.
+
+    Lockstep over the bus gives the run of the simulated plant up to the frames' resolution.
+    """
+    import numpy as np
+
+    from dcsteer_tools.report import load_series
+
+    sim_run, _, _ = two_runs
+    result = _sim(tmp_path / "run", "--plant", "can", "--duration", "1.5", "--seed", "3")
+    assert result.returncode == 0, result.stdout[-3000:]
+    nodes = {n["name"]: n["executable"] for n in yaml.safe_load((tmp_path / "run/profile.yaml").read_text())["nodes"]}
+    assert nodes["plant"] == "truck_can_sim" and nodes["can_bridge"] == "can_bridge"
+    assert missing_steps(tmp_path / "run/bag", 1500) == 0
+    on_can, _, _ = load_series(tmp_path / "run/bag")
+    on_sim, _, _ = load_series(sim_run / "bag")
+    for name, tolerance_m in (("true_position_m", 5e-5), ("setpoint_m", 5e-5)):
+        (t_can, x_can), (t_sim, x_sim) = on_can[name], on_sim[name]
+        common, i_can, i_sim = np.intersect1d(np.round(t_can, 6), np.round(t_sim, 6), return_indices=True)
+        assert common.size >= 150, name
+        assert np.ptp(x_sim[i_sim]) > 1e-3, name  # the truck steers, so the comparison means something
+        assert np.max(np.abs(x_can[i_can] - x_sim[i_sim])) < tolerance_m, name
+
+
+def test_sim_on_the_can_bus_runs_in_real_time_too(tmp_path: Path) -> None:
+    result = _sim(tmp_path / "run", "--plant", "can", "--mode", "realtime", "--duration", "2")
+    assert result.returncode == 0, result.stdout[-3000:]
+    metadata = yaml.safe_load((tmp_path / "run/bag/metadata.yaml").read_text())
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    # 2 s at 1 kHz and 100 Hz, stamped by the bridge on receipt; this machine cannot keep every step.
+    for topic in ("/actuator/state", "/pump/state", "/handwheel/state", "/pump/valve_command"):
+        assert counts[topic] > 1000, counts
+    for topic in ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth"):
+        assert counts[topic] > 100, counts
+    metrics = json.loads((tmp_path / "run/report/metrics.json").read_text())
+    assert math.isfinite(metrics["true_tracking_error_rms_m"])  # truth and setpoint stamps were matched up

@@ -17,6 +17,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <!-- PyPI only: cantools (the DBC), python-can-remote (the simulated bus on 127.0.0.1) -->
 
   <export>
     <build_type>ament_python</build_type>

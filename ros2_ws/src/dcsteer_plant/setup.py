@@ -48,7 +48,7 @@ with tempfile.TemporaryDirectory(prefix=f"{package_name}-mypyc-") as generated_c
         data_files=[
             ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
             ("share/" + package_name, ["package.xml"]),
-            ("share/" + package_name + "/config", glob("config/*.yaml")),
+            ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.dbc")),
             ("share/" + package_name + "/profiles", glob("profiles/*.yaml")),
         ],
         install_requires=["setuptools"],
@@ -61,6 +61,8 @@ with tempfile.TemporaryDirectory(prefix=f"{package_name}-mypyc-") as generated_c
         entry_points={
             "console_scripts": [
                 "truck_sim = dcsteer_plant.truck_sim_node:main",
+                "truck_can_sim = dcsteer_plant.truck_can_sim_node:main",
+                "can_bridge = dcsteer_plant.can_bridge_node:main",
             ],
         },
     )

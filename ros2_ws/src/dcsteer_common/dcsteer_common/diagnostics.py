@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -20,7 +21,8 @@ class Diagnostics:
     """Counts events (malformed messages, held commands, ...) and reports them.
 
     The level is the worst one raised since the last report, so a single
-    rejected message is seen even if it happened between two reports.
+    rejected message is seen even if it happened between two reports. Safe
+    to call from a node's own threads (the CAN bridge receives in one).
     """
 
     def __init__(self, node: Node, period_s: float = 1.0) -> None:
@@ -30,39 +32,48 @@ class Diagnostics:
         self._values: dict[str, str] = {}
         self._level = OK
         self._message = "ok"
+        self._lock = threading.Lock()
         self._timer = node.create_timer(period_s, self.publish)
 
     def count(self, key: str, level: int = WARN, message: str | None = None) -> None:
         """Count one event of kind ``key`` and raise the level to at least ``level``."""
-        self._counts[key] += 1
-        self.raise_level(level, message or key)
+        with self._lock:
+            self._counts[key] += 1
+            self._raise(level, message or key)
 
     def raise_level(self, level: int, message: str) -> None:
         """Raise the reported level (never lowers it before the next report)."""
+        with self._lock:
+            self._raise(level, message)
+
+    def _raise(self, level: int, message: str) -> None:
         if level >= self._level:
             self._level = level
             self._message = message
 
     def set_value(self, key: str, value: object) -> None:
         """Report ``key: value`` with every publication."""
-        self._values[key] = str(value)
+        with self._lock:
+            self._values[key] = str(value)
 
     def counts(self) -> dict[str, int]:
         """The counters so far."""
-        return dict(self._counts)
+        with self._lock:
+            return dict(self._counts)
 
     def publish(self) -> None:
         """Publish the status now and start a new reporting period."""
-        status = DiagnosticStatus(
-            level=bytes([self._level]),
-            name=self._node.get_fully_qualified_name(),
-            message=self._message,
-            hardware_id=self._node.get_name(),
-        )
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
-        status.values += [KeyValue(key=k, value=v) for k, v in sorted(self._values.items())]
+        with self._lock:
+            status = DiagnosticStatus(
+                level=bytes([self._level]),
+                name=self._node.get_fully_qualified_name(),
+                message=self._message,
+                hardware_id=self._node.get_name(),
+            )
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
+            status.values += [KeyValue(key=k, value=v) for k, v in sorted(self._values.items())]
+            self._level = OK
+            self._message = "ok"
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
-        self._level = OK
-        self._message = "ok"

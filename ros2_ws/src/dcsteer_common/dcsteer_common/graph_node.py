@@ -12,7 +12,7 @@ from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.parameters import declare
-from dcsteer_common.step_inputs import InputStream, StepInputs, stamp_ns, to_time_msg
+from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
 
 
 class GraphNode(Node):
@@ -34,13 +34,11 @@ class GraphNode(Node):
         )
 
     def input_age_s(self, stamp: int, messages: Mapping[str, Any]) -> float:
-        """Age of the oldest input: 0 in lockstep (all are of the step), inf if one is missing."""
-        if any(m is None for m in messages.values()):
-            return math.inf
-        if self.timing.mode == "lockstep":
-            return 0.0
-        now = self.get_clock().now().nanoseconds
-        return max(0.0, (now - min(stamp_ns(m) for m in messages.values())) * 1e-9)
+        """Age of the oldest input beyond its own period: 0 in lockstep (all are of the step), inf if one
+        is missing. A 10 ms stream's message is as fresh 9 ms after its stamp as a 1 ms stream's at once."""
+        if self.timing.mode == "lockstep" or self._inputs is None:
+            return math.inf if any(m is None for m in messages.values()) else 0.0
+        return self._inputs.overdue_s(self.get_clock().now().nanoseconds, messages)
 
     def report_held(self, fault: str, held_count: int) -> None:
         """Count a step whose inputs were refused and the last safe output held."""

@@ -7,7 +7,7 @@ calls ``on_step(stamp_ns, values)``:
   (:class:`dcsteer_common.lockstep.StepAligner`), with the stamp of the step;
 * real time: on every message of the trigger stream (the fastest input),
   with the latest message of each other input, or None for an input that
-  never came or is older than ``max_age_s``.
+  never came or is older than ``max_age_s`` plus its period less one step.
 """
 
 from __future__ import annotations
@@ -61,7 +61,9 @@ class StepInputs:
         self._node = node
         self._on_step = on_step
         self._mode = mode
-        self._max_age_ns = int(max_age_s * 1e9)
+        # A slow stream is missing only once its own period has passed too.
+        self._max_age_s = max_age_s
+        self._max_age_ns = {s.name: int(max_age_s * 1e9) + (s.period_steps - 1) * step_ns for s in streams}
         self._diagnostics = diagnostics
         self._trigger = min(streams, key=lambda s: s.period_steps).name
         self._latest: dict[str, tuple[int, Any]] = {}
@@ -91,11 +93,18 @@ class StepInputs:
 
         return receive
 
+    def overdue_s(self, now_ns: int, messages: Mapping[str, Any]) -> float:
+        """How much older than its own period the oldest of ``messages`` is, s (inf if one is None)."""
+        if any(m is None for m in messages.values()):
+            return float("inf")
+        overdue_ns = max(now_ns - stamp_ns(m) - self._max_age_ns[n] for n, m in messages.items())
+        return max(0.0, overdue_ns * 1e-9 + self._max_age_s)
+
     def _fresh(self, name: str, now_ns: int) -> Any:
         entry = self._latest.get(name)
         if entry is None:
             return None
-        if now_ns - entry[0] > self._max_age_ns:
+        if now_ns - entry[0] > self._max_age_ns[name]:
             self._diagnostics.count(f"stale input {name}")
             return None
         return entry[1]

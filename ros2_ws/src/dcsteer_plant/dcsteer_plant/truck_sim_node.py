@@ -74,8 +74,8 @@ class SimulationParameters:
         0.0,
         600.0,
         "s",
-        "lockstep: wait up to this long until every output "
-        "topic has a subscriber (the recorder) before step 0; 0: do not wait",
+        "wait up to this long until every output topic has a subscriber (the recorder) "
+        "and the commands can reach the truck, before step 0; 0: do not wait",
     )
     startup_timeout_s: float = quantity(0.5, 600.0, "s", "lockstep: wall time the graph has to answer step 0 "
                                         "before the run ends with an error naming the silent streams")
@@ -132,6 +132,16 @@ COMMAND_STREAMS = (
 )
 
 
+#: The truck's sensor topics and their message types.
+SENSOR_TOPICS: dict[str, Any] = {
+    "actuator/state": ActuatorState,
+    "pump/state": PumpState,
+    "handwheel/state": HandwheelState,
+    "vehicle/state": VehicleState,
+    "rear_axle/state": RearAxleState,
+}
+
+
 class TruckSimNode(Node):
     """The simulated FL60 on the graph's topics."""
 
@@ -177,15 +187,17 @@ class TruckSimNode(Node):
         self._measurement: tuple[int, Measurements] | None = None
 
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.actuator_pub = self.create_publisher(ActuatorState, "actuator/state", SENSOR_QOS)
-        self.pump_pub = self.create_publisher(PumpState, "pump/state", SENSOR_QOS)
-        self.handwheel_pub = self.create_publisher(HandwheelState, "handwheel/state", SENSOR_QOS)
-        self.vehicle_pub = self.create_publisher(VehicleState, "vehicle/state", SENSOR_QOS)
-        self.rear_pub = self.create_publisher(RearAxleState, "rear_axle/state", SENSOR_QOS)
         self.truth_pub = self.create_publisher(GroundTruth, "sim/ground_truth", SENSOR_QOS)
+        self.create_subscription(FaultInjection, "sim/fault", self._on_fault, COMMAND_QOS)
+        self.connect_io()
+
+    def connect_io(self) -> None:
+        """The truck's sensors and commands as topics (the CAN-wired truck overrides this)."""
+        self.sensor_pubs = {
+            topic: self.create_publisher(msg_type, topic, SENSOR_QOS) for topic, msg_type in SENSOR_TOPICS.items()
+        }
         for stream in COMMAND_STREAMS:
             self.create_subscription(stream.msg_type, stream.topic, self._receiver(stream), COMMAND_QOS)
-        self.create_subscription(FaultInjection, "sim/fault", self._on_fault, COMMAND_QOS)
 
     # ---- inputs
     def _receiver(self, stream: CommandStream) -> Callable[[Any], None]:
@@ -236,17 +248,19 @@ class TruckSimNode(Node):
             self.clock_pub.publish(Clock(clock=stamp_msg))
         m = self._step_measurement()
         lever = self.truck_params.actuator.piston_per_wheel_m_rad
-        actuator = ActuatorState(**m.actuator_fields(lever))
-        pump = PumpState(**m.pump_fields())
-        handwheel = HandwheelState(**m.handwheel_fields())
-        for msg, pub in ((actuator, self.actuator_pub), (pump, self.pump_pub), (handwheel, self.handwheel_pub)):
-            msg.header.stamp = stamp_msg
-            pub.publish(msg)
-        if self.step % self.timing.vehicle_period_steps:
+        slow = self.step % self.timing.vehicle_period_steps == 0
+        readings: dict[str, dict[str, Any]] = {
+            "actuator/state": m.actuator_fields(lever),
+            "pump/state": m.pump_fields(),
+            "handwheel/state": m.handwheel_fields(),
+        }
+        if slow:
+            readings["vehicle/state"] = m.vehicle_fields(lever)
+            readings["rear_axle/state"] = {"angle_rad": m.rear_wheel_angle_rad, "available": m.rear_axle_available}
+        self.send_sensors(stamp_msg, readings)
+        if not slow:
             return
         s = self.truck.true_state()
-        vehicle = VehicleState(**m.vehicle_fields(lever))
-        rear = RearAxleState(angle_rad=m.rear_wheel_angle_rad, available=m.rear_axle_available)
         truth = GroundTruth(
             x_m=s.x_m,
             y_m=s.y_m,
@@ -262,11 +276,17 @@ class TruckSimNode(Node):
             pressure_a_pa=s.pressure_a_pa,
             pressure_b_pa=s.pressure_b_pa,
         )
-        for msg, pub in ((vehicle, self.vehicle_pub), (rear, self.rear_pub), (truth, self.truth_pub)):
-            msg.header.stamp = stamp_msg
-            pub.publish(msg)
+        truth.header.stamp = stamp_msg
+        self.truth_pub.publish(truth)
         self.diagnostics.set_value("sim time s", f"{s.time_s:.3f}")
         self.diagnostics.set_value("active faults", ",".join(s.active_faults) or "none")
+
+    def send_sensors(self, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
+        """Publish each topic's reading, stamped ``stamp_msg``."""
+        for topic, fields in readings.items():
+            msg = SENSOR_TOPICS[topic](**fields)
+            msg.header.stamp = stamp_msg
+            self.sensor_pubs[topic].publish(msg)
 
     def _step_measurement(self) -> Measurements:
         """The sensors of the current step, read once: a resent step repeats the same noisy readings."""
@@ -314,7 +334,7 @@ class TruckSimNode(Node):
                     missing = [s.name for s in self.waited if self.step not in self._by_step[s.name]]
                     self.diagnostics.count(f"command timeout ({', '.join(missing)}); last held", level=WARN)
                     break
-                executor.spin_once(timeout_sec=0.001)
+                self.wait_for_input(executor, 0.001)
             self.advance(self.commands_for(self.step))
             self.publish_step(self.step * step_ns)
             executor.spin_once(timeout_sec=0.0)
@@ -325,7 +345,7 @@ class TruckSimNode(Node):
         # The answer to the last step is part of the run: wait for it so every run ends alike.
         deadline = time.monotonic() + self.timing.command_timeout_s
         while not self.commands_complete(self.step) and time.monotonic() < deadline and running(self):
-            executor.spin_once(timeout_sec=0.001)
+            self.wait_for_input(executor, 0.001)
         simulated_s = self.step * self.timing.control_period_s
         wall_s = time.monotonic() - started
         self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
@@ -337,29 +357,31 @@ class TruckSimNode(Node):
         """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
         if self.sim.wait_for_subscribers_s <= 0.0:
             return
-        outputs = [
-            self.clock_pub,
-            self.actuator_pub,
-            self.pump_pub,
-            self.handwheel_pub,
-            self.vehicle_pub,
-            self.rear_pub,
-            self.truth_pub,
-        ]
+        outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
         deadline = time.monotonic() + self.sim.wait_for_subscribers_s
         while running(self) and time.monotonic() < deadline:
-            if all(p.get_subscription_count() > 0 for p in outputs):
+            if all(p.get_subscription_count() > 0 for p in outputs) and self.commands_connected():
                 settled = time.monotonic() + SUBSCRIPTION_SETTLE_S  # matching of the last ones completes
                 while time.monotonic() < settled:
                     executor.spin_once(timeout_sec=0.01)
                 return
             executor.spin_once(timeout_sec=0.05)
         lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
+        lonely += [] if self.commands_connected() else ["the command bus"]
         self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
+
+    def wait_for_input(self, executor: Executor, timeout_s: float) -> None:
+        """Take what came for the step, waiting up to ``timeout_s`` for the first of it."""
+        executor.spin_once(timeout_sec=timeout_s)
+
+    def commands_connected(self) -> bool:
+        """True when commands can reach the truck: on topics always (the CAN-wired truck overrides this)."""
+        return True
 
     def run_realtime(self) -> None:
         """Step the truck on a wall-clock timer with the latest commands until the duration."""
         executor = make_executor(self)
+        self.wait_for_subscribers(executor)
         start = time.monotonic()
         period = self.timing.control_period_s
         while running(self) and self.step < self.total_steps:

@@ -74,11 +74,19 @@ def load_series(bag: Path) -> tuple[Series, dict[str, int], list[tuple[float, st
 
 
 def _aligned(series: Series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Samples of ``a`` and ``b`` at the stamps both have."""
+    """Samples of ``a`` and ``b`` at the stamps both have, else ``b`` interpolated at ``a``'s stamps.
+
+    A lockstep run stamps every stream with its step, so the stamps match; behind the CAN bridge the
+    truck's ground truth and the bridge's sensor topics are stamped by different processes.
+    """
     ta, xa = series[a]
     tb, xb = series[b]
     common, ia, ib = np.intersect1d(np.round(ta, 6), np.round(tb, 6), return_indices=True)
-    return common, xa[ia], xb[ib]
+    if 2 * common.size >= min(ta.size, tb.size):
+        return common, xa[ia], xb[ib]
+    order = np.argsort(tb)
+    inside = (ta >= tb.min()) & (ta <= tb.max()) if tb.size else np.zeros(ta.shape, dtype=bool)
+    return ta[inside], xa[inside], np.interp(ta[inside], tb[order], xb[order])
 
 
 def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:

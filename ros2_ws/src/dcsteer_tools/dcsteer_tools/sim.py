@@ -54,12 +54,18 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
         return {"name": name, "package": package, "executable": executable,
                 "parameters": [graph, limits, *files], **extra}
 
+    truck = ("package://dcsteer_plant/config/fl60_truck.yaml",
+             f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
+             "package://dcsteer_plant/config/simulation.yaml")
+    plant = [node("plant", "dcsteer_plant", "truck_sim", *truck)]
+    if args.plant == "can":
+        # The truck behind its CAN bus, and the bridge that puts the bus on the plant's topics.
+        plant = [node("plant", "dcsteer_plant", "truck_can_sim", *truck, "package://dcsteer_plant/config/can_truck.yaml"),
+                 node("can_bridge", "dcsteer_plant", "can_bridge", "package://dcsteer_plant/config/can_bridge.yaml")]
     return [
         node("recorder", "dcsteer_tools", "recorder", "package://dcsteer_tools/config/recorder.yaml",
              stop_last=True),
-        node("plant", "dcsteer_plant", "truck_sim", "package://dcsteer_plant/config/fl60_truck.yaml",
-             f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
-             "package://dcsteer_plant/config/simulation.yaml"),
+        *plant,
         node("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
              *control_files("handwheel_feedback", args.actuator)),
         node("steering_controller", "dcsteer_control", "steering_controller",
@@ -71,9 +77,6 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
 
 def run_sim(args: argparse.Namespace) -> int:
     """Run one simulation; write the bag and the report into the run directory."""
-    if args.plant == "can":
-        print("dcsteer sim: --plant can needs the CAN bridge, which is not built yet (a later issue); use --plant sim")
-        return 2
     from dcsteer_plant.fault_schedule import parse_fault
 
     for spec in args.fault:
@@ -104,12 +107,19 @@ def run_sim(args: argparse.Namespace) -> int:
         "duration_s": float(args.duration if args.duration is not None else preset["duration_s"]),
         "faults": ";".join(args.fault),
     }
+    overrides: dict[str, Any] = {"plant": {"sim": sim}, "recorder": {"bag_path": str(run_dir / "bag")},
+                                 "steering_controller": {"controller": args.controller}}
+    if args.plant == "can":
+        from dcsteer_plant.can_bus import free_port
+
+        port = free_port()
+        overrides["plant"]["can_server"] = {"port": port}
+        overrides["can_bridge"] = {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}}
     profile = write_run_profile(
         run_dir,
         sim_nodes(args),
-        {"plant": {"sim": sim}, "recorder": {"bag_path": str(run_dir / "bag")},
-         "steering_controller": {"controller": args.controller}},
-        f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode})",
+        overrides,
+        f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode}, plant {args.plant})",
     )
     print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
           f"{args.controller}, {args.actuator}, {args.mode}; run in {run_dir}", flush=True)

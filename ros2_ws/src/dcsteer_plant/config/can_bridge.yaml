@@ -1,0 +1,13 @@
+# The CAN bridge. On the truck: interface socketcan, channel can0 (set up with
+# `ip link set can0 up type can bitrate 1000000 dbitrate 5000000 fd on`).
+# `scripts/dcsteer sim --plant can` points it at the simulated truck's bus instead.
+can_bridge:
+  ros__parameters:
+    can:
+      interface: socketcan
+      channel: can0
+      # dcsteer.dbc: the 1 ms steering frames are CAN FD (1 Mbit/s nominal, 5 Mbit/s data).
+      fd: true
+      dbc_file: ""
+      # The bus may come up after the bridge (the simulated truck serves it when it starts).
+      open_timeout_s: 30.0

@@ -1,0 +1,131 @@
+"""Opening the CAN bus with python-can, and serving the simulated one on 127.0.0.1.
+
+On the truck the bridge opens SocketCAN (``can0``). In simulation the
+simulated truck serves its bus with python-can-remote: a virtual python-can
+channel inside the truck's process, reachable by the bridge (and by tests
+that inject frames) at ``ws://127.0.0.1:PORT/``. Nothing binds to another
+address.
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+from can_remote.server import RemoteServer
+
+from dcsteer_common.spec import choice, flag, integer, quantity, text
+from dcsteer_plant.can_codec import Frame
+
+#: The interfaces the graph knows: the truck's SocketCAN, the simulated bus, an in-process one for tests.
+INTERFACES = ("socketcan", "remote", "virtual")
+#: Only loopback: the simulated bus is never reachable from another machine.
+SERVE_HOST = "127.0.0.1"
+
+
+@dataclass(frozen=True)
+class CanBusParameters:
+    """Where the bridge finds the CAN bus (prefix ``can.``)."""
+
+    interface: str = choice(INTERFACES, "python-can interface: socketcan on the truck, remote for the simulated bus")
+    channel: str = text("python-can channel: can0 for socketcan, ws://127.0.0.1:PORT/ for remote, a name for virtual")
+    fd: bool = flag("open the bus for CAN FD (the 1 ms steering frames of dcsteer.dbc are CAN FD)")
+    dbc_file: str = text("the frame database; empty: share/dcsteer_plant/config/dcsteer.dbc")
+    open_timeout_s: float = quantity(0.0, 600.0, "s", "retry opening the bus this long (the bus may come up "
+                                     "after the node) before the node ends with an error")
+
+
+@dataclass(frozen=True)
+class SimulatedBusParameters:
+    """The simulated truck's side of the bus (prefix ``can_server.``)."""
+
+    port: int = integer(1024, 65535, "1", "TCP port on 127.0.0.1 where the simulated bus is served")
+    channel: str = text("name of the virtual python-can channel inside the truck's process")
+    dbc_file: str = text("the frame database; empty: share/dcsteer_plant/config/dcsteer.dbc")
+    command_timeout_cycles: int = integer(1, 100, "cycles", "a command frame missing for this many of its cycle "
+                                          "times is replaced by its safe value (the signal's GenSigStartValue, 0)")
+
+
+#: Wall time between two attempts to open a bus that is not up yet.
+OPEN_RETRY_S = 0.2
+
+
+def _sleep(wait_s: float) -> bool:
+    time.sleep(wait_s)
+    return False
+
+
+def open_bus(params: CanBusParameters, stopped: Callable[[float], bool] = _sleep) -> can.BusABC:
+    """The bus ``params`` names, retried for ``open_timeout_s``; OSError names the bus and why.
+
+    ``stopped(wait_s)`` waits between attempts and says whether to give up (a node that is stopping).
+    """
+    deadline = time.monotonic() + params.open_timeout_s
+    while True:
+        try:
+            return can.Bus(interface=params.interface, channel=params.channel, fd=params.fd)
+        except (can.CanError, OSError, ValueError) as exc:
+            if time.monotonic() >= deadline or stopped(OPEN_RETRY_S):
+                raise OSError(f"cannot open CAN bus {params.interface}:{params.channel} "
+                              f"(tried for {params.open_timeout_s:g} s): {exc}") from None
+
+
+class BusServer:
+    """Serves the virtual channel ``channel`` on ``ws://127.0.0.1:port/`` in a daemon thread."""
+
+    def __init__(self, params: SimulatedBusParameters) -> None:
+        logging.getLogger("can_remote").setLevel(logging.WARNING)  # it logs every connection at INFO
+        try:
+            self._server = RemoteServer(host=SERVE_HOST, port=params.port, bustype="virtual",
+                                        channel=params.channel, fd=True)
+        except OSError as exc:
+            raise OSError(f"cannot serve the simulated CAN bus on {SERVE_HOST}:{params.port}: {exc}") from None
+        self.url = f"ws://{SERVE_HOST}:{params.port}/"
+        self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.1},
+                                        name="can-bus-server", daemon=True)
+        self._thread.start()
+
+    @property
+    def clients(self) -> int:
+        """Clients connected now (the bridge, test injectors)."""
+        return len(self._server.clients)
+
+    def close(self) -> None:
+        """Stop serving and close the listening socket."""
+        self._server.shutdown()
+        self._server.server_close()
+
+
+def close_bus(bus: can.BusABC) -> None:
+    """Shut ``bus`` down; a peer that went first (the simulated truck's server) is no error."""
+    try:
+        bus.shutdown()
+    except OSError:
+        # python-can-remote raises when the server closed first; mark the bus shut down for its finalizer.
+        can.BusABC.shutdown(bus)
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now, for one run's simulated bus."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind((SERVE_HOST, 0))
+        return int(probe.getsockname()[1])
+
+
+def to_frame(message: can.Message) -> Frame:
+    """python-can's message as a codec frame."""
+    return Frame(message.arbitration_id, message.is_extended_id, message.is_fd, bytes(message.data),
+                 is_error=message.is_error_frame, is_remote=message.is_remote_frame)
+
+
+def to_message(frame: Frame) -> can.Message:
+    """A codec frame as python-can's message (CAN FD frames switch bit rate)."""
+    return can.Message(arbitration_id=frame.arbitration_id, is_extended_id=frame.is_extended, is_fd=frame.is_fd,
+                       bitrate_switch=frame.is_fd, data=frame.data)

@@ -1,0 +1,229 @@
+"""The truck's CAN bus: which frames carry which topic, encoded and decoded with the project's DBC.
+
+The frame layouts live in ``share/dcsteer_plant/config/dcsteer.dbc`` (read
+with cantools); a signal is named after the ROS message field it carries, in
+the field's SI unit, so a topic's message converts to its frames field by
+field and back. One topic may need several frames (/vehicle/state comes from
+J1939 CCVS1 and VDC2 and a proprietary frame): the last frame of its group
+completes it (:class:`GroupAssembler`).
+
+Anything wrong with a frame raises :class:`FrameError`, whose text names the
+frame, the signal, the value and the allowed range; the nodes count these and
+report them in /diagnostics, they never stop on one.
+
+This module does not import rclpy or python-can.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Database, Message
+
+#: CAN FD payload lengths (ISO 11898-1:2015); classic frames take 0..8.
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+
+
+class FrameError(ValueError):
+    """A frame that cannot be encoded or decoded; the text says which and why."""
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One CAN frame as it is on the bus, independent of the driver library."""
+
+    arbitration_id: int
+    is_extended: bool
+    is_fd: bool
+    data: bytes
+    is_error: bool = False
+    is_remote: bool = False
+
+
+@dataclass(frozen=True)
+class FrameGroup:
+    """A topic carried by CAN frames; the last of ``frames`` completes one message."""
+
+    topic: str  # relative, as the plant's contract names it
+    frames: tuple[str, ...]
+
+
+#: What the truck's I/O module, brake, engine and rear-axle controllers send.
+TRUCK_TO_STEERING = (
+    FrameGroup("actuator/state", ("ActuatorState",)),
+    FrameGroup("pump/state", ("PumpState",)),
+    FrameGroup("handwheel/state", ("HandwheelState",)),
+    FrameGroup("vehicle/state", ("CCVS1", "VDC2", "WheelAngles")),
+    FrameGroup("rear_axle/state", ("RearAxleState",)),
+)
+#: What the steering computer (the CAN bridge) sends.
+STEERING_TO_TRUCK = (
+    FrameGroup("pump/valve_command", ("ValveCommand",)),
+    FrameGroup("pump/charge_pump_command", ("ChargePumpCommand",)),
+    FrameGroup("handwheel/torque_command", ("HandwheelTorqueCommand",)),
+    FrameGroup("rear_axle/command", ("RearAxleCommand",)),
+    FrameGroup("clutch/command", ("ClutchCommand",)),
+    FrameGroup("brake/yaw_request", ("YawMomentRequest",)),
+)
+
+#: Every frame the truck's bus carries for the graph.
+CONTRACT_FRAMES = tuple(name for g in (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK) for name in g.frames)
+#: Simulation only: the lockstep step whose sensor frames follow (the bridge stamps them with it).
+SIMULATION_STEP = "SimulationStep"
+
+Value = float | bool
+
+
+def default_dbc_path() -> Path:
+    """The DBC installed with the package (share/dcsteer_plant/config/dcsteer.dbc)."""
+    from dcsteer_common.config import share_path
+
+    return share_path("dcsteer_plant", "config/dcsteer.dbc")
+
+
+class CanCodec:
+    """Encodes topic fields to frames and frames to signals, with range checks both ways."""
+
+    def __init__(self, dbc_path: Path | str) -> None:
+        try:
+            self.database: Database = cantools.database.load_file(str(dbc_path), strict=True)
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError) as exc:
+            raise FrameError(f"CAN database {dbc_path}: {exc}") from None
+        self._by_id: dict[tuple[int, bool], Message] = {
+            (m.frame_id, m.is_extended_frame): m for m in self.database.messages
+        }
+        for name in (*CONTRACT_FRAMES, SIMULATION_STEP):
+            self.message(name)  # a database without a frame the contract needs is refused at start
+
+    def message(self, name: str) -> Message:
+        """The database's frame ``name``; FrameError if it has none."""
+        try:
+            return self.database.get_message_by_name(name)
+        except KeyError:
+            raise FrameError(f"CAN database has no frame {name!r} (the graph needs: "
+                             f"{', '.join((*CONTRACT_FRAMES, SIMULATION_STEP))})") from None
+
+    def cycle_time_s(self, name: str) -> float:
+        """The frame's GenMsgCycleTime in seconds."""
+        cycle_ms = self.message(name).cycle_time
+        if not cycle_ms:
+            raise FrameError(f"CAN frame {name} has no GenMsgCycleTime in the database")
+        return cycle_ms * 1e-3
+
+    def encode(self, name: str, fields: Mapping[str, Value]) -> Frame:
+        """Frame ``name`` carrying ``fields`` (the signals it has; extra fields are not sent).
+
+        Raises FrameError for a missing, non-finite or out-of-range signal value.
+        """
+        message = self.message(name)
+        values: dict[str, float] = {}
+        for signal in message.signals:
+            if signal.name not in fields:
+                raise FrameError(f"CAN frame {name}: no value for signal {signal.name}")
+            value = float(fields[signal.name])
+            low, high = signal.minimum, signal.maximum
+            if not math.isfinite(value) or (low is not None and value < low) or (high is not None and value > high):
+                raise FrameError(f"CAN frame {name}: {signal.name} = {value!r} refused, allowed {low:g}..{high:g}")
+            values[signal.name] = value
+        data = message.encode(values, scaling=True, padding=False, strict=True)
+        return Frame(message.frame_id, message.is_extended_frame, message.is_fd, bytes(data))
+
+    def decode(self, frame: Frame) -> tuple[str, dict[str, Value]]:
+        """The frame's name and its signals in SI units (one-bit signals as bool).
+
+        Raises FrameError for error and remote frames, an unknown identifier, a
+        wrong length, and a signal outside its database range (J1939's "not
+        available" codes among them).
+        """
+        kind = "extended" if frame.is_extended else "standard"
+        if frame.is_error:
+            raise FrameError(f"error frame (id 0x{frame.arbitration_id:x})")
+        if frame.is_remote:
+            raise FrameError(f"remote frame on {kind} id 0x{frame.arbitration_id:x} (none is defined)")
+        message = self._by_id.get((frame.arbitration_id, frame.is_extended))
+        if message is None:
+            raise FrameError(f"unknown {kind} id 0x{frame.arbitration_id:x}")
+        if len(frame.data) != message.length:
+            raise FrameError(f"CAN frame {message.name}: {len(frame.data)} data bytes, the database has "
+                             f"{message.length}")
+        raw = message.decode(frame.data, decode_choices=False, scaling=True, allow_truncated=False)
+        signals: dict[str, Value] = {}
+        for signal in message.signals:
+            value = float(raw[signal.name])  # numeric: choices are not decoded
+            low, high = signal.minimum, signal.maximum
+            # Half a bit of slack: a value encoded at the range's edge may decode a rounding step beyond it.
+            slack = 0.5 * abs(signal.scale)
+            if (low is not None and value < low - slack) or (high is not None and value > high + slack):
+                raise FrameError(f"CAN frame {message.name}: {signal.name} = {value:g} out of range "
+                                 f"{low:g}..{high:g}")
+            signals[signal.name] = bool(value) if signal.length == 1 else value
+        return message.name, signals
+
+    def frame_time_s(self, name: str, bitrate_bit_s: float, data_bitrate_bit_s: float) -> float:
+        """Worst-case time frame ``name`` occupies the bus, stuff bits included.
+
+        .. math::
+
+            t_{classic} = \\frac{g + 8n + \\lfloor (g + 8n - 14) / 4 \\rfloor}{f}
+
+        with g = 47 (standard) or 67 (extended identifier) bits of overhead
+        (Davis et al. 2007). A CAN FD frame with bit-rate switch spends its
+        arbitration and end fields (29 or 48 bits with stuffing, plus 13) at
+        the nominal rate and its control, data and CRC fields at the data rate:
+        4 + 8n + 4 + CRC (17 bits up to 16 bytes, else 21), one fixed stuff bit
+        per 4 CRC bits and at worst one per 4 bits before.
+        """
+        message = self.message(name)
+        n = message.length
+        if not message.is_fd:
+            overhead = 67 if message.is_extended_frame else 47
+            bits = overhead + 8 * n + (overhead - 13 + 8 * n - 1) // 4
+            return bits / bitrate_bit_s
+        arbitration = 48 if message.is_extended_frame else 29
+        crc = 17 if n <= 16 else 21
+        data_bits = 1 + 4 + 8 * n + (5 + 8 * n - 1) // 4 + 4 + crc + math.ceil((crc + 4) / 4)
+        return (arbitration + 13) / bitrate_bit_s + data_bits / data_bitrate_bit_s
+
+    def bus_load(self, bitrate_bit_s: float, data_bitrate_bit_s: float) -> float:
+        """Share of the truck's bus the contract's frames take at their cycle times (worst-case stuffing)."""
+        return sum(
+            self.frame_time_s(name, bitrate_bit_s, data_bitrate_bit_s) / self.cycle_time_s(name)
+            for name in CONTRACT_FRAMES
+        )
+
+
+class GroupAssembler:
+    """Collects decoded frames into topic messages.
+
+    A group's message is complete when its last frame arrives and each of its
+    other frames arrived since the group's previous message; otherwise the
+    completing frame raises FrameError naming the frames that did not come
+    (a stale value is never passed on as new).
+    """
+
+    def __init__(self, groups: tuple[FrameGroup, ...]) -> None:
+        self._completing = {g.frames[-1]: g for g in groups}
+        self._member = {name: g for g in groups for name in g.frames}
+        self._pending: dict[str, dict[str, dict[str, Value]]] = {g.topic: {} for g in groups}
+
+    def carries(self, frame_name: str) -> bool:
+        """True when ``frame_name`` belongs to one of the groups."""
+        return frame_name in self._member
+
+    def offer(self, frame_name: str, signals: dict[str, Value]) -> tuple[FrameGroup, dict[str, Value]] | None:
+        """The completed group and its fields, or None while frames of it are still to come."""
+        group = self._member[frame_name]
+        pending = self._pending[group.topic]
+        pending[frame_name] = signals
+        if self._completing.get(frame_name) is not group:
+            return None
+        missing = [name for name in group.frames if name not in pending]
+        fields = {k: v for name in group.frames if name in pending for k, v in pending[name].items()}
+        pending.clear()
+        if missing:
+            raise FrameError(f"{group.topic}: {frame_name} came without {', '.join(missing)}; message dropped")
+        return group, fields

@@ -1,0 +1,162 @@
+"""The simulated truck wired to a CAN bus (executable ``truck_can_sim``, node ``plant``).
+
+The same truck as :mod:`dcsteer_plant.truck_sim_node`, seen from the bus:
+its I/O module, brake and engine controllers and rear-axle controller send
+the sensor frames of dcsteer.dbc at their cycle times and take the command
+frames. It serves the bus itself, on 127.0.0.1 (:class:`BusServer`), so the
+CAN bridge connects to it as it would to the truck's SocketCAN. Ground
+truth, fault injection and diagnostics stay on ROS topics: they are the
+simulation's, not the truck's.
+
+In real time a command frame missing for ``can_server.command_timeout_cycles``
+cycle times falls back to its safe value (0 V at the valve), as an I/O
+module's watchdog does. In lockstep the truck sends a SimulationStep frame
+(simulation only) before each step's sensor frames and waits, as with
+topics, until the command frames of that step are in; a lost one is held and
+counted. A malformed frame is counted and dropped.
+"""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+from typing import Any
+
+import can
+from rclpy.executors import Executor
+
+from dcsteer_common.diagnostics import WARN
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.spec import ParameterError
+from dcsteer_plant.can_bus import (
+    BusServer,
+    SimulatedBusParameters,
+    close_bus,
+    to_frame,
+    to_message,
+)
+from dcsteer_plant.can_codec import (
+    SIMULATION_STEP,
+    STEERING_TO_TRUCK,
+    TRUCK_TO_STEERING,
+    CanCodec,
+    FrameError,
+    default_dbc_path,
+)
+from dcsteer_plant.truck import TruckCommands
+from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, TruckSimNode
+
+
+class TruckCanSimNode(TruckSimNode):
+    """The simulated FL60 on a CAN bus of its own."""
+
+    def connect_io(self) -> None:
+        """Serve the bus and check that the database's cycle times are the graph's rates."""
+        self.bus_params = declare(self, SimulatedBusParameters, "can_server.")
+        try:
+            self.codec = CanCodec(self.bus_params.dbc_file or default_dbc_path())
+        except FrameError as exc:
+            raise ParameterError(f"parameter 'can_server.dbc_file': {exc}") from None
+        step_s = self.timing.control_period_s
+        slow_topics = {"vehicle/state", "rear_axle/state"}
+        for group in TRUCK_TO_STEERING:
+            period_s = step_s * (self.timing.vehicle_period_steps if group.topic in slow_topics else 1)
+            for name in group.frames:
+                if abs(self.codec.cycle_time_s(name) - period_s) > 1e-9:
+                    raise ParameterError(
+                        f"CAN frame {name} has a cycle time of {self.codec.cycle_time_s(name) * 1e3:g} ms; "
+                        f"/{group.topic} comes every {period_s * 1e3:g} ms in this graph (graph.*)"
+                    )
+        self.groups = {g.topic: g for g in TRUCK_TO_STEERING}
+        by_topic = {s.topic: s for s in COMMAND_STREAMS}
+        self.command_frames = {g.frames[0]: by_topic[g.topic] for g in STEERING_TO_TRUCK}
+        self.safe_commands = {
+            by_topic[g.topic].name: SimpleNamespace(**{
+                s.name: bool(s.initial or 0) if s.length == 1 else float(s.initial or 0.0)
+                for s in self.codec.message(g.frames[0]).signals
+            })
+            for g in STEERING_TO_TRUCK
+        }
+        self.command_timeout_s = {
+            by_topic[g.topic].name: self.bus_params.command_timeout_cycles * self.codec.cycle_time_s(g.frames[0])
+            for g in STEERING_TO_TRUCK
+        }
+        self._received_s: dict[str, float] = {}
+        try:
+            self.server = BusServer(self.bus_params)
+        except OSError as exc:
+            raise ParameterError(f"parameter 'can_server.port': {exc}") from None
+        self.bus = can.Bus(interface="virtual", channel=self.bus_params.channel)
+        self.sensor_pubs = {}
+        self.diagnostics.set_value("CAN bus", self.server.url)
+
+    def commands_connected(self) -> bool:
+        """True once a client (the bridge) is on the bus."""
+        return self.server.clients > 0
+
+    def send_sensors(self, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
+        """Each reading as its frames (lockstep: after the step's sync frame); a dropped sensor (NaN) sends nothing."""
+        if self.timing.mode == "lockstep":
+            self.bus.send(to_message(self.codec.encode(SIMULATION_STEP, {"step": float(self.step)})))
+        for topic, fields in readings.items():
+            for name in self.groups[topic].frames:
+                try:
+                    self.bus.send(to_message(self.codec.encode(name, fields)))
+                except FrameError as exc:
+                    self.diagnostics.count(f"sensor frame {name} not sent", level=WARN, message=str(exc))
+
+    def wait_for_input(self, executor: Executor, timeout_s: float) -> None:
+        """Lockstep: wait on the bus for the step's command frames (and let ROS callbacks run)."""
+        message = self.bus.recv(timeout_s)
+        if message is not None:
+            self.on_frame(message)
+        self.take_frames()
+        executor.spin_once(timeout_sec=0.0)
+
+    def take_frames(self) -> None:
+        """Every frame that is waiting on the bus."""
+        while (message := self.bus.recv(0.0)) is not None:
+            self.on_frame(message)
+
+    def commands_for(self, step: int) -> TruckCommands:
+        """Take the frames that came since the last step; in real time apply safe values for silent ones."""
+        self.take_frames()
+        if self.timing.mode == "lockstep":
+            return super().commands_for(step)  # a lost command is held and counted, as with topics
+        now = time.monotonic()
+        for name, received_s in list(self._received_s.items()):
+            if now - received_s > self.command_timeout_s[name]:
+                self._latest[name] = self.safe_commands[name]
+                del self._received_s[name]
+                self.diagnostics.count(f"command frames stopped ({name}); safe value applied", level=WARN)
+        return super().commands_for(step)
+
+    def on_frame(self, message: can.Message) -> None:
+        """One command frame: decoded into the stream's latest command, or counted as malformed."""
+        try:
+            name, signals = self.codec.decode(to_frame(message))
+        except FrameError as exc:
+            self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
+            return
+        stream = self.command_frames.get(name)
+        if stream is None:
+            self.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
+            return
+        command = SimpleNamespace(**signals)
+        self._latest[stream.name] = command
+        self._received_s[stream.name] = time.monotonic()
+        if stream.name in self._by_step:
+            # Lockstep: what comes after the sensors of step k answers step k (one connection keeps the order).
+            self._by_step[stream.name][self.step] = command
+
+    def destroy_node(self) -> None:
+        """Close the bus and stop serving it."""
+        close_bus(self.bus)
+        self.server.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``truck_can_sim``: simulates ``sim.duration_s`` in real time, then ends."""
+    return run(TruckCanSimNode, args, body=lambda node: node.run())

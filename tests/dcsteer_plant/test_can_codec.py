@@ -1,0 +1,154 @@
+"""The CAN codec: every topic round-trips through dcsteer.dbc, bad frames are refused by name, bus load."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dcsteer_plant.can_bridge_node import TOPIC_TYPES, check_topics
+from dcsteer_plant.can_codec import (
+    FD_LENGTHS,
+    STEERING_TO_TRUCK,
+    TRUCK_TO_STEERING,
+    CanCodec,
+    Frame,
+    FrameError,
+    GroupAssembler,
+    default_dbc_path,
+)
+
+CODEC = CanCodec(default_dbc_path())
+GROUPS = (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK)
+
+
+def _signal_values(frame_name: str) -> st.SearchStrategy[dict[str, Any]]:
+    """Any value inside each signal's database range (booleans for one-bit signals)."""
+    signals = CODEC.message(frame_name).signals
+    return st.fixed_dictionaries({
+        s.name: st.booleans() if s.length == 1 else st.floats(float(s.minimum), float(s.maximum))
+        for s in signals
+    })
+
+
+@pytest.mark.parametrize("frame_name", [name for g in GROUPS for name in g.frames])
+@settings(max_examples=200, deadline=None)
+@given(data=st.data())
+def test_every_frame_round_trips_within_half_a_bit(frame_name: str, data: st.DataObject) -> None:
+    values = data.draw(_signal_values(frame_name))
+    frame = CODEC.encode(frame_name, values)
+    name, decoded = CODEC.decode(frame)
+    assert name == frame_name
+    for signal in CODEC.message(frame_name).signals:
+        if signal.length == 1:
+            assert decoded[signal.name] is values[signal.name]
+        else:
+            assert abs(float(decoded[signal.name]) - values[signal.name]) <= 0.5 * signal.scale + 1e-12
+
+
+def test_the_database_carries_exactly_the_fields_of_every_topic() -> None:
+    check_topics(CODEC)  # raises naming the frame and the topic otherwise
+    for group in GROUPS:
+        assert group.topic in TOPIC_TYPES
+
+
+def test_fd_frames_have_fd_lengths_and_classic_frames_at_most_8_bytes() -> None:
+    for message in CODEC.database.messages:
+        assert message.length in (FD_LENGTHS if message.is_fd else range(9)), message.name
+
+
+@pytest.mark.parametrize(
+    ("frame_name", "values", "text"),
+    [
+        ("ValveCommand", {"voltage_v": 55.0}, "ValveCommand: voltage_v = 55.0 refused, allowed -10..10"),
+        ("ValveCommand", {"voltage_v": math.nan}, "voltage_v = nan refused"),
+        ("ChargePumpCommand", {"speed_rpm": -1.0}, "speed_rpm = -1.0 refused, allowed 0..8000"),
+        ("ValveCommand", {}, "no value for signal voltage_v"),
+    ],
+)
+def test_a_value_the_frame_cannot_carry_is_refused_by_name(frame_name: str, values: dict[str, float],
+                                                           text: str) -> None:
+    with pytest.raises(FrameError, match=text.replace(".", r"\.")):
+        CODEC.encode(frame_name, values)
+
+
+def _valid(frame_name: str) -> Frame:
+    return CODEC.encode(frame_name, {s.name: 0.0 if s.minimum <= 0.0 else s.minimum
+                                     for s in CODEC.message(frame_name).signals})
+
+
+@pytest.mark.parametrize(
+    ("frame", "text"),
+    [
+        (Frame(0x7FF, False, False, b"\x00" * 8), "unknown standard id 0x7ff"),
+        (Frame(0x100, True, False, b"\x00" * 8), "unknown extended id 0x100"),
+        (Frame(0x100, False, True, b"\x00" * 8), "ActuatorState: 8 data bytes, the database has 16"),
+        (Frame(0x100, False, True, b"", is_error=True), "error frame"),
+        (Frame(0x80, False, False, b"", is_remote=True), "remote frame"),
+        # J1939 "not available" (0xFFFF) in VDC2's yaw rate decodes beyond the signal's range.
+        (Frame(0x18F0090B, True, False, bytes([0, 0, 0, 0xFF, 0xFF, 0, 0x80, 0])), "yaw_rate_rad_s = 4.07"),
+    ],
+)
+def test_a_malformed_frame_is_refused_with_what_is_wrong(frame: Frame, text: str) -> None:
+    with pytest.raises(FrameError, match=text):
+        CODEC.decode(frame)
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    arbitration_id=st.sampled_from([m.frame_id for m in CODEC.database.messages]) | st.integers(0, 2**29 - 1),
+    is_extended=st.booleans(),
+    is_fd=st.booleans(),
+    data=st.binary(max_size=64),
+    is_error=st.booleans(),
+)
+def test_any_frame_either_decodes_into_range_or_raises_frame_error(
+    arbitration_id: int, is_extended: bool, is_fd: bool, data: bytes, is_error: bool
+) -> None:
+    frame = Frame(arbitration_id, is_extended, is_fd, data, is_error=is_error)
+    try:
+        name, signals = CODEC.decode(frame)
+    except FrameError:
+        return
+    for signal in CODEC.message(name).signals:
+        value = float(signals[signal.name])
+        assert signal.minimum - signal.scale <= value <= signal.maximum + signal.scale
+
+
+def test_vehicle_state_needs_all_three_of_its_frames_of_the_cycle() -> None:
+    assembler = GroupAssembler(TRUCK_TO_STEERING)
+    ccvs1 = CODEC.decode(CODEC.encode("CCVS1", {"speed_m_s": 20.0}))[1]
+    vdc2 = CODEC.decode(CODEC.encode("VDC2", {"yaw_rate_rad_s": 0.1, "lateral_accel_m_s2": 1.0}))[1]
+    angles = CODEC.decode(CODEC.encode("WheelAngles", {"front_wheel_angle_rad": 0.05,
+                                                       "rear_wheel_angle_rad": 0.0}))[1]
+    assert assembler.offer("CCVS1", ccvs1) is None
+    assert assembler.offer("VDC2", vdc2) is None
+    completed = assembler.offer("WheelAngles", angles)
+    assert completed is not None
+    group, fields = completed
+    assert group.topic == "vehicle/state"
+    assert set(fields) == {"speed_m_s", "yaw_rate_rad_s", "lateral_accel_m_s2", "front_wheel_angle_rad",
+                           "rear_wheel_angle_rad"}
+    assert abs(float(fields["speed_m_s"]) - 20.0) < 1e-3
+    # The next cycle lost its VDC2: the message is dropped, not completed with the old yaw rate.
+    assembler.offer("CCVS1", ccvs1)
+    with pytest.raises(FrameError, match="vehicle/state: WheelAngles came without VDC2"):
+        assembler.offer("WheelAngles", angles)
+
+
+def test_worst_case_classic_frame_times_are_the_known_ones() -> None:
+    # Davis et al. (2007): 8 data bytes take at most 135 bits (11-bit id) and 160 bits (29-bit id).
+    assert CODEC.frame_time_s("VDC2", 1e6, 5e6) == pytest.approx(160e-6)
+    codec_message = CODEC.message("ValveCommand")
+    assert codec_message.is_fd  # the 1 ms frames are FD: their data phase runs at the data rate
+    slow = CODEC.frame_time_s("ActuatorState", 1e6, 1e6)
+    fast = CODEC.frame_time_s("ActuatorState", 1e6, 5e6)
+    assert fast < slow
+
+
+def test_the_bus_is_less_than_half_loaded_at_1_and_5_mbit_s() -> None:
+    load = CODEC.bus_load(1e6, 5e6)
+    assert 0.2 < load < 0.5, load
