@@ -29,7 +29,7 @@ def inputs(ros_node: Any) -> StepInputs:
 
 
 @pytest.mark.parametrize(
-    ("actuator_age_ms", "vehicle_age_ms", "overdue_ms"),
+    ("actuator_age_ms", "vehicle_age_ms", "beyond_ms"),
     [
         (3.0, 9.0, 3.0),   # the 10 ms stream 9 ms after its stamp is on time: the 1 ms one decides
         (0.5, 12.0, 3.0),  # 12 ms is 3 ms past the vehicle stream's own period (less one step)
@@ -37,12 +37,13 @@ def inputs(ros_node: Any) -> StepInputs:
         (6.0, 0.0, 6.0),
     ],
 )
-def test_overdue_counts_each_stream_from_its_own_period(inputs: StepInputs, actuator_age_ms: float,
-                                                       vehicle_age_ms: float, overdue_ms: float) -> None:
+def test_age_beyond_period_counts_each_stream_from_its_own_period(inputs: StepInputs, actuator_age_ms: float,
+                                                       vehicle_age_ms: float, beyond_ms: float) -> None:
     messages = {"actuator": _stamped(ActuatorState(), actuator_age_ms),
                 "vehicle": _stamped(VehicleState(), vehicle_age_ms)}
-    assert inputs.overdue_s(NOW_NS, messages) == pytest.approx(overdue_ms * 1e-3, abs=1e-9)
+    assert inputs.age_beyond_period_s(NOW_NS, messages) == pytest.approx(beyond_ms * 1e-3, abs=1e-9)
 
 
-def test_a_missing_input_is_infinitely_overdue(inputs: StepInputs) -> None:
-    assert inputs.overdue_s(NOW_NS, {"actuator": _stamped(ActuatorState(), 0.0), "vehicle": None}) == float("inf")
+def test_a_missing_input_is_infinitely_old(inputs: StepInputs) -> None:
+    messages = {"actuator": _stamped(ActuatorState(), 0.0), "vehicle": None}
+    assert inputs.age_beyond_period_s(NOW_NS, messages) == float("inf")

@@ -83,13 +83,15 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     assert spin(ros_node, lambda: betas[-1] > 0.5, 10.0), betas[-5:]
     timer.cancel()
     ros_node.destroy_timer(timer)
-    # The commands stop: the truck's watchdog applies 0 V (and no charge flow), the stroke stops.
+    # The valve's frames stop, the charge pump's go on: the watchdog's 0 V stops the stroke short of the end,
+    # where the last 4 V held would have driven it.
+    ros_node.create_timer(0.001, lambda: charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0)))
     assert spin(ros_node, lambda: any("command frames stopped (valve); safe value applied" in r for r in reports),
                 10.0), reports[-5:]
     held = betas[-1]
     count = len(betas)
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)
-    assert max(betas[count:]) < held + 0.02
+    assert held < 0.9 and max(betas[count:]) < held + 0.02, (held, max(betas[count:]))
 
     # Out of range on the topic: the bridge refuses it by name and sends nothing.
     valve.publish(ValveCommand(voltage_v=55.0))
@@ -101,13 +103,15 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     try:
         injector.send(can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"\x01\x02"))
         injector.send(can.Message(arbitration_id=0x100, is_extended_id=False, is_fd=True, data=b"\x00" * 8))
-        injector.send(can.Message(arbitration_id=0x80, is_extended_id=False, is_fd=True, data=b"\xff\x7f"))
+        # 5 V for the valve in 3 bytes instead of 2: with the charge pump running it would stroke the plate.
+        injector.send(can.Message(arbitration_id=0x80, is_extended_id=False, is_fd=True, data=b"\x88\x13\x00"))
     finally:
         injector.shutdown()
     before = betas[-1]
     count = len(betas)
-    assert spin(ros_node, lambda: any("/can_bridge" in r and "('malformed CAN frame', '3')" in r for r in reports)
+    # The bridge reads only the truck's identifiers (the wrong-length ActuatorState); the truck sees all three.
+    assert spin(ros_node, lambda: any("/can_bridge" in r and "('malformed CAN frame', '1')" in r for r in reports)
                 and any("/plant" in r and "('malformed CAN frame', '3')" in r for r in reports), 10.0), reports[-5:]
-    # 0x80 with 32.767 V is out of the valve's range: the truck refused it, the swash plate does not move.
+    # The truck dropped the malformed valve frame: the swash plate did not move.
     assert spin(ros_node, lambda: len(betas) > count + 200, 10.0)
     assert max(betas[count:]) < before + 0.02

@@ -18,6 +18,7 @@ from dcsteer_plant.can_codec import (
     Frame,
     FrameError,
     GroupAssembler,
+    IncompleteMessageError,
     default_dbc_path,
 )
 
@@ -64,7 +65,7 @@ def test_fd_frames_have_fd_lengths_and_classic_frames_at_most_8_bytes() -> None:
     ("frame_name", "values", "text"),
     [
         ("ValveCommand", {"voltage_v": 55.0}, "ValveCommand: voltage_v = 55.0 refused, allowed -10..10"),
-        ("ValveCommand", {"voltage_v": math.nan}, "voltage_v = nan refused"),
+        ("ValveCommand", {"voltage_v": math.inf}, "voltage_v = inf refused"),
         ("ChargePumpCommand", {"speed_rpm": -1.0}, "speed_rpm = -1.0 refused, allowed 0..8000"),
         ("ValveCommand", {}, "no value for signal voltage_v"),
     ],
@@ -86,10 +87,11 @@ def _valid(frame_name: str) -> Frame:
         (Frame(0x7FF, False, False, b"\x00" * 8), "unknown standard id 0x7ff"),
         (Frame(0x100, True, False, b"\x00" * 8), "unknown extended id 0x100"),
         (Frame(0x100, False, True, b"\x00" * 8), "ActuatorState: 8 data bytes, the database has 16"),
+        (Frame(0x100, False, False, b"\x00" * 16), "ActuatorState: a classic frame, the database has CAN FD"),
         (Frame(0x100, False, True, b"", is_error=True), "error frame"),
         (Frame(0x80, False, False, b"", is_remote=True), "remote frame"),
-        # J1939 "not available" (0xFFFF) in VDC2's yaw rate decodes beyond the signal's range.
-        (Frame(0x18F0090B, True, False, bytes([0, 0, 0, 0xFF, 0xFF, 0, 0x80, 0])), "yaw_rate_rad_s = 4.07"),
+        # J1939's error indicator (0xFExx) in VDC2's yaw rate decodes beyond the signal's range.
+        (Frame(0x18F0090B, True, False, bytes([0, 0, 0, 0x00, 0xFE, 0, 0x80, 0])), "yaw_rate_rad_s = 4.0"),
     ],
 )
 def test_a_malformed_frame_is_refused_with_what_is_wrong(frame: Frame, text: str) -> None:
@@ -103,19 +105,44 @@ def test_a_malformed_frame_is_refused_with_what_is_wrong(frame: Frame, text: str
     is_extended=st.booleans(),
     is_fd=st.booleans(),
     data=st.binary(max_size=64),
-    is_error=st.booleans(),
+    kind=st.sampled_from(["data", "error", "remote"]),
 )
 def test_any_frame_either_decodes_into_range_or_raises_frame_error(
-    arbitration_id: int, is_extended: bool, is_fd: bool, data: bytes, is_error: bool
+    arbitration_id: int, is_extended: bool, is_fd: bool, data: bytes, kind: str
 ) -> None:
-    frame = Frame(arbitration_id, is_extended, is_fd, data, is_error=is_error)
+    is_error, is_remote = kind == "error", kind == "remote"
+    frame = Frame(arbitration_id, is_extended, is_fd, data, is_error=is_error, is_remote=is_remote)
     try:
         name, signals = CODEC.decode(frame)
     except FrameError:
         return
+    assert not (is_error or is_remote)
     for signal in CODEC.message(name).signals:
         value = float(signals[signal.name])
-        assert signal.minimum - signal.scale <= value <= signal.maximum + signal.scale
+        if signal.length == 1 or math.isnan(value):  # bool, or not available
+            continue
+        slack = 0.5 * signal.scale
+        assert signal.minimum - slack <= value <= signal.maximum + slack
+
+
+def test_a_dropped_sensor_goes_as_not_available_and_costs_no_other_signal() -> None:
+    fields = {"position_m": 0.01, "velocity_m_s": math.nan, "output_angle_rad": 0.2, "road_wheel_angle_rad": 0.05,
+              "pressure_a_pa": math.nan, "pressure_b_pa": 3e6}
+    frame = CODEC.encode("ActuatorState", fields)
+    _, decoded = CODEC.decode(frame)
+    assert math.isnan(float(decoded["velocity_m_s"])) and math.isnan(float(decoded["pressure_a_pa"]))
+    assert abs(float(decoded["position_m"]) - 0.01) < 1e-7 and abs(float(decoded["pressure_b_pa"]) - 3e6) <= 50
+    # J1939's own not-available code (0xFFFF) decodes to NaN too, and unused bits go out as ones.
+    vdc2 = CODEC.encode("VDC2", {"yaw_rate_rad_s": math.nan, "lateral_accel_m_s2": 0.0})
+    assert vdc2.data[3:5] == b"\xff\xff" and vdc2.data[:3] == b"\xff\xff\xff" and vdc2.data[7] == 0xFF
+    assert math.isnan(float(CODEC.decode(vdc2)[1]["yaw_rate_rad_s"]))
+
+
+def test_a_database_whose_range_holds_the_not_available_code_is_refused(tmp_path: Any) -> None:
+    text = default_dbc_path().read_text().replace('[-1.05|1.05] "" STEERING', '[-2|2] "" STEERING')
+    (tmp_path / "bad.dbc").write_text(text)
+    with pytest.raises(FrameError, match=r"PumpState: signal beta's range -2\.\.2 holds its not-available code 1\.63"):
+        CanCodec(tmp_path / "bad.dbc")
 
 
 def test_vehicle_state_needs_all_three_of_its_frames_of_the_cycle() -> None:
@@ -135,20 +162,29 @@ def test_vehicle_state_needs_all_three_of_its_frames_of_the_cycle() -> None:
     assert abs(float(fields["speed_m_s"]) - 20.0) < 1e-3
     # The next cycle lost its VDC2: the message is dropped, not completed with the old yaw rate.
     assembler.offer("CCVS1", ccvs1)
-    with pytest.raises(FrameError, match="vehicle/state: WheelAngles came without VDC2"):
+    with pytest.raises(IncompleteMessageError, match="/vehicle/state: WheelAngles came without VDC2"):
         assembler.offer("WheelAngles", angles)
+    # A cycle loses its last frame, the next its first: the next one must not borrow the old speed.
+    assembler.offer("CCVS1", ccvs1)
+    assembler.offer("VDC2", vdc2)
+    with pytest.raises(IncompleteMessageError, match="/vehicle/state: a cycle without WheelAngles"):
+        assembler.offer("VDC2", vdc2)
+    with pytest.raises(IncompleteMessageError, match="WheelAngles came without CCVS1"):
+        assembler.offer("WheelAngles", angles)
+    # And a whole cycle after that completes again.
+    for name, signals in (("CCVS1", ccvs1), ("VDC2", vdc2)):
+        assert assembler.offer(name, signals) is None
+    assert assembler.offer("WheelAngles", angles) is not None
 
 
 def test_worst_case_classic_frame_times_are_the_known_ones() -> None:
     # Davis et al. (2007): 8 data bytes take at most 135 bits (11-bit id) and 160 bits (29-bit id).
     assert CODEC.frame_time_s("VDC2", 1e6, 5e6) == pytest.approx(160e-6)
-    codec_message = CODEC.message("ValveCommand")
-    assert codec_message.is_fd  # the 1 ms frames are FD: their data phase runs at the data rate
-    slow = CODEC.frame_time_s("ActuatorState", 1e6, 1e6)
-    fast = CODEC.frame_time_s("ActuatorState", 1e6, 5e6)
-    assert fast < slow
+    # CAN FD, 2 bytes: 29 + 13 bits at 1 Mbit/s, then 1 + 4 + 16 + 5 stuff + 4 + 17 CRC + 6 fixed stuff at 5 Mbit/s.
+    assert CODEC.message("ValveCommand").is_fd
+    assert CODEC.frame_time_s("ValveCommand", 1e6, 5e6) == pytest.approx(42e-6 + 53 / 5e6)
 
 
 def test_the_bus_is_less_than_half_loaded_at_1_and_5_mbit_s() -> None:
     load = CODEC.bus_load(1e6, 5e6)
-    assert 0.2 < load < 0.5, load
+    assert load == pytest.approx(0.445, abs=5e-4)  # the figure the README gives

@@ -33,12 +33,16 @@ class GraphNode(Node):
             max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics,
         )
 
-    def input_age_s(self, stamp: int, messages: Mapping[str, Any]) -> float:
-        """Age of the oldest input beyond its own period: 0 in lockstep (all are of the step), inf if one
-        is missing. A 10 ms stream's message is as fresh 9 ms after its stamp as a 1 ms stream's at once."""
-        if self.timing.mode == "lockstep" or self._inputs is None:
-            return math.inf if any(m is None for m in messages.values()) else 0.0
-        return self._inputs.overdue_s(self.get_clock().now().nanoseconds, messages)
+    def input_age_s(self, messages: Mapping[str, Any]) -> float:
+        """Age of the oldest input beyond its own period (StepInputs.age_beyond_period_s); 0 in lockstep,
+        where all are of the step; inf if one is missing."""
+        if any(m is None for m in messages.values()):
+            return math.inf
+        if self.timing.mode == "lockstep":
+            return 0.0
+        if self._inputs is None:
+            raise RuntimeError("input_age_s before subscribe_steps")
+        return self._inputs.age_beyond_period_s(self.get_clock().now().nanoseconds, messages)
 
     def report_held(self, fault: str, held_count: int) -> None:
         """Count a step whose inputs were refused and the last safe output held."""

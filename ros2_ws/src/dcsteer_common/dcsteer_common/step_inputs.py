@@ -93,12 +93,15 @@ class StepInputs:
 
         return receive
 
-    def overdue_s(self, now_ns: int, messages: Mapping[str, Any]) -> float:
-        """How much older than its own period the oldest of ``messages`` is, s (inf if one is None)."""
+    def age_beyond_period_s(self, now_ns: int, messages: Mapping[str, Any]) -> float:
+        """Age of the oldest of ``messages`` less its stream's period and one step, s (inf if one is None).
+
+        A 10 ms stream's message 9 ms after its stamp is as fresh as a 1 ms stream's at once.
+        """
         if any(m is None for m in messages.values()):
             return float("inf")
-        overdue_ns = max(now_ns - stamp_ns(m) - self._max_age_ns[n] for n, m in messages.items())
-        return max(0.0, overdue_ns * 1e-9 + self._max_age_s)
+        beyond_ns = max(now_ns - stamp_ns(m) - self._max_age_ns[n] for n, m in messages.items())
+        return max(0.0, beyond_ns * 1e-9 + self._max_age_s)
 
     def _fresh(self, name: str, now_ns: int) -> Any:
         entry = self._latest.get(name)

@@ -41,7 +41,7 @@ class HandwheelFeedbackNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: setpoint and feel torque."""
         hw, act, veh = messages["handwheel"], messages["actuator"], messages["vehicle"]
-        inputs = HandwheelInputs.from_messages(hw, act, veh, self.input_age_s(stamp, messages))
+        inputs = HandwheelInputs.from_messages(hw, act, veh, self.input_age_s(messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

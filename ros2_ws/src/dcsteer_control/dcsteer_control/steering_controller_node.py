@@ -44,7 +44,7 @@ class SteeringControllerNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: beta and the controller state."""
         sp, act, pump = messages["setpoint"], messages["actuator"], messages["pump"]
-        inputs = SteeringInputs.from_messages(sp, act, pump, self.input_age_s(stamp, messages))
+        inputs = SteeringInputs.from_messages(sp, act, pump, self.input_age_s(messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

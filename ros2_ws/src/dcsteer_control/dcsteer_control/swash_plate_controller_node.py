@@ -39,7 +39,7 @@ class SwashPlateControllerNode(GraphNode):
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: valve voltage and charge pump speed."""
         cmd, pump = messages["command"], messages["pump"]
-        inputs = SwashPlateInputs.from_messages(cmd, pump, self.input_age_s(stamp, messages))
+        inputs = SwashPlateInputs.from_messages(cmd, pump, self.input_age_s(messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)

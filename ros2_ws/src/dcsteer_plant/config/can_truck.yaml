@@ -7,5 +7,6 @@ plant:
       channel: dcsteer_truck
       dbc_file: ""
       # Assumption: an I/O module's watchdog trips after 3 missed frames (3 ms for the valve), a
-      # common setting; the valve then falls to 0 V and the charge pump to 0 rpm (GenSigStartValue 0).
+      # common setting. The command then takes its signals' start values (GenSigStartValue in dcsteer.dbc):
+      # 0 V at the valve, 0 rpm at the charge pump, and the clutch engaged (the mechanical path, section 6.1).
       command_timeout_cycles: 3

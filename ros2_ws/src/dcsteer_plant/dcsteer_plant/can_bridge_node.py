@@ -9,11 +9,13 @@ command topics become frames. Frame layouts are dcsteer.dbc's
 message after its cycle time has passed, so a 1 kHz topic feeds a 10 ms
 frame at 10 ms.
 
-Frames are received in a thread of their own. A malformed frame (unknown
-identifier, wrong length, a signal outside its range, an error frame) and a
-command the database cannot carry (55 V for the valve) are counted in
+Frames are received in a thread of their own, filtered to the identifiers
+the bridge reads. A malformed frame (wrong length or format, a signal outside
+its range, an error frame), a topic whose frames of a cycle did not all come,
+and a command the database cannot carry (55 V for the valve) are counted in
 /diagnostics and dropped, never passed on and never fatal; the truck's I/O
-module then falls back to its safe value when a command stops.
+module then falls back to its safe value when a command stops. A bus that
+fails is reported and reopened.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from dcsteer_common.node_main import run, running, wait_unless_stopped
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError
-from dcsteer_common.step_inputs import to_time_msg
+from dcsteer_common.step_inputs import stamp_ns, to_time_msg
 from dcsteer_plant.can_bus import (
     CanBusParameters,
     close_bus,
@@ -40,6 +42,7 @@ from dcsteer_plant.can_bus import (
     to_message,
 )
 from dcsteer_plant.can_codec import (
+    SIMULATION_COMMAND_STEP,
     SIMULATION_STEP,
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
@@ -47,6 +50,7 @@ from dcsteer_plant.can_codec import (
     FrameError,
     FrameGroup,
     GroupAssembler,
+    IncompleteMessageError,
     default_dbc_path,
 )
 from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, SENSOR_TOPICS
@@ -96,15 +100,16 @@ class CanBridgeNode(Node):
             for g in STEERING_TO_TRUCK
         }
         self._step_stamp: Any = None  # lockstep: the stamp of the step the truck's last sync frame named
-        try:
-            self.bus = open_bus(self.bus_params, wait_unless_stopped)
-        except OSError as exc:
-            raise ParameterError(f"parameters 'can.*': {exc}") from None
+        # The frames the bridge reads: the truck's, and in lockstep the truck's step.
+        self.receive_ids = [(self.codec.message(n).frame_id, self.codec.message(n).is_extended_frame)
+                            for n in (*(f for g in TRUCK_TO_STEERING for f in g.frames), SIMULATION_STEP)]
+        self.bus = self._open_bus()
         for group in STEERING_TO_TRUCK:
             self.create_subscription(TOPIC_TYPES[group.topic], group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
         self.frames_received = 0
         self.frames_sent = 0
+        self._stop_receiving = threading.Event()
         self._receiver = threading.Thread(target=self._receive_loop, name="can-receive", daemon=True)
         self._receiver.start()
         self.create_timer(1.0, self._report_counts)
@@ -113,18 +118,24 @@ class CanBridgeNode(Node):
     def _sender(self, group: FrameGroup) -> Any:
         (frame_name,) = group.frames
         fields = [s.name for s in self.codec.message(frame_name).signals]
+        lockstep = self.timing.mode == "lockstep"
 
         def send(msg: Any) -> None:
             now = time.monotonic()
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
                 return
             try:
-                frame = self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields})
+                frames = [self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields})]
             except FrameError as exc:
                 self.diagnostics.count(f"refused /{group.topic}", level=ERROR, message=f"refused /{group.topic}: {exc}")
                 return
+            if lockstep:
+                # The step this command answers goes first, so the truck files it under that step.
+                step = float(stamp_ns(msg) // self.timing.step_ns)
+                frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": step}))
             try:
-                self.bus.send(to_message(frame))
+                for frame in frames:
+                    self.bus.send(to_message(frame))
             except Exception as exc:  # a driver's own errors too: a command must not end the node
                 self.diagnostics.count("CAN send failed", level=ERROR, message=f"CAN send failed: {exc}")
                 return
@@ -135,17 +146,44 @@ class CanBridgeNode(Node):
         return send
 
     # ---- frames to topics
+    def _open_bus(self) -> can.BusABC:
+        """The bus, retried for ``can.open_timeout_s``; a stop while waiting ends the node."""
+        try:
+            bus = open_bus(self.bus_params, wait_unless_stopped, self.receive_ids)
+        except OSError as exc:
+            raise ParameterError(f"parameters 'can.*': {exc}") from None
+        if bus is None:
+            raise KeyboardInterrupt  # stopped while the bus was not up yet: end as on Ctrl-C
+        return bus
+
     def _receive_loop(self) -> None:
-        while running(self):
+        while running(self) and not self._stop_receiving.is_set():
             try:
                 message = self.bus.recv(RECEIVE_POLL_S)
             except Exception as exc:  # a driver's own errors too (python-can-remote: WebsocketClosed)
-                self.diagnostics.count("CAN receive failed", level=ERROR,
-                                       message=f"CAN receive failed: {type(exc).__name__}: {exc}")
-                wait_unless_stopped(RECEIVE_POLL_S)
+                self._reconnect(exc)
                 continue
-            if message is not None:
+            if message is None:
+                continue
+            try:
                 self.on_frame(message)
+            except Exception as exc:  # nothing a frame holds may end the receive thread
+                self.diagnostics.count("frame handling failed", level=ERROR,
+                                       message=f"frame handling failed: {type(exc).__name__}: {exc}")
+
+    def _reconnect(self, exc: Exception) -> None:
+        """The bus failed: report it once, then reopen it until it is back or the node stops."""
+        self.diagnostics.count("CAN bus lost", level=ERROR, message=f"CAN bus lost: {type(exc).__name__}: {exc}")
+        close_bus(self.bus)
+        while running(self) and not self._stop_receiving.is_set():
+            try:
+                bus = open_bus(self.bus_params, wait_unless_stopped, self.receive_ids)
+            except OSError:
+                continue  # open_timeout_s passed without the bus: keep trying while the node runs
+            if bus is not None:
+                self.bus = bus
+                self.diagnostics.count("CAN bus reopened", level=WARN)
+            return
 
     def on_frame(self, message: can.Message) -> None:
         """Decode one received frame and publish the topic it completes; count what is wrong with it."""
@@ -156,10 +194,10 @@ class CanBridgeNode(Node):
             if name == SIMULATION_STEP:
                 self._step_stamp = to_time_msg(int(signals["step"]) * self.timing.step_ns)
                 return
-            if not self.assembler.carries(name):
-                self.diagnostics.count(f"frames not for the bridge ({name})", level=WARN)
-                return
             completed = self.assembler.offer(name, signals)
+        except IncompleteMessageError as exc:
+            self.diagnostics.count("incomplete message", level=WARN, message=str(exc))
+            return
         except FrameError as exc:
             self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
             return
@@ -178,6 +216,7 @@ class CanBridgeNode(Node):
 
     def destroy_node(self) -> None:
         """Stop receiving and close the bus before the node goes."""
+        self._stop_receiving.set()
         self._receiver.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         close_bus(self.bus)
         super().destroy_node()

@@ -15,11 +15,11 @@ import logging
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import can
-from can_remote.server import RemoteServer
+from can_remote.server import ClientRequestHandler, RemoteServer
 
 from dcsteer_common.spec import choice, flag, integer, quantity, text
 from dcsteer_plant.can_codec import Frame
@@ -62,19 +62,34 @@ def _sleep(wait_s: float) -> bool:
     return False
 
 
-def open_bus(params: CanBusParameters, stopped: Callable[[float], bool] = _sleep) -> can.BusABC:
-    """The bus ``params`` names, retried for ``open_timeout_s``; OSError names the bus and why.
+def open_bus(params: CanBusParameters, stopped: Callable[[float], bool] = _sleep,
+             receive_ids: Iterable[tuple[int, bool]] = ()) -> can.BusABC | None:
+    """The bus ``params`` names, retried for ``open_timeout_s``; None if ``stopped`` said stop.
 
     ``stopped(wait_s)`` waits between attempts and says whether to give up (a node that is stopping).
+    ``receive_ids`` (identifier, extended) filters what the bus delivers: a truck's bus carries other
+    ECUs' traffic too. Raises OSError naming the bus and why it could not be opened.
     """
+    filters = [{"can_id": i, "can_mask": 0x1FFFFFFF if extended else 0x7FF, "extended": extended}
+               for i, extended in receive_ids]
     deadline = time.monotonic() + params.open_timeout_s
     while True:
         try:
-            return can.Bus(interface=params.interface, channel=params.channel, fd=params.fd)
-        except (can.CanError, OSError, ValueError) as exc:
-            if time.monotonic() >= deadline or stopped(OPEN_RETRY_S):
+            return can.Bus(interface=params.interface, channel=params.channel, fd=params.fd,
+                           can_filters=filters or None)
+        except Exception as exc:  # drivers raise their own kinds (python-can-remote: AssertionError)
+            if time.monotonic() >= deadline:
                 raise OSError(f"cannot open CAN bus {params.interface}:{params.channel} "
-                              f"(tried for {params.open_timeout_s:g} s): {exc}") from None
+                              f"(tried for {params.open_timeout_s:g} s): {type(exc).__name__}: {exc}") from None
+            if stopped(OPEN_RETRY_S):
+                return None
+
+
+class _BusOnlyHandler(ClientRequestHandler):
+    """python-can-remote's handler without its trace web page, whose file lookup takes any path."""
+
+    def send_trace_webpage(self) -> None:
+        self.send_error(404, "only the CAN bus (websocket) is served here")
 
 
 class BusServer:
@@ -87,6 +102,7 @@ class BusServer:
                                         channel=params.channel, fd=True)
         except OSError as exc:
             raise OSError(f"cannot serve the simulated CAN bus on {SERVE_HOST}:{params.port}: {exc}") from None
+        self._server.RequestHandlerClass = _BusOnlyHandler
         self.url = f"ws://{SERVE_HOST}:{params.port}/"
         self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.1},
                                         name="can-bus-server", daemon=True)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cantools
-from cantools.database.can import Database, Message
+from cantools.database.can import Database, Message, Signal
 
 #: CAN FD payload lengths (ISO 11898-1:2015); classic frames take 0..8.
 FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
@@ -74,6 +74,9 @@ STEERING_TO_TRUCK = (
 CONTRACT_FRAMES = tuple(name for g in (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK) for name in g.frames)
 #: Simulation only: the lockstep step whose sensor frames follow (the bridge stamps them with it).
 SIMULATION_STEP = "SimulationStep"
+#: Simulation only: the lockstep step the next command frame answers (the truck files it under that step).
+SIMULATION_COMMAND_STEP = "SimulationCommandStep"
+SIMULATION_FRAMES = (SIMULATION_STEP, SIMULATION_COMMAND_STEP)
 
 Value = float | bool
 
@@ -85,19 +88,42 @@ def default_dbc_path() -> Path:
     return share_path("dcsteer_plant", "config/dcsteer.dbc")
 
 
+def not_available_value(signal: Signal) -> float:
+    """The physical value of the signal's "not available" code: its largest raw value (J1939-71)."""
+    raw = (1 << (signal.length - 1)) - 1 if signal.is_signed else (1 << signal.length) - 1
+    return float(raw * signal.scale + signal.offset)
+
+
 class CanCodec:
-    """Encodes topic fields to frames and frames to signals, with range checks both ways."""
+    """Encodes topic fields to frames and frames to signals, with range checks both ways.
+
+    A NaN field (a dropped sensor) travels as its signal's "not available"
+    code and decodes back to NaN, so one lost reading does not cost the
+    frame's other signals; unused bits are sent as ones, as J1939 wants.
+    """
 
     def __init__(self, dbc_path: Path | str) -> None:
         try:
             self.database: Database = cantools.database.load_file(str(dbc_path), strict=True)
-        except (OSError, cantools.database.UnsupportedDatabaseFormatError) as exc:
+        except (OSError, ValueError, cantools.database.UnsupportedDatabaseFormatError) as exc:
             raise FrameError(f"CAN database {dbc_path}: {exc}") from None
         self._by_id: dict[tuple[int, bool], Message] = {
             (m.frame_id, m.is_extended_frame): m for m in self.database.messages
         }
-        for name in (*CONTRACT_FRAMES, SIMULATION_STEP):
-            self.message(name)  # a database without a frame the contract needs is refused at start
+        for name in (*CONTRACT_FRAMES, *SIMULATION_FRAMES):
+            for signal in self.message(name).signals:  # a frame the graph needs must be there, and usable
+                self._check_signal(name, signal)
+
+    @staticmethod
+    def _check_signal(frame_name: str, signal: Signal) -> None:
+        if signal.length == 1:
+            return
+        if signal.minimum is None or signal.maximum is None:
+            raise FrameError(f"CAN frame {frame_name}: signal {signal.name} has no range in the database")
+        code = not_available_value(signal)
+        if signal.minimum - 0.5 * signal.scale <= code <= signal.maximum + 0.5 * signal.scale:
+            raise FrameError(f"CAN frame {frame_name}: signal {signal.name}'s range "
+                             f"{signal.minimum:g}..{signal.maximum:g} holds its not-available code {code:g}")
 
     def message(self, name: str) -> Message:
         """The database's frame ``name``; FrameError if it has none."""
@@ -105,7 +131,7 @@ class CanCodec:
             return self.database.get_message_by_name(name)
         except KeyError:
             raise FrameError(f"CAN database has no frame {name!r} (the graph needs: "
-                             f"{', '.join((*CONTRACT_FRAMES, SIMULATION_STEP))})") from None
+                             f"{', '.join((*CONTRACT_FRAMES, *SIMULATION_FRAMES))})") from None
 
     def cycle_time_s(self, name: str) -> float:
         """The frame's GenMsgCycleTime in seconds."""
@@ -117,7 +143,8 @@ class CanCodec:
     def encode(self, name: str, fields: Mapping[str, Value]) -> Frame:
         """Frame ``name`` carrying ``fields`` (the signals it has; extra fields are not sent).
 
-        Raises FrameError for a missing, non-finite or out-of-range signal value.
+        NaN goes out as "not available". Raises FrameError for a missing value,
+        an infinite one and one out of the signal's range.
         """
         message = self.message(name)
         values: dict[str, float] = {}
@@ -125,19 +152,23 @@ class CanCodec:
             if signal.name not in fields:
                 raise FrameError(f"CAN frame {name}: no value for signal {signal.name}")
             value = float(fields[signal.name])
+            if math.isnan(value) and signal.length > 1:
+                values[signal.name] = not_available_value(signal)
+                continue
             low, high = signal.minimum, signal.maximum
-            if not math.isfinite(value) or (low is not None and value < low) or (high is not None and value > high):
+            if not math.isfinite(value) or not low <= value <= high:
                 raise FrameError(f"CAN frame {name}: {signal.name} = {value!r} refused, allowed {low:g}..{high:g}")
             values[signal.name] = value
-        data = message.encode(values, scaling=True, padding=False, strict=True)
+        # The ranges are checked above; strict=False lets the not-available codes through.
+        data = message.encode(values, scaling=True, padding=True, strict=False)
         return Frame(message.frame_id, message.is_extended_frame, message.is_fd, bytes(data))
 
     def decode(self, frame: Frame) -> tuple[str, dict[str, Value]]:
-        """The frame's name and its signals in SI units (one-bit signals as bool).
+        """The frame's name and its signals in SI units (one-bit signals as bool, "not available" as NaN).
 
         Raises FrameError for error and remote frames, an unknown identifier, a
-        wrong length, and a signal outside its database range (J1939's "not
-        available" codes among them).
+        wrong length or frame format, and a signal outside its database range
+        (J1939's error codes among them).
         """
         kind = "extended" if frame.is_extended else "standard"
         if frame.is_error:
@@ -147,6 +178,9 @@ class CanCodec:
         message = self._by_id.get((frame.arbitration_id, frame.is_extended))
         if message is None:
             raise FrameError(f"unknown {kind} id 0x{frame.arbitration_id:x}")
+        if frame.is_fd != message.is_fd:
+            raise FrameError(f"CAN frame {message.name}: a {'CAN FD' if frame.is_fd else 'classic'} frame, the "
+                             f"database has {'CAN FD' if message.is_fd else 'classic'}")
         if len(frame.data) != message.length:
             raise FrameError(f"CAN frame {message.name}: {len(frame.data)} data bytes, the database has "
                              f"{message.length}")
@@ -154,13 +188,18 @@ class CanCodec:
         signals: dict[str, Value] = {}
         for signal in message.signals:
             value = float(raw[signal.name])  # numeric: choices are not decoded
-            low, high = signal.minimum, signal.maximum
+            if signal.length == 1:
+                signals[signal.name] = bool(value)
+                continue
             # Half a bit of slack: a value encoded at the range's edge may decode a rounding step beyond it.
             slack = 0.5 * abs(signal.scale)
-            if (low is not None and value < low - slack) or (high is not None and value > high + slack):
+            if abs(value - not_available_value(signal)) <= slack:
+                signals[signal.name] = math.nan
+            elif signal.minimum - slack <= value <= signal.maximum + slack:
+                signals[signal.name] = value
+            else:
                 raise FrameError(f"CAN frame {message.name}: {signal.name} = {value:g} out of range "
-                                 f"{low:g}..{high:g}")
-            signals[signal.name] = bool(value) if signal.length == 1 else value
+                                 f"{signal.minimum:g}..{signal.maximum:g}")
         return message.name, signals
 
     def frame_time_s(self, name: str, bitrate_bit_s: float, data_bitrate_bit_s: float) -> float:
@@ -196,13 +235,19 @@ class CanCodec:
         )
 
 
+class IncompleteMessageError(FrameError):
+    """A topic whose frames of one cycle did not all come; the message is dropped."""
+
+
 class GroupAssembler:
     """Collects decoded frames into topic messages.
 
     A group's message is complete when its last frame arrives and each of its
-    other frames arrived since the group's previous message; otherwise the
-    completing frame raises FrameError naming the frames that did not come
-    (a stale value is never passed on as new).
+    other frames arrived since the group's previous message. A cycle that
+    misses a frame raises IncompleteMessageError naming it, both when the
+    completing frame comes without it and when a frame of the group comes
+    again before the cycle completed; a value of an earlier cycle is never
+    passed on as new.
     """
 
     def __init__(self, groups: tuple[FrameGroup, ...]) -> None:
@@ -218,6 +263,12 @@ class GroupAssembler:
         """The completed group and its fields, or None while frames of it are still to come."""
         group = self._member[frame_name]
         pending = self._pending[group.topic]
+        if frame_name in pending:
+            # A new cycle began before the last one completed: drop what the last one had.
+            missing = [name for name in group.frames if name not in pending]
+            pending.clear()
+            pending[frame_name] = signals
+            raise IncompleteMessageError(f"/{group.topic}: a cycle without {', '.join(missing)}; message dropped")
         pending[frame_name] = signals
         if self._completing.get(frame_name) is not group:
             return None
@@ -225,5 +276,6 @@ class GroupAssembler:
         fields = {k: v for name in group.frames if name in pending for k, v in pending[name].items()}
         pending.clear()
         if missing:
-            raise FrameError(f"{group.topic}: {frame_name} came without {', '.join(missing)}; message dropped")
+            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came without {', '.join(missing)}; "
+                                    "message dropped")
         return group, fields

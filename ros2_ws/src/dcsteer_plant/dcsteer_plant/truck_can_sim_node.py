@@ -12,8 +12,9 @@ In real time a command frame missing for ``can_server.command_timeout_cycles``
 cycle times falls back to its safe value (0 V at the valve), as an I/O
 module's watchdog does. In lockstep the truck sends a SimulationStep frame
 (simulation only) before each step's sensor frames and waits, as with
-topics, until the command frames of that step are in; a lost one is held and
-counted. A malformed frame is counted and dropped.
+topics, until the command frames of that step are in (the bridge names each
+command's step in a SimulationCommandStep frame before it); a lost one is
+held and counted. A malformed frame is counted and dropped.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from dcsteer_plant.can_bus import (
     to_message,
 )
 from dcsteer_plant.can_codec import (
+    SIMULATION_COMMAND_STEP,
     SIMULATION_STEP,
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
@@ -83,6 +85,7 @@ class TruckCanSimNode(TruckSimNode):
             for g in STEERING_TO_TRUCK
         }
         self._received_s: dict[str, float] = {}
+        self._command_step: int | None = None
         try:
             self.server = BusServer(self.bus_params)
         except OSError as exc:
@@ -96,7 +99,7 @@ class TruckCanSimNode(TruckSimNode):
         return self.server.clients > 0
 
     def send_sensors(self, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
-        """Each reading as its frames (lockstep: after the step's sync frame); a dropped sensor (NaN) sends nothing."""
+        """Each reading as its frames (lockstep: after the step's sync frame); a dropped sensor goes as NaN."""
         if self.timing.mode == "lockstep":
             self.bus.send(to_message(self.codec.encode(SIMULATION_STEP, {"step": float(self.step)})))
         for topic, fields in readings.items():
@@ -139,6 +142,9 @@ class TruckCanSimNode(TruckSimNode):
         except FrameError as exc:
             self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
             return
+        if name == SIMULATION_COMMAND_STEP:
+            self._command_step = int(signals["step"])
+            return
         stream = self.command_frames.get(name)
         if stream is None:
             self.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
@@ -147,8 +153,12 @@ class TruckCanSimNode(TruckSimNode):
         self._latest[stream.name] = command
         self._received_s[stream.name] = time.monotonic()
         if stream.name in self._by_step:
-            # Lockstep: what comes after the sensors of step k answers step k (one connection keeps the order).
-            self._by_step[stream.name][self.step] = command
+            # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
+            step, self._command_step = self._command_step, None
+            if step is None:
+                self.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
+                return
+            self._by_step[stream.name][step] = command
 
     def destroy_node(self) -> None:
         """Close the bus and stop serving it."""

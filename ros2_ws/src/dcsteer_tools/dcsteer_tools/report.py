@@ -85,7 +85,7 @@ def _aligned(series: Series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np
     if 2 * common.size >= min(ta.size, tb.size):
         return common, xa[ia], xb[ib]
     order = np.argsort(tb)
-    inside = (ta >= tb.min()) & (ta <= tb.max()) if tb.size else np.zeros(ta.shape, dtype=bool)
+    inside = (ta >= tb.min()) & (ta <= tb.max())  # tb is not empty: an empty one matched above
     return ta[inside], xa[inside], np.interp(ta[inside], tb[order], xb[order])
 
 
