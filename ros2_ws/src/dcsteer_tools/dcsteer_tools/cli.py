@@ -82,6 +82,10 @@ def _bench(args: argparse.Namespace) -> int:
         from dcsteer_tools.bench_tracking import main as bench_tracking
 
         return bench_tracking(rest)
+    if args.what == "can":
+        from dcsteer_tools.bench_can import main as bench_can
+
+        return bench_can(rest)
     from dcsteer_tools.bench_graph import main as bench_graph
 
     return bench_graph([args.what, *rest])
@@ -145,8 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--out", help="report directory (default: <bag>/../report)")
     report.set_defaults(func=_report)
 
-    bench = sub.add_parser("bench", help="benchmarks: plant, tracking, graph, record (print a table, write JSON)")
-    bench.add_argument("what", choices=("plant", "tracking", "graph", "record"))
+    bench = sub.add_parser("bench", help="benchmarks: plant, tracking, graph, record, can (print a table, write JSON)")
+    bench.add_argument("what", choices=("plant", "tracking", "graph", "record", "can"))
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of the benchmark (see its --help)")
     bench.set_defaults(func=_bench)

@@ -1,0 +1,247 @@
+"""``scripts/dcsteer bench can``: the CAN path, from the codec to topics behind the bridge.
+
+Four figures, each from its own run:
+
+* codec: cantools encode and decode time per frame of dcsteer.dbc;
+* bus load: the contract's cyclic frames at 1 Mbit/s nominal, 5 Mbit/s data;
+* transport: the simulated bus alone (python-can-remote serving a virtual
+  channel on 127.0.0.1, in a process of its own) carrying frames between two
+  clients at the graph's rate: frames per second, latency, losses;
+* bridge: the simulated truck on its bus and the CAN bridge in real time
+  (1 kHz), no controllers: messages per second on each topic against the
+  truck's rates, the bridge's latency from its stamp to a subscriber, and
+  the two processes' share of a core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from dcsteer_tools.bench_graph import machine
+
+#: Frames the graph sends each millisecond on the truck's bus (actuator, pump, handwheel, valve, feel torque).
+FRAMES_PER_MS = 5
+#: Topics of the truck and the rate the truck sends them at in real time, Hz.
+BRIDGE_RATES_HZ = {"/actuator/state": 1000.0, "/pump/state": 1000.0, "/handwheel/state": 1000.0,
+                   "/vehicle/state": 100.0, "/rear_axle/state": 100.0}
+#: The truck's ground truth, published by its own loop on ROS every vehicle period.
+TRUTH_TOPIC, TRUTH_RATE_HZ = "/sim/ground_truth", 100.0
+
+
+def codec_times_us(repeats: int = 2000) -> dict[str, float]:
+    """Median encode and decode time per frame of the contract, microseconds."""
+    from dcsteer_plant.can_codec import CONTRACT_FRAMES, CanCodec, default_dbc_path
+
+    codec = CanCodec(default_dbc_path())
+    encode, decode = [], []
+    for name in CONTRACT_FRAMES:
+        fields = {s.name: (s.minimum + s.maximum) / 2 if s.length > 1 else True
+                  for s in codec.message(name).signals}
+        start = time.perf_counter()
+        for _ in range(repeats):
+            frame = codec.encode(name, fields)
+        middle = time.perf_counter()
+        for _ in range(repeats):
+            codec.decode(frame)
+        encode.append((middle - start) / repeats * 1e6)
+        decode.append((time.perf_counter() - middle) / repeats * 1e6)
+    return {"encode_us_median": statistics.median(encode), "decode_us_median": statistics.median(decode)}
+
+
+def transport(duration_s: float) -> dict[str, Any]:
+    """The simulated bus alone: FRAMES_PER_MS frames each millisecond from one client to another."""
+    import can
+
+    from dcsteer_plant.can_bus import free_port
+
+    port = free_port()
+    server = subprocess.Popen([sys.executable, "-c", (
+        "import time\nfrom dcsteer_plant.can_bus import BusServer, SimulatedBusParameters\n"
+        f"BusServer(SimulatedBusParameters(port={port}, channel='bench', dbc_file='', command_timeout_cycles=3))\n"
+        f"time.sleep({duration_s + 20.0})\n")])
+    try:
+        url = f"ws://127.0.0.1:{port}/"
+        deadline = time.monotonic() + 20.0
+        while True:
+            try:
+                sender = can.Bus(interface="remote", channel=url)
+                receiver = can.Bus(interface="remote", channel=url)
+                break
+            except Exception:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
+        total = int(duration_s * 1000) * FRAMES_PER_MS
+        latencies_ns: list[int] = []
+
+        def receive() -> None:
+            while len(latencies_ns) < total:
+                message = receiver.recv(2.0)
+                if message is None:
+                    return
+                latencies_ns.append(time.perf_counter_ns() - int.from_bytes(message.data, "little"))
+
+        thread = threading.Thread(target=receive)
+        thread.start()
+        started = time.perf_counter()
+        due = started
+        for _ in range(total // FRAMES_PER_MS):
+            for index in range(FRAMES_PER_MS):
+                sender.send(can.Message(arbitration_id=0x100 + index, is_extended_id=False, is_fd=True,
+                                        data=time.perf_counter_ns().to_bytes(8, "little")))
+            due += 0.001
+            if (wait := due - time.perf_counter()) > 0:
+                time.sleep(wait)
+        thread.join()
+        elapsed_s = time.perf_counter() - started
+        sender.shutdown()
+        receiver.shutdown()
+        server_cpu_s = _cpu_s(server.pid)
+    finally:
+        server.kill()
+        server.wait()
+    latencies_ns.sort()
+    return {
+        "frames_sent": total,
+        "frames_received": len(latencies_ns),
+        "frames_per_s": len(latencies_ns) / elapsed_s,
+        "latency_median_ms": latencies_ns[len(latencies_ns) // 2] / 1e6 if latencies_ns else None,
+        "latency_p99_ms": latencies_ns[int(len(latencies_ns) * 0.99)] / 1e6 if latencies_ns else None,
+        "server_cpu_share_of_one_core": server_cpu_s / elapsed_s,
+    }
+
+
+def _cpu_s(pid: int) -> float:
+    """User and system CPU seconds of a running process so far."""
+    import os
+
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def bridge(duration_s: float, out: Path) -> dict[str, Any]:
+    """The simulated truck on its bus and the bridge in real time, a subscriber counting their topics."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    from dcsteer_common.qos import SENSOR_QOS
+    from dcsteer_msgs.msg import GroundTruth
+    from dcsteer_plant.can_bridge_node import TOPIC_TYPES
+    from dcsteer_plant.can_bus import free_port
+    from dcsteer_tools.launcher import Graph
+    from dcsteer_tools.profile import load_profile
+    from dcsteer_tools.run_profile import write_run_profile
+
+    port = free_port()
+    common = ["package://dcsteer_common/config/graph_realtime.yaml",
+              "package://dcsteer_common/config/limits_single_rack.yaml"]
+    profile = write_run_profile(out, [
+        {"name": "plant", "package": "dcsteer_plant", "executable": "truck_can_sim", "parameters": [
+            *common, "package://dcsteer_plant/config/fl60_truck.yaml",
+            "package://dcsteer_plant/config/actuator_single_rack.yaml",
+            "package://dcsteer_plant/config/simulation.yaml", "package://dcsteer_plant/config/can_truck.yaml"]},
+        {"name": "can_bridge", "package": "dcsteer_plant", "executable": "can_bridge", "parameters": [
+            *common, "package://dcsteer_plant/config/can_bridge.yaml"]},
+    ], {"plant": {"sim": {"duration_s": duration_s + 10.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": ""},
+                  "can_server": {"port": port}},
+        "can_bridge": {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}}},
+        "truck on CAN and bridge, real time")
+    counts = dict.fromkeys((*BRIDGE_RATES_HZ, TRUTH_TOPIC), 0)
+    latencies_ns: list[int] = []
+    with open(out / "graph.log", "w") as log:
+        graph = Graph(load_profile(str(profile)), output=log)
+        graph.start()
+        context = Context()
+        try:
+            graph.wait_ready()  # also puts this process on the graph's domain, localhost only
+            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            probe = rclpy.create_node("bench_can_probe", context=context)
+            counting = threading.Event()
+
+            def receiver(topic: str) -> Any:
+                def receive(msg: Any) -> None:
+                    if counting.is_set():
+                        counts[topic] += 1
+                        if topic == "/actuator/state":
+                            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                            latencies_ns.append(time.time_ns() - stamp)
+                return receive
+
+            for topic in BRIDGE_RATES_HZ:
+                probe.create_subscription(TOPIC_TYPES[topic.lstrip("/")], topic, receiver(topic), SENSOR_QOS)
+            # The truck's own rate: its ground truth comes straight from its loop on ROS, not through the bus.
+            probe.create_subscription(GroundTruth, TRUTH_TOPIC, receiver(TRUTH_TOPIC), SENSOR_QOS)
+            executor = rclpy.executors.SingleThreadedExecutor(context=context)
+            executor.add_node(probe)
+            settle = time.monotonic() + 3.0  # subscriptions match, the truck's first frames flow
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
+            cpu_before = {n.spec.name: _cpu_s(n.process.pid) for n in graph.nodes}
+            counting.set()
+            started = time.monotonic()
+            while time.monotonic() - started < duration_s:
+                executor.spin_once(timeout_sec=0.05)
+            counting.clear()
+            elapsed_s = time.monotonic() - started
+            cpu = {n.spec.name: (_cpu_s(n.process.pid) - cpu_before[n.spec.name]) / elapsed_s for n in graph.nodes}
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+            graph.stop()
+    latencies_ns.sort()
+    return {
+        "measured_s": elapsed_s,
+        "messages_per_s": {t: c / elapsed_s for t, c in counts.items()},
+        "share_of_truck_rate": {t: c / elapsed_s / BRIDGE_RATES_HZ[t] for t, c in counts.items() if t != TRUTH_TOPIC},
+        "truck_loop_share_of_real_time": counts[TRUTH_TOPIC] / elapsed_s / TRUTH_RATE_HZ,
+        "stamp_to_subscriber_median_ms": latencies_ns[len(latencies_ns) // 2] / 1e6 if latencies_ns else None,
+        "stamp_to_subscriber_p90_ms": latencies_ns[int(len(latencies_ns) * 0.9)] / 1e6 if latencies_ns else None,
+        "cpu_share_of_one_core": cpu,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``bench can [--duration S] [--json FILE]``."""
+    parser = argparse.ArgumentParser(prog="scripts/dcsteer bench can")
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds of each real-time run (default 10)")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args(argv)
+    from dcsteer_plant.can_codec import CanCodec, default_dbc_path
+
+    results: dict[str, Any] = {"benchmark": "can", **machine(), "codec": codec_times_us(),
+                               "bus_load_1_5_mbit_s": CanCodec(default_dbc_path()).bus_load(1e6, 5e6)}
+    results["transport"] = transport(args.duration)
+    with tempfile.TemporaryDirectory(prefix="dcsteer-bench-can-") as tmp:
+        results["bridge"] = bridge(args.duration, Path(tmp))
+    codec, link, b = results["codec"], results["transport"], results["bridge"]
+    rows = [
+        ("codec: encode one frame, median (us)", f"{codec['encode_us_median']:.1f}"),
+        ("codec: decode one frame, median (us)", f"{codec['decode_us_median']:.1f}"),
+        ("bus load at 1 / 5 Mbit/s (worst-case stuffing)", f"{results['bus_load_1_5_mbit_s']:.3f}"),
+        (f"transport: frames/s ({FRAMES_PER_MS} per ms sent)", f"{link['frames_per_s']:.0f}"),
+        ("transport: frames lost", f"{link['frames_sent'] - link['frames_received']}"),
+        ("transport: latency median / p99 (ms)", f"{link['latency_median_ms']:.2f} / {link['latency_p99_ms']:.2f}"),
+        ("transport: server share of one core", f"{link['server_cpu_share_of_one_core']:.2f}"),
+        ("truck: its loop's share of real time (ground truth rate)", f"{b['truck_loop_share_of_real_time']:.3f}"),
+        *((f"bridge: {t} share of the truck's rate", f"{share:.3f}") for t, share in b["share_of_truck_rate"].items()),
+        ("bridge: stamp to subscriber median / p90 (ms)",
+         f"{b['stamp_to_subscriber_median_ms']:.2f} / {b['stamp_to_subscriber_p90_ms']:.2f}"),
+        *((f"cpu share of one core: {n}", f"{share:.2f}") for n, share in b["cpu_share_of_one_core"].items()),
+    ]
+    print(f"{'figure':52s} {'value':>14s}")
+    for name, value in rows:
+        print(f"{name:52s} {value:>14s}")
+    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
