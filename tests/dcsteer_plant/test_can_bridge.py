@@ -1,4 +1,5 @@
-"""The CAN bridge against the simulated truck on its bus: topics both ways, bad frames counted, watchdog."""
+"""The CAN bridge against the simulated truck on its bus: topics both ways, bad frames counted, watchdog,
+a bus that goes and comes back, lockstep commands filed under the step they answer."""
 
 from __future__ import annotations
 
@@ -21,49 +22,71 @@ from dcsteer_tools.profile import package_prefix
 pytestmark = pytest.mark.graph
 
 
-def _node(tmp_path: Path, executable: str, files: list[Path], parameters: dict[str, Any]) -> subprocess.Popen[str]:
+CONFIG = share_path("dcsteer_plant", "config")
+
+
+def _node(tmp_path: Path, executable: str, files: list[Path], parameters: dict[str, Any],
+          mode: str = "realtime") -> subprocess.Popen[str]:
     node_name = "plant" if executable == "truck_can_sim" else "can_bridge"
-    run_file = tmp_path / f"{executable}.yaml"
+    run_file = tmp_path / f"{executable}-{len(list(tmp_path.glob(f'{executable}-*.yaml')))}.yaml"
     run_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": parameters}}))
     command = [str(package_prefix("dcsteer_plant") / f"lib/dcsteer_plant/{executable}"), "--ros-args"]
-    for path in [share_path("dcsteer_common", "config/graph_realtime.yaml"), *files, run_file]:
+    for path in [share_path("dcsteer_common", f"config/graph_{mode}.yaml"), *files, run_file]:
         command += ["--params-file", str(path)]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _truck(tmp_path: Path, port: int, mode: str = "realtime", **sim: Any) -> subprocess.Popen[str]:
+    """The simulated truck on its bus, standing still with the handwheel at rest."""
+    files = [CONFIG / "fl60_truck.yaml", CONFIG / "actuator_single_rack.yaml", CONFIG / "simulation.yaml",
+             CONFIG / "can_truck.yaml"]
+    return _node(tmp_path, "truck_can_sim", files,
+                 {"sim": {"duration_s": 60.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": "",
+                          "scenario": "sinusoid", "speed_m_s": 0.0, "amplitude_rad": 0.0, **sim},
+                  "can_server": {"port": port}}, mode)
+
+
+def _bridge(tmp_path: Path, port: int) -> subprocess.Popen[str]:
+    return _node(tmp_path, "can_bridge", [CONFIG / "can_bridge.yaml"],
+                 {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}})
+
+
+def _end(*processes: subprocess.Popen[str]) -> None:
+    """SIGTERM each; every one must end cleanly (code 0)."""
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        output = process.communicate(timeout=20)[0]
+        assert process.returncode == 0, output[-3000:]
+
+
+def _diagnostics(ros_node: Any) -> list[str]:
+    reports: list[str] = []
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        reports.extend(f"{s.name}: {s.message} {[(v.key, v.value) for v in s.values]}" for s in msg.status)
+
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, DIAGNOSTICS_QOS)
+    return reports
 
 
 @pytest.fixture
 def truck_and_bridge(tmp_path: Path) -> Iterator[str]:
     """The truck serving its bus on a free port and the bridge on it; yields the bus's URL."""
     port = free_port()
-    config = share_path("dcsteer_plant", "config")
-    truck = _node(tmp_path, "truck_can_sim",
-                  [config / "fl60_truck.yaml", config / "actuator_single_rack.yaml", config / "simulation.yaml",
-                   config / "can_truck.yaml"],
-                  {"sim": {"duration_s": 60.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": "",
-                           "scenario": "sinusoid", "speed_m_s": 0.0, "amplitude_rad": 0.0},
-                   "can_server": {"port": port}})
-    bridge = _node(tmp_path, "can_bridge", [config / "can_bridge.yaml"],
-                   {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}})
+    truck = _truck(tmp_path, port)
+    bridge = _bridge(tmp_path, port)
     try:
         yield f"ws://127.0.0.1:{port}/"
     finally:
-        for process in (bridge, truck):
-            process.terminate()
-        outputs = [p.communicate(timeout=20)[0] for p in (bridge, truck)]
-        for process, output in zip((bridge, truck), outputs, strict=True):
-            assert process.returncode == 0, output[-3000:]
+        _end(bridge, truck)
 
 
 def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
         truck_and_bridge: str, ros_node: Any, spin: Any) -> None:
-    reports: list[str] = []
+    reports = _diagnostics(ros_node)
     betas: list[float] = []
     speeds: list[float] = []
-
-    def on_diagnostics(msg: DiagnosticArray) -> None:
-        reports.extend(f"{s.name}: {s.message} {[(v.key, v.value) for v in s.values]}" for s in msg.status)
-
-    ros_node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, DIAGNOSTICS_QOS)
     ros_node.create_subscription(PumpState, "/pump/state", lambda m: betas.append(m.beta), SENSOR_QOS)
     ros_node.create_subscription(VehicleState, "/vehicle/state", lambda m: speeds.append(m.speed_m_s), SENSOR_QOS)
     valve = ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS)
@@ -115,3 +138,56 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     # The truck dropped the malformed valve frame: the swash plate did not move.
     assert spin(ros_node, lambda: len(betas) > count + 200, 10.0)
     assert max(betas[count:]) < before + 0.02
+
+
+def test_the_bridge_reopens_a_bus_that_went_away(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    port = free_port()
+    reports = _diagnostics(ros_node)
+    betas: list[float] = []
+    ros_node.create_subscription(PumpState, "/pump/state", lambda m: betas.append(m.beta), SENSOR_QOS)
+    first = _truck(tmp_path, port)
+    bridge = _bridge(tmp_path, port)
+    second = None
+    try:
+        assert spin(ros_node, lambda: len(betas) > 100, 30.0), reports[-5:]
+        _end(first)  # the bus's server goes with the truck
+        assert spin(ros_node, lambda: any("/can_bridge" in r and "CAN bus lost" in r for r in reports), 10.0)
+        count = len(betas)
+        second = _truck(tmp_path, port)
+        assert spin(ros_node, lambda: any("('CAN bus reopened', '1')" in r for r in reports), 30.0), reports[-5:]
+        assert spin(ros_node, lambda: len(betas) > count + 100, 10.0)
+    finally:
+        _end(*(p for p in (bridge, second) if p is not None))
+
+
+def test_lockstep_commands_count_for_the_step_the_bridge_names(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    """A command tagged with another step does not answer the truck's step 0; one tagged 0 does."""
+    from rosgraph_msgs.msg import Clock
+
+    from dcsteer_common.qos import CLOCK_QOS
+    from dcsteer_plant.can_bus import to_message
+    from dcsteer_plant.can_codec import SIMULATION_COMMAND_STEP, CanCodec, default_dbc_path
+
+    port = free_port()
+    clock_ns: list[int] = []
+    ros_node.create_subscription(Clock, "/clock", lambda m: clock_ns.append(
+        m.clock.sec * 1_000_000_000 + m.clock.nanosec), CLOCK_QOS)
+    truck = _truck(tmp_path, port, "lockstep", lockstep_inputs="valve", startup_timeout_s=60.0)
+    codec = CanCodec(default_dbc_path())
+    try:
+        assert spin(ros_node, lambda: len(clock_ns) > 0, 30.0)  # step 0, said again while nobody answers
+        injector = can.Bus(interface="remote", channel=f"ws://127.0.0.1:{port}/")
+        try:
+            def answer(step: int) -> None:
+                for name, fields in ((SIMULATION_COMMAND_STEP, {"step": float(step)}), ("ValveCommand",
+                                                                                      {"voltage_v": 0.0})):
+                    injector.send(to_message(codec.encode(name, fields)))
+
+            answer(5)
+            assert not spin(ros_node, lambda: max(clock_ns) > 0, 1.5)  # still waiting for step 0's valve
+            answer(0)
+            assert spin(ros_node, lambda: max(clock_ns) >= 1_000_000, 5.0)  # step 0 answered: on to step 1
+        finally:
+            injector.shutdown()
+    finally:
+        _end(truck)
