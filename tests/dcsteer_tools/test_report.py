@@ -83,3 +83,33 @@ def test_metrics_of_known_series() -> None:
     assert figures["measured_tracking_error_max_m"] == pytest.approx(2e-4)
     assert figures["true_tracking_error_rms_m"] == pytest.approx(1e-4)
     assert figures["feedforward_share"] == pytest.approx(0.75)
+
+
+def test_the_report_draws_the_fail_safe_timeline_with_the_faults_marked(tmp_path: Path) -> None:
+    """A bag with /failsafe/status and /sim/fault (as the supervisor and a fault injection write them)."""
+    from rclpy.serialization import serialize_message
+
+    from dcsteer_common.step_inputs import to_time_msg
+    from dcsteer_msgs.msg import FailSafeStatus, FaultInjection
+    from dcsteer_tools.bag import BagWriter, TopicInfo
+    from dcsteer_tools.msgdef import full_definition
+    from dcsteer_tools.report import write_report
+
+    writer = BagWriter(tmp_path / "bag")
+    for topic, type_name in (("/failsafe/status", "dcsteer_msgs/msg/FailSafeStatus"),
+                             ("/sim/fault", "dcsteer_msgs/msg/FaultInjection")):
+        writer.add_topic(TopicInfo(topic, type_name, full_definition(type_name), []))
+    modes = [(0.0, FailSafeStatus.NORMAL), (1.0, FailSafeStatus.NORMAL), (2.0, FailSafeStatus.REAR_AXLE)]
+    for t, mode in modes:
+        status = FailSafeStatus(mode=mode, mode_name="x")
+        status.header.stamp = to_time_msg(round(t * 1e9))
+        writer.write("/failsafe/status", serialize_message(status), int(t * 1e9), int(t * 1e9))
+    fault = FaultInjection(kind=FaultInjection.PUMP_LOSS, active=True)
+    fault.header.stamp = to_time_msg(1_500_000_000)
+    writer.write("/sim/fault", serialize_message(fault), int(1.5e9), int(1.5e9))
+    writer.close()
+    write_report(tmp_path / "bag", tmp_path / "report")
+    figures = json.loads((tmp_path / "report/metrics.json").read_text())
+    assert figures["failsafe_modes_seen"] == [FailSafeStatus.NORMAL, FailSafeStatus.REAR_AXLE]
+    assert figures["faults_injected"] == ["pump_loss:@1.500"]
+    assert (tmp_path / "report/failsafe.png").stat().st_size > 1000

@@ -119,6 +119,18 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
     return out
 
 
+def _mode_names() -> dict[int, str]:
+    """FailSafeStatus's mode constants by value (NORMAL, DEGRADED, ...)."""
+    from dcsteer_msgs.msg import FailSafeStatus
+
+    return {int(getattr(FailSafeStatus, n)): n for n in dir(FailSafeStatus)
+            if n.isupper() and isinstance(getattr(FailSafeStatus, n), int)}
+
+
+#: Series that are modes (drawn as steps, named on the axis).
+MODES = {"failsafe_mode": _mode_names()}
+
+
 def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tuple[Gate, ...]) -> list[Path]:
     import matplotlib
 
@@ -145,7 +157,10 @@ def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tu
         fig, ax = plt.subplots(figsize=(9, 3.2))
         for name, label, scale in present:
             t, x = series[name]
-            ax.plot(t, x * scale, label=label, linewidth=1)
+            # A mode holds until the next report: steps, not lines between them.
+            ax.plot(t, x * scale, label=label, linewidth=1, drawstyle="steps-post" if name in MODES else "default")
+        for name in (n for n, _, _ in present if n in MODES):
+            ax.set_yticks(list(MODES[name]), list(MODES[name].values()))
         for when, what in faults:
             ax.axvline(when, color="red", linestyle="--", linewidth=0.8)
             ax.annotate(what, (when, ax.get_ylim()[1]), color="red", fontsize=7, rotation=90, va="top")
