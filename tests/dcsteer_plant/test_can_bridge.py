@@ -156,6 +156,16 @@ def test_the_bridge_reopens_a_bus_that_went_away(tmp_path: Path, ros_node: Any, 
         second = _truck(tmp_path, port)
         assert spin(ros_node, lambda: any("('CAN bus reopened', '1')" in r for r in reports), 30.0), reports[-5:]
         assert spin(ros_node, lambda: len(betas) > count + 100, 10.0)
+        # Commands reach the new truck too: the valve and the charge pump stroke its swash plate.
+        valve = ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS)
+        charge_pump = ros_node.create_publisher(ChargePumpCommand, "/pump/charge_pump_command", COMMAND_QOS)
+
+        def command() -> None:
+            valve.publish(ValveCommand(voltage_v=4.0))
+            charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0))
+
+        ros_node.create_timer(0.001, command)
+        assert spin(ros_node, lambda: betas[-1] > 0.3, 10.0), betas[-5:]
     finally:
         _end(*(p for p in (bridge, second) if p is not None))
 

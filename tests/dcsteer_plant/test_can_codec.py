@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any
 
@@ -128,53 +129,89 @@ def test_any_frame_either_decodes_into_range_or_raises_frame_error(
 def test_a_dropped_sensor_goes_as_not_available_and_costs_no_other_signal() -> None:
     fields = {"position_m": 0.01, "velocity_m_s": math.nan, "output_angle_rad": 0.2, "road_wheel_angle_rad": 0.05,
               "pressure_a_pa": math.nan, "pressure_b_pa": 3e6}
-    frame = CODEC.encode("ActuatorState", fields)
+    frame = CODEC.encode("ActuatorState", fields, not_available=True)
     _, decoded = CODEC.decode(frame)
     assert math.isnan(float(decoded["velocity_m_s"])) and math.isnan(float(decoded["pressure_a_pa"]))
     assert abs(float(decoded["position_m"]) - 0.01) < 1e-7 and abs(float(decoded["pressure_b_pa"]) - 3e6) <= 50
     # J1939's own not-available code (0xFFFF) decodes to NaN too, and unused bits go out as ones.
-    vdc2 = CODEC.encode("VDC2", {"yaw_rate_rad_s": math.nan, "lateral_accel_m_s2": 0.0})
+    vdc2 = CODEC.encode("VDC2", {"yaw_rate_rad_s": math.nan, "lateral_accel_m_s2": 0.0}, not_available=True)
     assert vdc2.data[3:5] == b"\xff\xff" and vdc2.data[:3] == b"\xff\xff\xff" and vdc2.data[7] == 0xFF
     assert math.isnan(float(CODEC.decode(vdc2)[1]["yaw_rate_rad_s"]))
 
 
 def test_a_database_whose_range_holds_the_not_available_code_is_refused(tmp_path: Any) -> None:
-    text = default_dbc_path().read_text().replace('[-1.05|1.05] "" STEERING', '[-2|2] "" STEERING')
+    text = default_dbc_path().read_text().replace('[-1.05|1.05] "" STEERING', '[-1.05|1.63835] "" STEERING')
     (tmp_path / "bad.dbc").write_text(text)
-    with pytest.raises(FrameError, match=r"PumpState: signal beta's range -2\.\.2 holds its not-available code 1\.63"):
+    with pytest.raises(FrameError, match=r"PumpState: signal beta's range end 1\.63835 does not fit its 16 bits "
+                                         r"below the not-available code 1\.63835"):
         CanCodec(tmp_path / "bad.dbc")
 
 
-def test_vehicle_state_needs_all_three_of_its_frames_of_the_cycle() -> None:
-    assembler = GroupAssembler(TRUCK_TO_STEERING)
-    ccvs1 = CODEC.decode(CODEC.encode("CCVS1", {"speed_m_s": 20.0}))[1]
-    vdc2 = CODEC.decode(CODEC.encode("VDC2", {"yaw_rate_rad_s": 0.1, "lateral_accel_m_s2": 1.0}))[1]
-    angles = CODEC.decode(CODEC.encode("WheelAngles", {"front_wheel_angle_rad": 0.05,
-                                                       "rear_wheel_angle_rad": 0.0}))[1]
-    assert assembler.offer("CCVS1", ccvs1) is None
-    assert assembler.offer("VDC2", vdc2) is None
-    completed = assembler.offer("WheelAngles", angles)
+def _vehicle_frames() -> dict[str, dict[str, Any]]:
+    return {
+        "CCVS1": CODEC.decode(CODEC.encode("CCVS1", {"speed_m_s": 20.0}))[1],
+        "VDC2": CODEC.decode(CODEC.encode("VDC2", {"yaw_rate_rad_s": 0.1, "lateral_accel_m_s2": 1.0}))[1],
+        "WheelAngles": CODEC.decode(CODEC.encode("WheelAngles", {"front_wheel_angle_rad": 0.05,
+                                                               "rear_wheel_angle_rad": 0.0}))[1],
+    }
+
+
+def _assembler() -> GroupAssembler:
+    return GroupAssembler(TRUCK_TO_STEERING, {g.topic: CODEC.cycle_time_s(g.frames[-1]) for g in TRUCK_TO_STEERING})
+
+
+def test_vehicle_state_comes_from_the_three_frames_of_one_cycle() -> None:
+    assembler, frames = _assembler(), _vehicle_frames()
+    assert assembler.offer("CCVS1", frames["CCVS1"], 0.0000) is None
+    assert assembler.offer("VDC2", frames["VDC2"], 0.0001) is None
+    completed = assembler.offer("WheelAngles", frames["WheelAngles"], 0.0002)
     assert completed is not None
     group, fields = completed
     assert group.topic == "vehicle/state"
     assert set(fields) == {"speed_m_s", "yaw_rate_rad_s", "lateral_accel_m_s2", "front_wheel_angle_rad",
                            "rear_wheel_angle_rad"}
     assert abs(float(fields["speed_m_s"]) - 20.0) < 1e-3
-    # The next cycle lost its VDC2: the message is dropped, not completed with the old yaw rate.
-    assembler.offer("CCVS1", ccvs1)
-    with pytest.raises(IncompleteMessageError, match="/vehicle/state: WheelAngles came without VDC2"):
-        assembler.offer("WheelAngles", angles)
-    # A cycle loses its last frame, the next its first: the next one must not borrow the old speed.
-    assembler.offer("CCVS1", ccvs1)
-    assembler.offer("VDC2", vdc2)
-    with pytest.raises(IncompleteMessageError, match="/vehicle/state: a cycle without WheelAngles"):
-        assembler.offer("VDC2", vdc2)
-    with pytest.raises(IncompleteMessageError, match="WheelAngles came without CCVS1"):
-        assembler.offer("WheelAngles", angles)
-    # And a whole cycle after that completes again.
-    for name, signals in (("CCVS1", ccvs1), ("VDC2", vdc2)):
-        assert assembler.offer(name, signals) is None
-    assert assembler.offer("WheelAngles", angles) is not None
+
+
+@pytest.mark.parametrize(
+    ("cycles", "text"),
+    [
+        # A cycle without VDC2: dropped, not completed with an older yaw rate.
+        ([[("CCVS1", 0.0), ("WheelAngles", 0.0002)]], "WheelAngles came without VDC2 of its cycle"),
+        # A cycle loses its last frame, the next its first: the next must not borrow the old speed.
+        ([[("CCVS1", 0.0)], [("VDC2", 0.0101), ("WheelAngles", 0.0102)]], "WheelAngles came without CCVS1"),
+        # The same, with the first cycle's VDC2 in too: the repeated VDC2 shows the cycle was cut short.
+        ([[("CCVS1", 0.0), ("VDC2", 0.0001)], [("VDC2", 0.0101)]], "a cycle without WheelAngles"),
+    ],
+)
+def test_a_cycle_that_lost_a_frame_is_dropped_whole(cycles: list[list[tuple[str, float]]], text: str) -> None:
+    assembler, frames = _assembler(), _vehicle_frames()
+    offers = [offer for cycle in cycles for offer in cycle]
+    reports = []
+    for name, time_s in offers:
+        try:
+            assert assembler.offer(name, frames[name], time_s) is None  # no message from a cycle with a gap
+        except IncompleteMessageError as exc:
+            reports.append(str(exc))
+    assert any(text in r for r in reports), reports
+    # The next whole cycle completes again (its first frame may report a cycle left unfinished before).
+    with contextlib.suppress(IncompleteMessageError):
+        assembler.offer("CCVS1", frames["CCVS1"], 0.1)
+    assert assembler.offer("VDC2", frames["VDC2"], 0.1001) is None
+    completed = assembler.offer("WheelAngles", frames["WheelAngles"], 0.1002)
+    assert completed is not None and abs(float(completed[1]["speed_m_s"]) - 20.0) < 1e-3
+
+
+def test_a_command_is_never_sent_not_available() -> None:
+    with pytest.raises(FrameError, match=r"ValveCommand: voltage_v = nan refused, allowed -10\.\.10"):
+        CODEC.encode("ValveCommand", {"voltage_v": math.nan})
+
+
+def test_a_database_whose_range_does_not_fit_its_bits_is_refused(tmp_path: Any) -> None:
+    text = default_dbc_path().read_text().replace('(0.001,0) [-10|10] "V" TRUCK', '(0.001,0) [-40|10] "V" TRUCK')
+    (tmp_path / "bad.dbc").write_text(text)
+    with pytest.raises(FrameError, match="ValveCommand: signal voltage_v's range end -40 does not fit its 16 bits"):
+        CanCodec(tmp_path / "bad.dbc")
 
 
 def test_worst_case_classic_frame_times_are_the_known_ones() -> None:

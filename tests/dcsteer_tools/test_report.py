@@ -113,3 +113,36 @@ def test_the_report_draws_the_fail_safe_timeline_with_the_faults_marked(tmp_path
     assert figures["failsafe_modes_seen"] == [FailSafeStatus.NORMAL, FailSafeStatus.REAR_AXLE]
     assert figures["faults_injected"] == ["pump_loss:@1.500"]
     assert (tmp_path / "report/failsafe.png").stat().st_size > 1000
+
+
+def test_a_mode_is_drawn_as_steps_with_its_names() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from dcsteer_tools.report import draw_panel
+
+    fig, ax = plt.subplots()
+    series = {"failsafe_mode": (np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.0, 2.0]))}
+    draw_panel(ax, series, [("failsafe_mode", "mode", 1.0)], [(1.5, "pump_loss:")])
+    assert ax.lines[0].get_drawstyle() == "steps-post"
+    assert [t.get_text() for t in ax.get_yticklabels()] == [
+        "NORMAL", "DEGRADED", "REAR_AXLE", "CLUTCH", "DIFFERENTIAL_BRAKING", "SAFE_STOP"]
+    assert ax.lines[1].get_xdata()[0] == 1.5  # the fault's mark
+    plt.close(fig)
+
+
+def test_streams_stamped_by_different_processes_are_compared_at_the_same_time() -> None:
+    """Behind the CAN bridge truth and setpoint have stamps of their own: the truth is interpolated."""
+    import numpy as np
+
+    from dcsteer_tools.report import metrics
+
+    t = np.arange(0.0, 1.0, 0.001)
+    t_truth = np.arange(0.0004, 1.0, 0.01)  # the truck's clock, 0.4 ms off and ten times slower
+    series = {"setpoint_m": (t, 0.01 * t), "true_position_m": (t_truth, 0.01 * t_truth + 3e-4)}
+    figures = metrics(series, {})
+    assert figures["true_tracking_error_max_m"] == pytest.approx(3e-4, rel=1e-6)
+    assert figures["true_tracking_error_rms_m"] == pytest.approx(3e-4, rel=1e-6)

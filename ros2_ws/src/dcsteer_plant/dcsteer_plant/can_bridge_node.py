@@ -35,6 +35,7 @@ from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
 from dcsteer_plant.can_bus import (
+    OPEN_RETRY_S,
     CanBusParameters,
     close_bus,
     open_bus,
@@ -87,29 +88,33 @@ class CanBridgeNode(Node):
             raise ParameterError(f"parameter 'can.dbc_file': {exc}") from None
         self.diagnostics = Diagnostics(self)
         check_topics(self.codec)
-        self.assembler = GroupAssembler(TRUCK_TO_STEERING)
+        self.lockstep = self.timing.mode == "lockstep"
+        self.assembler = GroupAssembler(
+            TRUCK_TO_STEERING, {g.topic: self.codec.cycle_time_s(g.frames[-1]) for g in TRUCK_TO_STEERING})
         self.publishers_by_topic = {
             g.topic: self.create_publisher(TOPIC_TYPES[g.topic], g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
         }
         self._last_sent_s: dict[str, float] = {}
         # A frame is due once its cycle time, less half a control step of arrival jitter, has passed;
         # in lockstep the simulated truck waits for every step's commands, so each one goes out.
-        lockstep = self.timing.mode == "lockstep"
+        jitter_s = 0.5 * self.timing.control_period_s
         self._min_interval_s = {
-            g.frames[0]: 0.0 if lockstep else self.codec.cycle_time_s(g.frames[0]) - 0.5 * self.timing.control_period_s
+            g.frames[0]: 0.0 if self.lockstep else self.codec.cycle_time_s(g.frames[0]) - jitter_s
             for g in STEERING_TO_TRUCK
         }
-        self._step_stamp: Any = None  # lockstep: the stamp of the step the truck's last sync frame named
-        # The frames the bridge reads: the truck's, and in lockstep the truck's step.
-        self.receive_ids = [(self.codec.message(n).frame_id, self.codec.message(n).is_extended_frame)
-                            for n in (*(f for g in TRUCK_TO_STEERING for f in g.frames), SIMULATION_STEP)]
+        self._step_ns: int | None = None  # lockstep: the step the truck's last sync frame named, ns
+        # The frames the bridge reads: the truck's, and in lockstep the truck's step (never on a real bus).
+        names = [f for g in TRUCK_TO_STEERING for f in g.frames] + ([SIMULATION_STEP] if self.lockstep else [])
+        self.receive_ids = [(self.codec.message(n).frame_id, self.codec.message(n).is_extended_frame) for n in names]
+        self._stop_receiving = threading.Event()
+        self._bus_up = threading.Event()  # cleared while the bus is lost: commands then count as not sent
         self.bus = self._open_bus()
+        self._bus_up.set()
         for group in STEERING_TO_TRUCK:
             self.create_subscription(TOPIC_TYPES[group.topic], group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
         self.frames_received = 0
         self.frames_sent = 0
-        self._stop_receiving = threading.Event()
         self._receiver = threading.Thread(target=self._receive_loop, name="can-receive", daemon=True)
         self._receiver.start()
         self.create_timer(1.0, self._report_counts)
@@ -118,7 +123,6 @@ class CanBridgeNode(Node):
     def _sender(self, group: FrameGroup) -> Any:
         (frame_name,) = group.frames
         fields = [s.name for s in self.codec.message(frame_name).signals]
-        lockstep = self.timing.mode == "lockstep"
 
         def send(msg: Any) -> None:
             now = time.monotonic()
@@ -126,16 +130,22 @@ class CanBridgeNode(Node):
                 return
             try:
                 frames = [self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields})]
+                if self.lockstep:
+                    # The step this command answers goes first, so the truck files it under that step.
+                    step, off_step = divmod(stamp_ns(msg), self.timing.step_ns)
+                    if off_step:
+                        raise FrameError(f"stamp {stamp_ns(msg)} ns is not on a {self.timing.step_ns} ns step")
+                    frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": float(step)}))
             except FrameError as exc:
                 self.diagnostics.count(f"refused /{group.topic}", level=ERROR, message=f"refused /{group.topic}: {exc}")
                 return
-            if lockstep:
-                # The step this command answers goes first, so the truck files it under that step.
-                step = float(stamp_ns(msg) // self.timing.step_ns)
-                frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": step}))
+            bus = self.bus  # the step frame and its command go on one bus, even if it is reopened meanwhile
+            if not self._bus_up.is_set():
+                self.diagnostics.count("CAN send failed", level=ERROR, message="CAN send failed: the bus is down")
+                return
             try:
                 for frame in frames:
-                    self.bus.send(to_message(frame))
+                    bus.send(to_message(frame))
             except Exception as exc:  # a driver's own errors too: a command must not end the node
                 self.diagnostics.count("CAN send failed", level=ERROR, message=f"CAN send failed: {exc}")
                 return
@@ -146,10 +156,14 @@ class CanBridgeNode(Node):
         return send
 
     # ---- frames to topics
+    def _stopped(self, wait_s: float) -> bool:
+        """Wait ``wait_s``; True when the node is stopping (a signal, or destroy_node)."""
+        return self._stop_receiving.wait(wait_s) or wait_unless_stopped(0.0)
+
     def _open_bus(self) -> can.BusABC:
         """The bus, retried for ``can.open_timeout_s``; a stop while waiting ends the node."""
         try:
-            bus = open_bus(self.bus_params, wait_unless_stopped, self.receive_ids)
+            bus = open_bus(self.bus_params, self._stopped, self.receive_ids)
         except OSError as exc:
             raise ParameterError(f"parameters 'can.*': {exc}") from None
         if bus is None:
@@ -173,16 +187,23 @@ class CanBridgeNode(Node):
 
     def _reconnect(self, exc: Exception) -> None:
         """The bus failed: report it once, then reopen it until it is back or the node stops."""
+        self._bus_up.clear()
         self.diagnostics.count("CAN bus lost", level=ERROR, message=f"CAN bus lost: {type(exc).__name__}: {exc}")
         close_bus(self.bus)
-        while running(self) and not self._stop_receiving.is_set():
+        self.assembler.reset()  # frames of a cycle before the loss never complete one after it
+        while not self._stopped(OPEN_RETRY_S) and running(self):
             try:
-                bus = open_bus(self.bus_params, wait_unless_stopped, self.receive_ids)
-            except OSError:
-                continue  # open_timeout_s passed without the bus: keep trying while the node runs
-            if bus is not None:
-                self.bus = bus
-                self.diagnostics.count("CAN bus reopened", level=WARN)
+                bus = open_bus(self.bus_params, self._stopped, self.receive_ids)
+            except Exception:  # not up within open_timeout_s, or a driver's own error: try again
+                continue
+            if bus is None:
+                return
+            if self._stop_receiving.is_set():
+                close_bus(bus)  # destroy_node came while it opened: nobody would close it
+                return
+            self.bus = bus
+            self._bus_up.set()
+            self.diagnostics.count("CAN bus reopened", level=WARN)
             return
 
     def on_frame(self, message: can.Message) -> None:
@@ -192,9 +213,13 @@ class CanBridgeNode(Node):
         try:
             name, signals = self.codec.decode(to_frame(message))
             if name == SIMULATION_STEP:
-                self._step_stamp = to_time_msg(int(signals["step"]) * self.timing.step_ns)
+                self._step_ns = int(signals["step"]) * self.timing.step_ns
                 return
-            completed = self.assembler.offer(name, signals)
+            if self.lockstep and self._step_ns is None:
+                raise FrameError(f"{name} before the truck's first SimulationStep frame")
+            # A cycle's frames are told apart on one clock: the step in lockstep, the receipt in real time.
+            time_s = self._step_ns * 1e-9 if self._step_ns is not None else float(message.timestamp)
+            completed = self.assembler.offer(name, signals, time_s)
         except IncompleteMessageError as exc:
             self.diagnostics.count("incomplete message", level=WARN, message=str(exc))
             return
@@ -206,7 +231,8 @@ class CanBridgeNode(Node):
         group, fields = completed
         out = TOPIC_TYPES[group.topic](**fields)
         # Real time: the receipt; lockstep: the step, so the controllers answer it as they answer the plant.
-        out.header.stamp = self._step_stamp if self._step_stamp is not None else self.get_clock().now().to_msg()
+        out.header.stamp = (to_time_msg(self._step_ns) if self._step_ns is not None
+                            else self.get_clock().now().to_msg())
         self.publishers_by_topic[group.topic].publish(out)
 
     def _report_counts(self) -> None:

@@ -120,11 +120,12 @@ class BusServer:
 
 
 def close_bus(bus: can.BusABC) -> None:
-    """Shut ``bus`` down; a peer that went first (the simulated truck's server) is no error."""
+    """Shut ``bus`` down; a peer that went first (the simulated truck's server) is no error, nor any other."""
     try:
         bus.shutdown()
-    except OSError:
-        # python-can-remote raises when the server closed first; mark the bus shut down for its finalizer.
+    except Exception:
+        # python-can-remote raises (OSError, ValueError) when the server closed first: mark the bus shut
+        # down for its finalizer, which would try again.
         can.BusABC.shutdown(bus)
 
 

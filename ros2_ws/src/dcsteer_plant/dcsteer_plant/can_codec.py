@@ -88,18 +88,24 @@ def default_dbc_path() -> Path:
     return share_path("dcsteer_plant", "config/dcsteer.dbc")
 
 
+def raw_limits(signal: Signal) -> tuple[int, int]:
+    """The smallest and largest raw value the signal's bits hold."""
+    if signal.is_signed:
+        return -(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1
+    return 0, (1 << signal.length) - 1
+
+
 def not_available_value(signal: Signal) -> float:
     """The physical value of the signal's "not available" code: its largest raw value (J1939-71)."""
-    raw = (1 << (signal.length - 1)) - 1 if signal.is_signed else (1 << signal.length) - 1
-    return float(raw * signal.scale + signal.offset)
+    return float(raw_limits(signal)[1] * signal.scale + signal.offset)
 
 
 class CanCodec:
     """Encodes topic fields to frames and frames to signals, with range checks both ways.
 
-    A NaN field (a dropped sensor) travels as its signal's "not available"
-    code and decodes back to NaN, so one lost reading does not cost the
-    frame's other signals; unused bits are sent as ones, as J1939 wants.
+    A NaN sensor field (a dropped sensor) travels as its signal's "not
+    available" code and decodes back to NaN, so one lost reading does not cost
+    the frame's other signals; unused bits are sent as ones, as J1939 wants.
     """
 
     def __init__(self, dbc_path: Path | str) -> None:
@@ -120,10 +126,13 @@ class CanCodec:
             return
         if signal.minimum is None or signal.maximum is None:
             raise FrameError(f"CAN frame {frame_name}: signal {signal.name} has no range in the database")
-        code = not_available_value(signal)
-        if signal.minimum - 0.5 * signal.scale <= code <= signal.maximum + 0.5 * signal.scale:
-            raise FrameError(f"CAN frame {frame_name}: signal {signal.name}'s range "
-                             f"{signal.minimum:g}..{signal.maximum:g} holds its not-available code {code:g}")
+        # The range must fit the bits, its top below the largest raw value, the not-available code.
+        low_raw, high_raw = raw_limits(signal)
+        for bound in (signal.minimum, signal.maximum):
+            if not low_raw <= round((bound - signal.offset) / signal.scale) < high_raw:
+                raise FrameError(f"CAN frame {frame_name}: signal {signal.name}'s range end {bound:g} does not fit "
+                                 f"its {signal.length} bits below the not-available code "
+                                 f"{not_available_value(signal):g}")
 
     def message(self, name: str) -> Message:
         """The database's frame ``name``; FrameError if it has none."""
@@ -140,11 +149,12 @@ class CanCodec:
             raise FrameError(f"CAN frame {name} has no GenMsgCycleTime in the database")
         return cycle_ms * 1e-3
 
-    def encode(self, name: str, fields: Mapping[str, Value]) -> Frame:
+    def encode(self, name: str, fields: Mapping[str, Value], *, not_available: bool = False) -> Frame:
         """Frame ``name`` carrying ``fields`` (the signals it has; extra fields are not sent).
 
-        NaN goes out as "not available". Raises FrameError for a missing value,
-        an infinite one and one out of the signal's range.
+        With ``not_available`` (a sensor reading) NaN goes out as "not
+        available"; a command is never sent with it. Raises FrameError for a
+        missing value, a non-finite one and one out of the signal's range.
         """
         message = self.message(name)
         values: dict[str, float] = {}
@@ -152,15 +162,19 @@ class CanCodec:
             if signal.name not in fields:
                 raise FrameError(f"CAN frame {name}: no value for signal {signal.name}")
             value = float(fields[signal.name])
-            if math.isnan(value) and signal.length > 1:
+            if not_available and math.isnan(value) and signal.length > 1:
                 values[signal.name] = not_available_value(signal)
                 continue
             low, high = signal.minimum, signal.maximum
             if not math.isfinite(value) or not low <= value <= high:
                 raise FrameError(f"CAN frame {name}: {signal.name} = {value!r} refused, allowed {low:g}..{high:g}")
             values[signal.name] = value
-        # The ranges are checked above; strict=False lets the not-available codes through.
-        data = message.encode(values, scaling=True, padding=True, strict=False)
+        # The ranges are checked above (and fit the bits, checked at load); strict=False lets the
+        # not-available codes through.
+        try:
+            data = message.encode(values, scaling=True, padding=True, strict=False)
+        except Exception as exc:  # cantools' own kinds (EncodeError, OverflowError): a frame error like the rest
+            raise FrameError(f"CAN frame {name}: cannot encode: {type(exc).__name__}: {exc}") from None
         return Frame(message.frame_id, message.is_extended_frame, message.is_fd, bytes(data))
 
     def decode(self, frame: Frame) -> tuple[str, dict[str, Value]]:
@@ -242,40 +256,57 @@ class IncompleteMessageError(FrameError):
 class GroupAssembler:
     """Collects decoded frames into topic messages.
 
-    A group's message is complete when its last frame arrives and each of its
-    other frames arrived since the group's previous message. A cycle that
-    misses a frame raises IncompleteMessageError naming it, both when the
-    completing frame comes without it and when a frame of the group comes
-    again before the cycle completed; a value of an earlier cycle is never
-    passed on as new.
+    The frames of one cycle come within half the group's cycle time of each
+    other; a frame older than that belongs to an earlier cycle. A group's
+    message is complete when its last frame arrives with every other frame of
+    its cycle. A cycle that lost a frame raises IncompleteMessageError naming
+    what is missing, when its completing frame comes without the others or
+    when a later cycle's frame finds it unfinished; a value of an earlier
+    cycle is never passed on as new.
+
+    Parameters
+    ----------
+    groups : tuple of FrameGroup
+    cycle_s : mapping of topic to its cycle time, s
+        Frame times (``offer``'s ``time_s``) are on one clock: the receipt in
+        real time, the simulation step in lockstep.
     """
 
-    def __init__(self, groups: tuple[FrameGroup, ...]) -> None:
+    def __init__(self, groups: tuple[FrameGroup, ...], cycle_s: Mapping[str, float]) -> None:
         self._completing = {g.frames[-1]: g for g in groups}
         self._member = {name: g for g in groups for name in g.frames}
-        self._pending: dict[str, dict[str, dict[str, Value]]] = {g.topic: {} for g in groups}
+        self._max_spread_s = {g.topic: 0.5 * cycle_s[g.topic] for g in groups}
+        self._pending: dict[str, dict[str, tuple[float, dict[str, Value]]]] = {g.topic: {} for g in groups}
 
     def carries(self, frame_name: str) -> bool:
         """True when ``frame_name`` belongs to one of the groups."""
         return frame_name in self._member
 
-    def offer(self, frame_name: str, signals: dict[str, Value]) -> tuple[FrameGroup, dict[str, Value]] | None:
+    def reset(self) -> None:
+        """Forget every frame still waiting for its cycle (the bus was lost)."""
+        for pending in self._pending.values():
+            pending.clear()
+
+    def offer(self, frame_name: str, signals: dict[str, Value], time_s: float
+              ) -> tuple[FrameGroup, dict[str, Value]] | None:
         """The completed group and its fields, or None while frames of it are still to come."""
         group = self._member[frame_name]
         pending = self._pending[group.topic]
-        if frame_name in pending:
-            # A new cycle began before the last one completed: drop what the last one had.
-            missing = [name for name in group.frames if name not in pending]
-            pending.clear()
-            pending[frame_name] = signals
-            raise IncompleteMessageError(f"/{group.topic}: a cycle without {', '.join(missing)}; message dropped")
-        pending[frame_name] = signals
+        earlier = [name for name, (t, _) in pending.items()
+                   if time_s - t > self._max_spread_s[group.topic] or name == frame_name]
+        unfinished = [name for name in group.frames if name not in pending] if earlier else []
+        for name in earlier:
+            del pending[name]
+        pending[frame_name] = (time_s, signals)
+        if unfinished:
+            raise IncompleteMessageError(f"/{group.topic}: a cycle without {', '.join(unfinished)}; "
+                                         "message dropped")
         if self._completing.get(frame_name) is not group:
             return None
         missing = [name for name in group.frames if name not in pending]
-        fields = {k: v for name in group.frames if name in pending for k, v in pending[name].items()}
+        fields = {k: v for name in group.frames if name in pending for k, v in pending[name][1].items()}
         pending.clear()
         if missing:
-            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came without {', '.join(missing)}; "
-                                    "message dropped")
+            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came without {', '.join(missing)} of its "
+                                         "cycle; message dropped")
         return group, fields

@@ -105,7 +105,7 @@ class TruckCanSimNode(TruckSimNode):
         for topic, fields in readings.items():
             for name in self.groups[topic].frames:
                 try:
-                    self.bus.send(to_message(self.codec.encode(name, fields)))
+                    self.bus.send(to_message(self.codec.encode(name, fields, not_available=True)))
                 except FrameError as exc:
                     self.diagnostics.count(f"sensor frame {name} not sent", level=WARN, message=str(exc))
 
@@ -127,7 +127,7 @@ class TruckCanSimNode(TruckSimNode):
         self.take_frames()
         if self.timing.mode == "lockstep":
             return super().commands_for(step)  # a lost command is held and counted, as with topics
-        now = time.monotonic()
+        now = time.time()  # the clock of the frames' timestamps (python-can: epoch seconds)
         for name, received_s in list(self._received_s.items()):
             if now - received_s > self.command_timeout_s[name]:
                 self._latest[name] = self.safe_commands[name]
@@ -151,7 +151,8 @@ class TruckCanSimNode(TruckSimNode):
             return
         command = SimpleNamespace(**signals)
         self._latest[stream.name] = command
-        self._received_s[stream.name] = time.monotonic()
+        # The sender's time (the virtual bus stamps a frame as it is sent), not when this loop took it.
+        self._received_s[stream.name] = float(message.timestamp)
         if stream.name in self._by_step:
             # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
             step, self._command_step = self._command_step, None

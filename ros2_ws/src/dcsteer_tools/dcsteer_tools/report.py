@@ -131,6 +131,23 @@ def _mode_names() -> dict[int, str]:
 MODES = {"failsafe_mode": _mode_names()}
 
 
+def draw_panel(ax: Any, series: Series, lines: list[tuple[str, str, float]],
+               faults: list[tuple[float, str]]) -> None:
+    """Draw ``lines`` (series name, label, scale) of ``series`` on ``ax``, the faults as red marks."""
+    for name, label, scale in lines:
+        t, x = series[name]
+        # A mode holds until the next report: steps, not lines between them.
+        ax.plot(t, x * scale, label=label, linewidth=1, drawstyle="steps-post" if name in MODES else "default")
+    for name in (n for n, _, _ in lines if n in MODES):
+        ax.set_yticks(sorted(MODES[name]), [MODES[name][m] for m in sorted(MODES[name])])
+    for when, what in faults:
+        ax.axvline(when, color="red", linestyle="--", linewidth=0.8)
+        ax.annotate(what, (when, ax.get_ylim()[1]), color="red", fontsize=7, rotation=90, va="top")
+    ax.set_xlabel("time (s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
 def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tuple[Gate, ...]) -> list[Path]:
     import matplotlib
 
@@ -155,20 +172,9 @@ def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tu
         if not present:
             continue
         fig, ax = plt.subplots(figsize=(9, 3.2))
-        for name, label, scale in present:
-            t, x = series[name]
-            # A mode holds until the next report: steps, not lines between them.
-            ax.plot(t, x * scale, label=label, linewidth=1, drawstyle="steps-post" if name in MODES else "default")
-        for name in (n for n, _, _ in present if n in MODES):
-            ax.set_yticks(list(MODES[name]), list(MODES[name].values()))
-        for when, what in faults:
-            ax.axvline(when, color="red", linestyle="--", linewidth=0.8)
-            ax.annotate(what, (when, ax.get_ylim()[1]), color="red", fontsize=7, rotation=90, va="top")
+        draw_panel(ax, series, present, faults)
         ax.set_title(title)
-        ax.set_xlabel("time (s)")
         ax.set_ylabel(unit)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
         fig.tight_layout()
         path = out / filename
         fig.savefig(path, dpi=90)
