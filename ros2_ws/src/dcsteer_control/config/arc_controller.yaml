@@ -102,6 +102,11 @@ steering_controller:
       # (twice nominal) but not at eta_2max (600 1/s: the condition of section
       # 5.2.3 is not met there), and below the 1 kHz control rate's Nyquist
       # (3142 rad/s) with margin for the position noise it differentiates.
+      # Section 5.2.3's conflict, measured (bench tracking, ARC I, max error mm,
+      # sinusoid and square on the perturbed plant): 400 rad/s 2.9 and 4.0;
+      # 700 rad/s, which meets the condition, 5.5 and 12.5 (the noise it passes);
+      # 1000 rad/s 7.4 and 12.3; k_3 = 36 1/s with 400 rad/s, which meets it by
+      # a lower gain, 2.7 and 4.3 (worse on 5 of the 8 runs tried).
       derivative_filter_cutoff_rad_s: 400.0
       # Assumption: critically damped derivative filter (no ringing).
       derivative_filter_damping: 1.0
