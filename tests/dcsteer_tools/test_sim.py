@@ -227,3 +227,45 @@ def test_sim_on_the_can_bus_runs_in_real_time_too(tmp_path: Path) -> None:
         assert counts[topic] > 100, counts
     metrics = json.loads((tmp_path / "run/report/metrics.json").read_text())
     assert math.isfinite(metrics["true_tracking_error_rms_m"])  # truth and setpoint stamps were matched up
+
+
+def test_truck_runs_the_graph_on_a_can_bus_with_the_bridge_in_place_of_the_plant(tmp_path: Path) -> None:
+    """``dcsteer truck`` against a bus served on 127.0.0.1 (a simulated truck) instead of can0."""
+    import subprocess as sp
+
+    from dcsteer_common.config import share_path
+    from dcsteer_plant.can_bus import free_port
+    from dcsteer_tools.profile import package_prefix
+
+    port = free_port()
+    config = share_path("dcsteer_plant", "config")
+    run_file = tmp_path / "truck.yaml"
+    run_file.write_text(yaml.safe_dump({"plant": {"ros__parameters": {
+        "sim": {"duration_s": 60.0, "wait_for_subscribers_s": 0.0, "speed_m_s": 5.0},
+        "can_server": {"port": port}}}}))
+    command = [str(package_prefix("dcsteer_plant") / "lib/dcsteer_plant/truck_can_sim"), "--ros-args"]
+    for path in (share_path("dcsteer_common", "config/graph_realtime.yaml"), config / "fl60_truck.yaml",
+                 config / "actuator_single_rack.yaml", config / "simulation.yaml", config / "can_truck.yaml",
+                 run_file):
+        command += ["--params-file", str(path)]
+    truck = sp.Popen(command, stdout=sp.PIPE, stderr=sp.STDOUT, text=True)
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "dcsteer_tools.cli", "truck", "--interface", "remote",
+             "--channel", f"ws://127.0.0.1:{port}/", "--duration", "4", "--out", str(tmp_path / "run")],
+            capture_output=True, text=True, timeout=300, check=False,
+        )
+    finally:
+        truck.terminate()
+        truck.communicate(timeout=20)
+    assert result.returncode == 0, result.stdout[-3000:]
+    nodes = [n["executable"] for n in yaml.safe_load((tmp_path / "run/profile.yaml").read_text())["nodes"]]
+    assert sorted(nodes) == ["can_bridge", "handwheel_feedback", "recorder", "steering_controller",
+                             "swash_plate_controller"]
+    metadata = yaml.safe_load((tmp_path / "run/bag/metadata.yaml").read_text())
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    for topic in ("/actuator/state", "/pump/state", "/steering/setpoint", "/pump/valve_command"):
+        assert counts.get(topic, 0) > 1000, counts  # 4 s at 1 kHz, from the bus and from the controllers
+    figures = json.loads((tmp_path / "run/report/metrics.json").read_text())
+    assert math.isfinite(figures["measured_tracking_error_rms_m"])

@@ -11,3 +11,5 @@ can_bridge:
       dbc_file: ""
       # The bus may come up after the bridge (the simulated truck serves it when it starts).
       open_timeout_s: 30.0
+      # On the truck the bridge starts at once; `scripts/dcsteer sim --plant can` waits for the recorder.
+      wait_for_subscribers_s: 0.0

@@ -54,7 +54,7 @@ from dcsteer_plant.can_codec import (
     IncompleteMessageError,
     default_dbc_path,
 )
-from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, SENSOR_TOPICS
+from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, SENSOR_TOPICS, SUBSCRIPTION_SETTLE_S
 
 #: The message type of every topic the bus carries: the simulated truck's, which the bridge stands in for.
 TOPIC_TYPES: dict[str, Any] = {**SENSOR_TOPICS, **{s.topic: s.msg_type for s in COMMAND_STREAMS}}
@@ -108,6 +108,7 @@ class CanBridgeNode(Node):
         self.receive_ids = [(self.codec.message(n).frame_id, self.codec.message(n).is_extended_frame) for n in names]
         self._stop_receiving = threading.Event()
         self._bus_up = threading.Event()  # cleared while the bus is lost: commands then count as not sent
+        self._wait_for_subscribers()
         self.bus = self._open_bus()
         self._bus_up.set()
         for group in STEERING_TO_TRUCK:
@@ -156,6 +157,21 @@ class CanBridgeNode(Node):
         return send
 
     # ---- frames to topics
+    def _wait_for_subscribers(self) -> None:
+        """Hold the bus until every output has a subscriber, so the recorder misses no step (simulation)."""
+        if self.bus_params.wait_for_subscribers_s <= 0.0:
+            return
+        deadline = time.monotonic() + self.bus_params.wait_for_subscribers_s
+        publishers = list(self.publishers_by_topic.values())
+        while time.monotonic() < deadline:
+            if all(p.get_subscription_count() > 0 for p in publishers):
+                self._stopped(SUBSCRIPTION_SETTLE_S)  # matching of the last ones completes
+                return
+            if self._stopped(0.05):
+                raise KeyboardInterrupt  # stopped while waiting: end as on Ctrl-C
+        lonely = [p.topic_name for p in publishers if p.get_subscription_count() == 0]
+        self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
+
     def _stopped(self, wait_s: float) -> bool:
         """Wait ``wait_s``; True when the node is stopping (a signal, or destroy_node)."""
         return self._stop_receiving.wait(wait_s) or wait_unless_stopped(0.0)

@@ -40,6 +40,9 @@ class CanBusParameters:
     dbc_file: str = text("the frame database; empty: share/dcsteer_plant/config/dcsteer.dbc")
     open_timeout_s: float = quantity(0.0, 600.0, "s", "retry opening the bus this long (the bus may come up "
                                      "after the node) before the node ends with an error")
+    wait_for_subscribers_s: float = quantity(0.0, 600.0, "s", "simulation: before opening the bus, wait up to "
+                                             "this long until every topic the bridge publishes has a subscriber "
+                                             "(the recorder), as the simulated plant does; 0 on the truck")
 
 
 @dataclass(frozen=True)

@@ -45,34 +45,47 @@ def control_files(name: str, actuator: str) -> list[str]:
     return files
 
 
+def graph_node(name: str, package: str, executable: str, mode: str, actuator: str, *files: str,
+               **extra: Any) -> dict[str, Any]:
+    """A node of a run: the graph's timing and limits files first, then its own installed files."""
+    return {"name": name, "package": package, "executable": executable,
+            "parameters": [f"package://dcsteer_common/config/graph_{mode}.yaml",
+                           f"package://dcsteer_common/config/limits_{actuator}.yaml", *files], **extra}
+
+
+def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
+    """The nodes every run has whatever the plant: the recorder (stopped last) and the three controllers."""
+    return [
+        graph_node("recorder", "dcsteer_tools", "recorder", mode, actuator,
+                   "package://dcsteer_tools/config/recorder.yaml", stop_last=True),
+        graph_node("handwheel_feedback", "dcsteer_control", "handwheel_feedback", mode, actuator,
+                   *control_files("handwheel_feedback", actuator)),
+        graph_node("steering_controller", "dcsteer_control", "steering_controller", mode, actuator,
+                   *control_files("arc_controller", actuator)),
+        graph_node("swash_plate_controller", "dcsteer_control", "swash_plate_controller", mode, actuator,
+                   "package://dcsteer_control/config/swash_plate_controller.yaml"),
+    ]
+
+
+def can_bridge_node(mode: str, actuator: str) -> dict[str, Any]:
+    """The CAN bridge in place of the simulated plant (its bus is set by the run's parameters)."""
+    return graph_node("can_bridge", "dcsteer_plant", "can_bridge", mode, actuator,
+                      "package://dcsteer_plant/config/can_bridge.yaml")
+
+
 def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The nodes of a simulation run, each with its installed parameter files."""
-    graph = f"package://dcsteer_common/config/graph_{args.mode}.yaml"
-    limits = f"package://dcsteer_common/config/limits_{args.actuator}.yaml"
-
-    def node(name: str, package: str, executable: str, *files: str, **extra: Any) -> dict[str, Any]:
-        return {"name": name, "package": package, "executable": executable,
-                "parameters": [graph, limits, *files], **extra}
-
     truck = ("package://dcsteer_plant/config/fl60_truck.yaml",
              f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
              "package://dcsteer_plant/config/simulation.yaml")
-    plant = [node("plant", "dcsteer_plant", "truck_sim", *truck)]
+    plant = [graph_node("plant", "dcsteer_plant", "truck_sim", args.mode, args.actuator, *truck)]
     if args.plant == "can":
         # The truck behind its CAN bus, and the bridge that puts the bus on the plant's topics.
-        plant = [node("plant", "dcsteer_plant", "truck_can_sim", *truck, "package://dcsteer_plant/config/can_truck.yaml"),
-                 node("can_bridge", "dcsteer_plant", "can_bridge", "package://dcsteer_plant/config/can_bridge.yaml")]
-    return [
-        node("recorder", "dcsteer_tools", "recorder", "package://dcsteer_tools/config/recorder.yaml",
-             stop_last=True),
-        *plant,
-        node("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
-             *control_files("handwheel_feedback", args.actuator)),
-        node("steering_controller", "dcsteer_control", "steering_controller",
-             *control_files("arc_controller", args.actuator)),
-        node("swash_plate_controller", "dcsteer_control", "swash_plate_controller",
-             "package://dcsteer_control/config/swash_plate_controller.yaml"),
-    ]
+        plant = [graph_node("plant", "dcsteer_plant", "truck_can_sim", args.mode, args.actuator, *truck,
+                            "package://dcsteer_plant/config/can_truck.yaml"),
+                 can_bridge_node(args.mode, args.actuator)]
+    recorder, *controllers = recorder_and_controllers(args.mode, args.actuator)
+    return [recorder, *plant, *controllers]
 
 
 def run_sim(args: argparse.Namespace) -> int:
@@ -114,7 +127,9 @@ def run_sim(args: argparse.Namespace) -> int:
 
         port = free_port()
         overrides["plant"]["can_server"] = {"port": port}
-        overrides["can_bridge"] = {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}}
+        # The bridge, like the simulated plant, holds the first step until the recorder hears it.
+        overrides["can_bridge"] = {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/",
+                                           "wait_for_subscribers_s": 30.0}}
     profile = write_run_profile(
         run_dir,
         sim_nodes(args),

@@ -1,0 +1,65 @@
+"""``scripts/dcsteer truck``: the graph on the truck, the CAN bridge where the simulated plant was.
+
+The same nodes, parameter files and recorder as ``scripts/dcsteer sim``,
+in real time, with the plant node replaced by the CAN bridge on the truck's
+bus (SocketCAN ``can0`` by default). It records until Ctrl-C or
+``--duration`` and writes the report next to the bag; without a simulated
+truck there is no ground truth, so the report gives the measured figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from dcsteer_tools.run_profile import launch_run, write_run_profile
+from dcsteer_tools.sim import ACTUATORS, CONTROLLERS, can_bridge_node, recorder_and_controllers
+
+#: python-can interfaces the bridge takes here: the truck's SocketCAN, or a bus served on 127.0.0.1.
+INTERFACES = ("socketcan", "remote")
+
+
+def run_truck(args: argparse.Namespace) -> int:
+    """Start the graph on the truck's bus; record it; report on it."""
+    if args.duration is not None and not 0.001 <= args.duration <= 36000.0:
+        print(f"dcsteer truck: refused --duration {args.duration:g}: allowed 0.001..36000")
+        return 2
+    run_dir = Path(args.out or Path.cwd() / "runs" / f"{time.strftime('%Y%m%d-%H%M%S')}-truck").resolve()
+    if (run_dir / "bag").exists():
+        print(f"dcsteer truck: {run_dir / 'bag'} exists already; give another --out")
+        return 2
+    recorder, *controllers = recorder_and_controllers("realtime", args.actuator)
+    nodes = [recorder, can_bridge_node("realtime", args.actuator), *controllers]
+    overrides: dict[str, Any] = {
+        "recorder": {"bag_path": str(run_dir / "bag")},
+        "steering_controller": {"controller": args.controller},
+        "can_bridge": {"can": {"interface": args.interface, "channel": args.channel}},
+    }
+    profile = write_run_profile(run_dir, nodes, overrides,
+                                f"dcsteer truck ({args.controller}, {args.actuator}, {args.interface} {args.channel})")
+    print(f"dcsteer truck: {args.controller}, {args.actuator}, CAN {args.interface} {args.channel}; "
+          f"run in {run_dir}; Ctrl-C ends it", flush=True)
+    code = launch_run(profile, args.duration)
+    bag = run_dir / "bag"
+    if not (bag / "metadata.yaml").exists():
+        print(f"dcsteer truck: no bag was written (exit code {code})")
+        return code or 1
+    from dcsteer_tools.report import write_report
+
+    print(write_report(bag, run_dir / "report"))
+    print(f"dcsteer truck: bag {bag}\ndcsteer truck: report {run_dir / 'report'}")
+    return code
+
+
+def add_parser(sub: Any) -> None:
+    """The ``truck`` subcommand's options."""
+    truck = sub.add_parser("truck", help="the graph on the truck: the CAN bridge in place of the simulated plant")
+    truck.add_argument("--interface", default="socketcan", choices=INTERFACES, help="python-can interface")
+    truck.add_argument("--channel", default="can0", help="the bus: can0, or ws://127.0.0.1:PORT/ for remote")
+    truck.add_argument("--controller", default="arc2", choices=CONTROLLERS)
+    truck.add_argument("--actuator", default="single_rack", choices=ACTUATORS)
+    truck.add_argument("--duration", type=float, metavar="SECONDS", help="end after this long (default: Ctrl-C)")
+    truck.add_argument("--out", help="run directory (default: runs/<time>-truck)")
+    truck.set_defaults(func=run_truck)
