@@ -174,32 +174,45 @@ def test_vehicle_state_comes_from_the_three_frames_of_one_cycle() -> None:
 
 
 @pytest.mark.parametrize(
-    ("cycles", "text"),
+    ("offers", "text"),
     [
         # A cycle without VDC2: dropped, not completed with an older yaw rate.
-        ([[("CCVS1", 0.0), ("WheelAngles", 0.0002)]], "WheelAngles came without VDC2 of its cycle"),
-        # A cycle loses its last frame, the next its first: the next must not borrow the old speed.
-        ([[("CCVS1", 0.0)], [("VDC2", 0.0101), ("WheelAngles", 0.0102)]], "WheelAngles came without CCVS1"),
-        # The same, with the first cycle's VDC2 in too: the repeated VDC2 shows the cycle was cut short.
-        ([[("CCVS1", 0.0), ("VDC2", 0.0001)], [("VDC2", 0.0101)]], "a cycle without WheelAngles"),
+        ([("CCVS1", 0.0), ("WheelAngles", 0.0002)], "WheelAngles came without VDC2"),
+        # CCVS1 lost for two cycles: the one left from before is stale (> 1.5 cycles) and not used.
+        ([("CCVS1", 0.0), ("VDC2", 0.0201), ("WheelAngles", 0.0202)], "WheelAngles came without CCVS1"),
+        # WheelAngles lost: the next VDC2 finds the earlier one unused.
+        ([("CCVS1", 0.0), ("VDC2", 0.0001), ("VDC2", 0.0101)], "VDC2 came again without WheelAngles"),
     ],
 )
-def test_a_cycle_that_lost_a_frame_is_dropped_whole(cycles: list[list[tuple[str, float]]], text: str) -> None:
+def test_a_message_that_lost_a_frame_is_dropped(offers: list[tuple[str, float]], text: str) -> None:
     assembler, frames = _assembler(), _vehicle_frames()
-    offers = [offer for cycle in cycles for offer in cycle]
     reports = []
     for name, time_s in offers:
         try:
-            assert assembler.offer(name, frames[name], time_s) is None  # no message from a cycle with a gap
+            assert assembler.offer(name, frames[name], time_s) is None  # no message with a frame missing
         except IncompleteMessageError as exc:
             reports.append(str(exc))
     assert any(text in r for r in reports), reports
-    # The next whole cycle completes again (its first frame may report a cycle left unfinished before).
-    with contextlib.suppress(IncompleteMessageError):
-        assembler.offer("CCVS1", frames["CCVS1"], 0.1)
-    assert assembler.offer("VDC2", frames["VDC2"], 0.1001) is None
+    # The next whole cycle completes again.
+    for name, time_s in (("CCVS1", 0.1), ("VDC2", 0.1001)):
+        with contextlib.suppress(IncompleteMessageError):
+            assembler.offer(name, frames[name], time_s)
     completed = assembler.offer("WheelAngles", frames["WheelAngles"], 0.1002)
     assert completed is not None and abs(float(completed[1]["speed_m_s"]) - 20.0) < 1e-3
+
+
+@pytest.mark.parametrize("phases_ms", [(0.0, 1.0, 2.0), (3.0, 1.0, 0.0), (0.0, 6.0, 8.0), (0.0, 2.0, 7.0),
+                                       (9.0, 4.5, 0.5)])
+def test_senders_out_of_phase_still_give_one_message_a_cycle(phases_ms: tuple[float, float, float]) -> None:
+    """CCVS1, VDC2 and WheelAngles come from three ECUs whose 10 ms cycles are not in phase."""
+    assembler, frames = _assembler(), _vehicle_frames()
+    offers = sorted((cycle * 0.010 + phase * 1e-3, name) for cycle in range(100)
+                    for name, phase in zip(("CCVS1", "VDC2", "WheelAngles"), phases_ms, strict=True))
+    published = 0
+    for time_s, name in offers:
+        with contextlib.suppress(IncompleteMessageError):  # only the first, partial cycle may be dropped
+            published += assembler.offer(name, frames[name], time_s) is not None
+    assert published >= 99
 
 
 def test_a_command_is_never_sent_not_available() -> None:

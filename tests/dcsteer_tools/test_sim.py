@@ -269,3 +269,16 @@ def test_truck_runs_the_graph_on_a_can_bus_with_the_bridge_in_place_of_the_plant
         assert counts.get(topic, 0) > 1000, counts  # 4 s at 1 kHz, from the bus and from the controllers
     figures = json.loads((tmp_path / "run/report/metrics.json").read_text())
     assert math.isfinite(figures["measured_tracking_error_rms_m"])
+
+
+def test_truck_without_a_bus_says_nothing_came_and_fails(tmp_path: Path) -> None:
+    """No server at the address: the bridge keeps trying until the run ends, and the run is not a success."""
+    from dcsteer_plant.can_bus import free_port
+
+    result = subprocess.run(
+        [sys.executable, "-m", "dcsteer_tools.cli", "truck", "--interface", "remote",
+         "--channel", f"ws://127.0.0.1:{free_port()}/", "--duration", "3", "--out", str(tmp_path / "run")],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert result.returncode != 0
+    assert "nothing came from the bus on /actuator/state, /pump/state, /vehicle/state" in result.stdout

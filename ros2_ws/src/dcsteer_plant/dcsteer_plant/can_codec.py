@@ -256,13 +256,14 @@ class IncompleteMessageError(FrameError):
 class GroupAssembler:
     """Collects decoded frames into topic messages.
 
-    The frames of one cycle come within half the group's cycle time of each
-    other; a frame older than that belongs to an earlier cycle. A group's
-    message is complete when its last frame arrives with every other frame of
-    its cycle. A cycle that lost a frame raises IncompleteMessageError naming
-    what is missing, when its completing frame comes without the others or
-    when a later cycle's frame finds it unfinished; a value of an earlier
-    cycle is never passed on as new.
+    The frames of a group come from different ECUs whose cycles are not in
+    phase (J1939), so a message takes the latest frame of each, each used
+    once and only while it is younger than 1.5 cycle times. The message is
+    built when the group's last frame arrives and the others are there;
+    otherwise IncompleteMessageError names what is missing. A frame that
+    comes again before the message was built also raises it (its cycle lost
+    a frame), and the newer one is kept. A value is never passed on twice or
+    after it went stale.
 
     Parameters
     ----------
@@ -275,7 +276,7 @@ class GroupAssembler:
     def __init__(self, groups: tuple[FrameGroup, ...], cycle_s: Mapping[str, float]) -> None:
         self._completing = {g.frames[-1]: g for g in groups}
         self._member = {name: g for g in groups for name in g.frames}
-        self._max_spread_s = {g.topic: 0.5 * cycle_s[g.topic] for g in groups}
+        self._max_age_s = {g.topic: 1.5 * cycle_s[g.topic] for g in groups}
         self._pending: dict[str, dict[str, tuple[float, dict[str, Value]]]] = {g.topic: {} for g in groups}
 
     def carries(self, frame_name: str) -> bool:
@@ -283,7 +284,7 @@ class GroupAssembler:
         return frame_name in self._member
 
     def reset(self) -> None:
-        """Forget every frame still waiting for its cycle (the bus was lost)."""
+        """Forget every frame still waiting for its message (the bus was lost)."""
         for pending in self._pending.values():
             pending.clear()
 
@@ -292,21 +293,20 @@ class GroupAssembler:
         """The completed group and its fields, or None while frames of it are still to come."""
         group = self._member[frame_name]
         pending = self._pending[group.topic]
-        earlier = [name for name, (t, _) in pending.items()
-                   if time_s - t > self._max_spread_s[group.topic] or name == frame_name]
-        unfinished = [name for name in group.frames if name not in pending] if earlier else []
-        for name in earlier:
-            del pending[name]
+        for name in [n for n, (t, _) in pending.items() if time_s - t > self._max_age_s[group.topic]]:
+            del pending[name]  # stale: its cycle's message was never built
+        repeated = frame_name in pending
         pending[frame_name] = (time_s, signals)
-        if unfinished:
-            raise IncompleteMessageError(f"/{group.topic}: a cycle without {', '.join(unfinished)}; "
-                                         "message dropped")
+        if repeated:
+            missing = [name for name in group.frames if name not in pending]
+            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came again without "
+                                         f"{', '.join(missing)}; the earlier one dropped")
         if self._completing.get(frame_name) is not group:
             return None
         missing = [name for name in group.frames if name not in pending]
         fields = {k: v for name in group.frames if name in pending for k, v in pending[name][1].items()}
         pending.clear()
         if missing:
-            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came without {', '.join(missing)} of its "
-                                         "cycle; message dropped")
+            raise IncompleteMessageError(f"/{group.topic}: {frame_name} came without {', '.join(missing)}; "
+                                         "message dropped")
         return group, fields

@@ -50,7 +50,24 @@ def run_truck(args: argparse.Namespace) -> int:
 
     print(write_report(bag, run_dir / "report"))
     print(f"dcsteer truck: bag {bag}\ndcsteer truck: report {run_dir / 'report'}")
+    silent = [t for t in BUS_TOPICS if recorded_count(bag, t) == 0]
+    if silent:
+        # The bridge may still have been waiting for the bus when the run ended: say so, whatever the exit.
+        print(f"dcsteer truck: nothing came from the bus on {', '.join(silent)} ({args.interface} {args.channel})")
+        return code or 1
     return code
+
+
+#: Topics the bridge publishes from the truck's frames: a run without any of them recorded nothing of the truck.
+BUS_TOPICS = ("/actuator/state", "/pump/state", "/vehicle/state")
+
+
+def recorded_count(bag: Path, topic: str) -> int:
+    """Messages of ``topic`` in the bag's metadata.yaml (0 if the topic is not there)."""
+    import yaml
+
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return sum(t["message_count"] for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
 
 
 def add_parser(sub: Any) -> None:
