@@ -1,6 +1,6 @@
 """``scripts/dcsteer bench can``: the CAN path, from the codec to topics behind the bridge.
 
-Four figures, each from its own run:
+Five figures, each from its own runs:
 
 * codec: cantools encode and decode time per frame of dcsteer.dbc;
 * bus load: the contract's cyclic frames at 1 Mbit/s nominal, 5 Mbit/s data;
@@ -10,7 +10,12 @@ Four figures, each from its own run:
 * bridge: the simulated truck on its bus and the CAN bridge in real time
   (1 kHz), no controllers: messages per second on each topic against the
   truck's rates, the bridge's latency from its stamp to a subscriber, and
-  the two processes' share of a core.
+  the two processes' share of a core;
+* the whole graph (``sim``) on the simulated plant (the baseline) and behind
+  the bridge, in lockstep (real-time factor, steps missing, and how far the
+  true piston positions of the two runs differ) and in real time (latency
+  from a sensor message's stamp to the recorder's receipt of the valve
+  command answering it, and the peak true tracking error).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from dcsteer_tools.bench_graph import machine
+from dcsteer_tools.bench_graph import machine, run_lockstep_sim
 
 #: Frames the graph sends each millisecond on the truck's bus (actuator, pump, handwheel, valve, feel torque).
 FRAMES_PER_MS = 5
@@ -210,10 +215,61 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
     }
 
 
+def graph_runs(duration_s: float, out: Path) -> dict[str, Any]:
+    """``sim`` on both plants, lockstep and real time, with the same seed."""
+    import numpy as np
+
+    from dcsteer_tools.report import load_series
+
+    lockstep = {plant: run_lockstep_sim(duration_s, out / f"lockstep-{plant}", "--plant", plant, "--seed", "1")
+                for plant in ("sim", "can")}
+    series = {plant: load_series(out / f"lockstep-{plant}" / "bag")[0]["true_position_m"] for plant in lockstep}
+    common, i_sim, i_can = np.intersect1d(np.round(series["sim"][0], 6), np.round(series["can"][0], 6),
+                                          return_indices=True)
+    realtime = {plant: realtime_sim(duration_s, out / f"realtime-{plant}", plant) for plant in ("sim", "can")}
+    return {
+        "lockstep_real_time_factor": {p: r["lockstep_real_time_factor"] for p, r in lockstep.items()},
+        "lockstep_steps_missing": {p: r["recorder_lost_messages"] for p, r in lockstep.items()},
+        "lockstep_true_position_difference_max_m": float(np.max(np.abs(
+            series["sim"][1][i_sim] - series["can"][1][i_can]))) if common.size else None,
+        "lockstep_true_position_range_m": float(np.ptp(series["sim"][1])),
+        "realtime": realtime,
+    }
+
+
+def realtime_sim(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
+    """One real-time ``sim`` run: sensor stamp to the recorder's receipt of the valve command, peak true error."""
+    import numpy as np
+    from mcap.reader import make_reader
+
+    from dcsteer_tools.bag import header_stamp_ns, mcap_file
+
+    result = subprocess.run(
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", str(duration_s), "--out", str(out),
+         "--plant", plant, "--mode", "realtime", "--seed", "1"],
+        capture_output=True, text=True, check=False,
+    )
+    if result.returncode != 0:
+        raise RuntimeError(f"sim failed with code {result.returncode}:\n{(result.stdout + result.stderr)[-3000:]}")
+    with open(mcap_file(out / "bag"), "rb") as stream:
+        # The valve command carries the stamp of the sensor message it answers.
+        latency_ms = np.array([(message.log_time - header_stamp_ns(message.data)) / 1e6 for _, _, message
+                               in make_reader(stream).iter_messages(topics=["/pump/valve_command"])])
+    figures = json.loads((out / "report/metrics.json").read_text())
+    return {
+        "sensor_to_valve_median_ms": float(np.median(latency_ms)),
+        "sensor_to_valve_p90_ms": float(np.percentile(latency_ms, 90)),
+        "true_tracking_error_max_m": figures["true_tracking_error_max_m"],
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """``bench can [--duration S] [--json FILE]``."""
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench can")
-    parser.add_argument("--duration", type=float, default=10.0, help="seconds of each real-time run (default 10)")
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds of the transport and bridge runs "
+                        "(default 10)")
+    parser.add_argument("--graph-duration", type=float, default=5.0, help="simulated seconds of each graph run "
+                        "(default 5)")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args(argv)
     from dcsteer_plant.can_codec import CanCodec, default_dbc_path
@@ -222,8 +278,9 @@ def main(argv: list[str] | None = None) -> int:
                                "bus_load_1_5_mbit_s": CanCodec(default_dbc_path()).bus_load(1e6, 5e6)}
     results["transport"] = transport(args.duration)
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-can-") as tmp:
-        results["bridge"] = bridge(args.duration, Path(tmp))
-    codec, link, b = results["codec"], results["transport"], results["bridge"]
+        results["bridge"] = bridge(args.duration, Path(tmp) / "bridge")
+        results["graph"] = graph_runs(args.graph_duration, Path(tmp))
+    codec, link, b, g = results["codec"], results["transport"], results["bridge"], results["graph"]
     rows = [
         ("codec: encode one frame, median (us)", f"{codec['encode_us_median']:.1f}"),
         ("codec: decode one frame, median (us)", f"{codec['decode_us_median']:.1f}"),
@@ -237,6 +294,16 @@ def main(argv: list[str] | None = None) -> int:
         ("bridge: stamp to subscriber median / p90 (ms)",
          f"{b['stamp_to_subscriber_median_ms']:.2f} / {b['stamp_to_subscriber_p90_ms']:.2f}"),
         *((f"cpu share of one core: {n}", f"{share:.2f}") for n, share in b["cpu_share_of_one_core"].items()),
+        *((f"graph, lockstep, plant {p}: real-time factor / steps missing",
+           f"{g['lockstep_real_time_factor'][p]:.3f} / {g['lockstep_steps_missing'][p]}") for p in ("sim", "can")),
+        ("graph, lockstep: true piston, can - sim, max (mm)",
+         f"{g['lockstep_true_position_difference_max_m'] * 1e3:.4f}"),
+        ("graph, lockstep: true piston range (mm)", f"{g['lockstep_true_position_range_m'] * 1e3:.2f}"),
+        *((f"graph, real time, plant {p}: sensor to valve median / p90 (ms)",
+           f"{r['sensor_to_valve_median_ms']:.1f} / {r['sensor_to_valve_p90_ms']:.1f}")
+          for p, r in g["realtime"].items()),
+        *((f"graph, real time, plant {p}: true error max (mm)", f"{r['true_tracking_error_max_m'] * 1e3:.2f}")
+          for p, r in g["realtime"].items()),
     ]
     print(f"{'figure':52s} {'value':>14s}")
     for name, value in rows:

@@ -29,10 +29,10 @@ _RTF = re.compile(r"simulated ([0-9.]+) s in ([0-9.]+) s of wall time")
 _CPU = re.compile(r"(\w+): (\d+) %")
 
 
-def run_lockstep_sim(duration_s: float, out: Path) -> dict[str, Any]:
-    """One `sim` run; its lockstep real-time factor, per-node CPU share and recorder counts."""
+def run_lockstep_sim(duration_s: float, out: Path, *options: str) -> dict[str, Any]:
+    """One lockstep `sim` run (with ``options``); its real-time factor, per-node CPU share, recorder counts."""
     result = subprocess.run(
-        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", str(duration_s), "--out", str(out)],
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", str(duration_s), "--out", str(out), *options],
         capture_output=True, text=True, check=False, env=dict(os.environ),
     )
     output = result.stdout + result.stderr
