@@ -241,6 +241,12 @@ def read_messages(bag: Path) -> Iterator[tuple[Schema | None, Channel, Message]]
         yield from make_reader(stream).iter_messages(log_time_order=True)
 
 
+def message_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic, as the bag's metadata.yaml gives them."""
+    info = yaml.safe_load((Path(bag) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return {t["topic_metadata"]["name"]: int(t["message_count"]) for t in info["topics_with_message_count"]}
+
+
 def repair(bag: Path) -> int:
     """Rewrite a bag cut short by a crash into a complete one; return the messages kept."""
     bag = Path(bag)

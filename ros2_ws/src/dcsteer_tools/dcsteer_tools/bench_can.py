@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from dcsteer_tools.bench_graph import machine, run_lockstep_sim
+from dcsteer_tools.launcher import group_cpu_s
 
 #: Frames the graph sends each millisecond on the truck's bus (actuator, pump, handwheel, valve, feel torque).
 FRAMES_PER_MS = 5
@@ -72,7 +73,7 @@ def transport(duration_s: float) -> dict[str, Any]:
     server = subprocess.Popen([sys.executable, "-c", (
         "import time\nfrom dcsteer_plant.can_bus import BusServer, SimulatedBusParameters\n"
         f"BusServer(SimulatedBusParameters(port={port}, channel='bench', dbc_file='', command_timeout_cycles=3))\n"
-        f"time.sleep({duration_s + 20.0})\n")])
+        f"time.sleep({duration_s + 20.0})\n")], start_new_session=True)  # its own group: group_cpu_s
     try:
         url = f"ws://127.0.0.1:{port}/"
         deadline = time.monotonic() + 20.0
@@ -110,7 +111,7 @@ def transport(duration_s: float) -> dict[str, Any]:
         elapsed_s = time.perf_counter() - started
         sender.shutdown()
         receiver.shutdown()
-        server_cpu_s = _cpu_s(server.pid)
+        server_cpu_s = group_cpu_s(server.pid)
     finally:
         server.kill()
         server.wait()
@@ -123,14 +124,6 @@ def transport(duration_s: float) -> dict[str, Any]:
         "latency_p99_ms": latencies_ns[int(len(latencies_ns) * 0.99)] / 1e6 if latencies_ns else None,
         "server_cpu_share_of_one_core": server_cpu_s / elapsed_s,
     }
-
-
-def _cpu_s(pid: int) -> float:
-    """User and system CPU seconds of a running process so far."""
-    import os
-
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def bridge(duration_s: float, out: Path) -> dict[str, Any]:
@@ -191,14 +184,15 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
             settle = time.monotonic() + 3.0  # subscriptions match, the truck's first frames flow
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
-            cpu_before = {n.spec.name: _cpu_s(n.process.pid) for n in graph.nodes}
+            cpu_before = {n.spec.name: group_cpu_s(n.process.pid) for n in graph.nodes}
             counting.set()
             started = time.monotonic()
             while time.monotonic() - started < duration_s:
                 executor.spin_once(timeout_sec=0.05)
             counting.clear()
             elapsed_s = time.monotonic() - started
-            cpu = {n.spec.name: (_cpu_s(n.process.pid) - cpu_before[n.spec.name]) / elapsed_s for n in graph.nodes}
+            cpu = {n.spec.name: (group_cpu_s(n.process.pid) - cpu_before[n.spec.name]) / elapsed_s
+                   for n in graph.nodes}
             probe.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)

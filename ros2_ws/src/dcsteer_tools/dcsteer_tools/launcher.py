@@ -46,17 +46,23 @@ class NodeProcess:
 
     def sample_cpu(self) -> None:
         """Read the CPU time (user + system) of the node's processes from /proc."""
-        total = 0.0
-        for stat in Path("/proc").glob("[0-9]*/stat"):
-            try:
-                fields = stat.read_text().rsplit(")", 1)[1].split()
-            except (OSError, IndexError):
-                continue
-            if int(fields[2]) == self.process.pid:  # process group id
-                total += (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+        total = group_cpu_s(self.process.pid)
         if total:
             self.cpu_s = total
             self.wall_s = time.monotonic() - self.started_s
+
+
+def group_cpu_s(group_id: int) -> float:
+    """CPU time (user + system) so far of every process in process group ``group_id``, from /proc."""
+    total = 0.0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[2]) == group_id:  # process group id
+            total += (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+    return total
 
 
 class GraphError(RuntimeError):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,32 @@ def write_run_profile(run_dir: Path, nodes: list[dict[str, Any]], run_parameters
         {"description": description, "on_node_exit": on_node_exit, "nodes": entries}, sort_keys=False
     ))
     return profile
+
+
+def run_directory(out: str | None, name: str, command: str) -> Path | None:
+    """The run's directory (``out``, else runs/<time>-<name>); None, and said, if it holds a bag already."""
+    run_dir = Path(out or Path.cwd() / "runs" / f"{time.strftime('%Y%m%d-%H%M%S')}-{name}").resolve()
+    if (run_dir / "bag").exists():
+        print(f"dcsteer {command}: {run_dir / 'bag'} exists already; give another --out")
+        return None
+    return run_dir
+
+
+def launch_and_report(profile_path: Path, command: str, duration_s: float | None = None) -> tuple[int, Path | None]:
+    """Launch a run profile, then write the report next to its bag and print the summary.
+
+    Returns the launch's exit code and the bag (None, and said, if the run wrote none).
+    """
+    code = launch_run(profile_path, duration_s)
+    run_dir = profile_path.parent
+    bag = run_dir / "bag"
+    if not (bag / "metadata.yaml").exists():
+        print(f"dcsteer {command}: no bag was written (exit code {code})")
+        return code or 1, None
+    from dcsteer_tools.report import write_report
+
+    print(write_report(bag, run_dir / "report"))
+    return code, bag
 
 
 def launch_run(profile_path: Path, duration_s: float | None = None) -> int:

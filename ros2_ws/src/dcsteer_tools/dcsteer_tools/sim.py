@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import time
-from pathlib import Path
 from typing import Any
 
 import yaml
 
 from dcsteer_common.config import share_path
 from dcsteer_tools.contract import missing_steps
-from dcsteer_tools.run_profile import launch_run, write_run_profile
+from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
 ACTUATORS = ("single_rack", "linear")
@@ -104,10 +102,8 @@ def run_sim(args: argparse.Namespace) -> int:
             return 2
     presets = scenarios()
     preset = presets[args.scenario]
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(args.out or Path.cwd() / "runs" / f"{stamp}-{args.scenario}").resolve()
-    if (run_dir / "bag").exists():
-        print(f"dcsteer sim: {run_dir / 'bag'} exists already; give another --out")
+    run_dir = run_directory(args.out, args.scenario, "sim")
+    if run_dir is None:
         return 2
     sim = {
         "scenario": preset["kind"],
@@ -138,15 +134,9 @@ def run_sim(args: argparse.Namespace) -> int:
     )
     print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
           f"{args.controller}, {args.actuator}, {args.mode}; run in {run_dir}", flush=True)
-    code = launch_run(profile)
-    bag = run_dir / "bag"
-    if not (bag / "metadata.yaml").exists():
-        print(f"dcsteer sim: no bag was written (exit code {code})")
-        return code or 1
-    from dcsteer_tools.report import write_report
-
-    summary = write_report(bag, run_dir / "report")
-    print(summary)
+    code, bag = launch_and_report(profile, "sim")
+    if bag is None:
+        return code
     if args.mode == "lockstep":
         steps = round(sim["duration_s"] * 1000)
         missing = missing_steps(bag, steps) if code == 0 else None

@@ -10,11 +10,10 @@ truck there is no ground truth, so the report gives the measured figures.
 from __future__ import annotations
 
 import argparse
-import time
-from pathlib import Path
 from typing import Any
 
-from dcsteer_tools.run_profile import launch_run, write_run_profile
+from dcsteer_tools.bag import message_counts
+from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
 from dcsteer_tools.sim import ACTUATORS, CONTROLLERS, can_bridge_node, recorder_and_controllers
 
 #: python-can interfaces the bridge takes here: the truck's SocketCAN, or a bus served on 127.0.0.1.
@@ -26,9 +25,8 @@ def run_truck(args: argparse.Namespace) -> int:
     if args.duration is not None and not 0.001 <= args.duration <= 36000.0:
         print(f"dcsteer truck: refused --duration {args.duration:g}: allowed 0.001..36000")
         return 2
-    run_dir = Path(args.out or Path.cwd() / "runs" / f"{time.strftime('%Y%m%d-%H%M%S')}-truck").resolve()
-    if (run_dir / "bag").exists():
-        print(f"dcsteer truck: {run_dir / 'bag'} exists already; give another --out")
+    run_dir = run_directory(args.out, "truck", "truck")
+    if run_dir is None:
         return 2
     recorder, *controllers = recorder_and_controllers("realtime", args.actuator)
     nodes = [recorder, can_bridge_node("realtime", args.actuator), *controllers]
@@ -41,16 +39,12 @@ def run_truck(args: argparse.Namespace) -> int:
                                 f"dcsteer truck ({args.controller}, {args.actuator}, {args.interface} {args.channel})")
     print(f"dcsteer truck: {args.controller}, {args.actuator}, CAN {args.interface} {args.channel}; "
           f"run in {run_dir}; Ctrl-C ends it", flush=True)
-    code = launch_run(profile, args.duration)
-    bag = run_dir / "bag"
-    if not (bag / "metadata.yaml").exists():
-        print(f"dcsteer truck: no bag was written (exit code {code})")
-        return code or 1
-    from dcsteer_tools.report import write_report
-
-    print(write_report(bag, run_dir / "report"))
+    code, bag = launch_and_report(profile, "truck", args.duration)
+    if bag is None:
+        return code
     print(f"dcsteer truck: bag {bag}\ndcsteer truck: report {run_dir / 'report'}")
-    silent = [t for t in BUS_TOPICS if recorded_count(bag, t) == 0]
+    counts = message_counts(bag)
+    silent = [t for t in BUS_TOPICS if counts.get(t, 0) == 0]
     if silent:
         # The bridge may still have been waiting for the bus when the run ended: say so, whatever the exit.
         print(f"dcsteer truck: nothing came from the bus on {', '.join(silent)} ({args.interface} {args.channel})")
@@ -61,13 +55,6 @@ def run_truck(args: argparse.Namespace) -> int:
 #: Topics the bridge publishes from the truck's frames: a run without any of them recorded nothing of the truck.
 BUS_TOPICS = ("/actuator/state", "/pump/state", "/vehicle/state")
 
-
-def recorded_count(bag: Path, topic: str) -> int:
-    """Messages of ``topic`` in the bag's metadata.yaml (0 if the topic is not there)."""
-    import yaml
-
-    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    return sum(t["message_count"] for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
 
 
 def add_parser(sub: Any) -> None:
