@@ -260,8 +260,8 @@ def test_truck_runs_the_graph_on_a_can_bus_with_the_bridge_in_place_of_the_plant
         truck.communicate(timeout=20)
     assert result.returncode == 0, result.stdout[-3000:]
     nodes = [n["executable"] for n in yaml.safe_load((tmp_path / "run/profile.yaml").read_text())["nodes"]]
-    assert sorted(nodes) == ["can_bridge", "handwheel_feedback", "recorder", "steering_controller",
-                             "swash_plate_controller"]
+    assert sorted(nodes) == ["can_bridge", "failsafe_supervisor", "handwheel_feedback", "recorder",
+                             "steering_controller", "swash_plate_controller"]
     metadata = yaml.safe_load((tmp_path / "run/bag/metadata.yaml").read_text())
     counts = {t["topic_metadata"]["name"]: t["message_count"]
               for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}

@@ -12,7 +12,6 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
-        ("share/" + package_name + "/profiles", glob("profiles/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -22,6 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "failsafe_supervisor = dcsteer_failsafe.failsafe_supervisor_node:main",
         ],
     },
 )

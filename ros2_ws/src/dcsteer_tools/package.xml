@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>dcsteer_common</exec_depend>
   <exec_depend>dcsteer_msgs</exec_depend>
+  <exec_depend>dcsteer_control</exec_depend>
+  <exec_depend>dcsteer_plant</exec_depend>
+  <exec_depend>dcsteer_failsafe</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

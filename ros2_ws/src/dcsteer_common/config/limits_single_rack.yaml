@@ -19,6 +19,9 @@
       rear_wheel_angle_max_rad: 0.14
       # Assumption: electric motor at a steering gear input (section 7.3.2), 20 deg/s.
       rear_wheel_rate_max_rad_s: 0.35
+      # Assumption: 8 kN m, inside the 10 kN m the brakes give (0.1 g on one side of the
+      # 2 m track of the 11 t truck, fl60_truck.yaml); section 6.3 keeps it temporary.
+      yaw_moment_max_nm: 8000.0
       # Assumption: ZF ReAX-class tactile device (section 7.2.6), 10 N m at the rim.
       handwheel_torque_max_nm: 10.0
       # Assumption: five control periods at 1 kHz.

@@ -16,5 +16,5 @@ plant:
       wait_for_subscribers_s: 30.0
       # The control nodes answer step 0 within a second of starting; 60 s means one is missing.
       startup_timeout_s: 60.0
-      # The control chain answers every step; the supervisor's streams join with issue 6.
-      lockstep_inputs: "valve,charge_pump,handwheel_torque"
+      # The control chain answers every step, the fail-safe supervisor every vehicle step.
+      lockstep_inputs: "valve,charge_pump,handwheel_torque,rear_axle,clutch,yaw_request"

@@ -12,9 +12,13 @@ lockstep mode (``graph_lockstep.yaml``). At step :math:`k`:
    alignment of a slow stream, :mod:`dcsteer_common.lockstep`);
 3. the steering controller from the setpoint, actuator and pump state of :math:`k`;
 4. the swash-plate controller from the beta command and pump state of :math:`k`;
-5. ``truck.step`` with the valve voltage, charge pump speed and feel torque of
-   :math:`k`; the streams nobody publishes yet (rear axle, clutch, yaw
-   request) keep the plant's held commands, as the plant node does.
+5. every :math:`N_{veh}` steps, the fail-safe supervisor from the controller
+   state, pump state and setpoint of :math:`k` and the vehicle and rear-axle
+   state of :math:`k` (``SupervisorInputs.from_messages``, as the node); its
+   rear-axle, clutch and yaw-moment commands are held between, as the plant
+   node holds a slow stream's;
+6. ``truck.step`` with the valve voltage, charge pump speed and feel torque of
+   :math:`k` and the supervisor's commands.
 
 The inputs of each core are built by the cores' own ``from_messages`` (the
 nodes call the same), with ``input_age_s = 0`` as in lockstep.
@@ -28,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -42,7 +47,9 @@ from dcsteer_common.spec import build, load_yaml, quantity, read_parameter_file
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
 from dcsteer_control.steering import CONTROLLERS, SteeringController, SteeringControllerParameters, SteeringInputs
 from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
+from dcsteer_failsafe.supervisor import FailSafeSupervisor, SupervisorInputs, SupervisorParameters
 from dcsteer_plant.driver import Scenario
+from dcsteer_plant.faults import Fault
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Truck
 
@@ -68,11 +75,12 @@ def load_merged(cls: type[T], node_key: str, paths: list[Path]) -> T:
 
 @dataclass(frozen=True)
 class ControllerParameters:
-    """The parameter sets of the three control nodes and the shared limits."""
+    """The parameter sets of the three control nodes, the fail-safe supervisor and the shared limits."""
 
     handwheel: HandwheelFeedbackParameters
     steering: SteeringControllerParameters
     swash_plate: SwashPlateParameters
+    failsafe: SupervisorParameters
     limits: SteeringLimits
 
     def with_law(self, controller: str) -> ControllerParameters:
@@ -104,6 +112,11 @@ def controller_parameters(actuator: str, controller: str = "arc2") -> Controller
         ),
         swash_plate=load_merged(
             SwashPlateParameters, "swash_plate_controller", [_control_config() / "swash_plate_controller.yaml"]
+        ),
+        failsafe=load_yaml(
+            SupervisorParameters,
+            share_path("dcsteer_failsafe", "config/failsafe_supervisor.yaml"),
+            "failsafe_supervisor",
         ),
         limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix=LIMITS_PREFIX),
     )
@@ -192,6 +205,14 @@ class ClosedLoopRun:
     lateral_position_m: np.ndarray  # true y of the centre of gravity
     feel_torque_nm: np.ndarray
     inputs_valid: np.ndarray  # every core used its inputs (nothing held)
+    failsafe_mode: np.ndarray  # the supervisor's Mode, held between its vehicle-rate decisions
+    rear_angle_command_rad: np.ndarray  # the supervisor's /rear_axle/command
+    rear_wheel_angle_rad: np.ndarray  # true
+    yaw_rate_rad_s: np.ndarray  # true
+    desired_yaw_rate_rad_s: np.ndarray  # the supervisor's eq. 6.12
+    clutch_engaged: np.ndarray  # true
+    yaw_moment_request_nm: np.ndarray
+    x_m: np.ndarray  # true x of the centre of gravity
     estimates: dict[str, np.ndarray]  # the law's parameter estimates by name (eta_1_m_s for ARC II)
 
     @property
@@ -216,6 +237,8 @@ def run_closed_loop(
     seed: int,
     *,
     timing: GraphTiming | None = None,
+    faults: Sequence[Fault] = (),
+    supervise: bool = True,
 ) -> ClosedLoopRun:
     """Simulate ``duration_s`` of the truck with the three control cores, as the lockstep graph does.
 
@@ -233,6 +256,11 @@ def run_closed_loop(
         Seed of the plant's sensor noise: the same seed gives the same run.
     timing : GraphTiming, optional
         Control period and vehicle-state period; :func:`lockstep_timing` if not given.
+    faults : sequence of Fault, optional
+        Injected into the truck before the run, each at its ``time_s`` (``--fault`` of ``dcsteer sim``).
+    supervise : bool, optional
+        False: the supervisor decides (its figures are in the run) but its commands do not reach the
+        truck, which holds its start commands (rear axle straight, clutch open): a graph without it.
 
     Returns
     -------
@@ -244,6 +272,11 @@ def run_closed_loop(
     handwheel = HandwheelFeedback(controllers.handwheel, controllers.limits)
     steering = SteeringController(controllers.steering, controllers.limits)
     swash_plate = SwashPlateController(controllers.swash_plate, controllers.limits)
+    supervisor = FailSafeSupervisor(controllers.failsafe, controllers.limits)
+    supervisor_dt_s = dt_s * timing.vehicle_period_steps
+    for fault in faults:
+        truck.inject(fault)
+    failsafe = None
     lever_m = truck_params.actuator.piston_per_wheel_m_rad
     rows: dict[str, list[Any]] = {name: [] for name in _SERIES}
     estimates: dict[str, list[float]] = {}
@@ -261,6 +294,21 @@ def run_closed_loop(
         valve = swash_plate.update(
             SwashPlateInputs.from_messages(SimpleNamespace(beta=steer.beta_command), pump, 0.0), dt_s
         )
+        commands = truck.commands
+        if k % timing.vehicle_period_steps == 0:
+            failsafe = supervisor.update(SupervisorInputs.from_messages(
+                SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid), pump,
+                setpoint, vehicle, SimpleNamespace(available=m.rear_axle_available),
+            ), supervisor_dt_s)
+            if supervise:
+                commands = replace(
+                    commands,
+                    rear_wheel_angle_command_rad=failsafe.rear_angle_rad,
+                    rear_axle_active=failsafe.rear_active,
+                    clutch_engaged=failsafe.clutch_engaged,
+                    yaw_moment_request_nm=failsafe.yaw_moment_nm,
+                )
+        assert failsafe is not None  # step 0 decides
         truth = truck.true_state()
         for name, value in (
             ("time_s", truth.time_s),
@@ -280,6 +328,14 @@ def run_closed_loop(
             ("lateral_position_m", truth.y_m),
             ("feel_torque_nm", setpoint.feel_torque_nm),
             ("inputs_valid", setpoint.inputs_valid and steer.inputs_valid and valve.inputs_valid),
+            ("failsafe_mode", int(failsafe.mode)),
+            ("rear_angle_command_rad", failsafe.rear_angle_rad),
+            ("rear_wheel_angle_rad", truth.rear_wheel_angle_rad),
+            ("yaw_rate_rad_s", truth.yaw_rate_rad_s),
+            ("desired_yaw_rate_rad_s", failsafe.desired_yaw_rate_rad_s),
+            ("clutch_engaged", truth.clutch_engaged),
+            ("yaw_moment_request_nm", failsafe.yaw_moment_nm),
+            ("x_m", truth.x_m),
         ):
             rows[name].append(value)
         for name in estimates.keys() | steer.parameter_estimates.keys():
@@ -287,7 +343,7 @@ def run_closed_loop(
             estimates.setdefault(name, [math.nan] * k).append(steer.parameter_estimates.get(name, math.nan))
         truck.step(
             replace(
-                truck.commands,
+                commands,
                 valve_voltage_v=valve.valve_voltage_v,
                 charge_pump_speed_rpm=valve.charge_pump_speed_rpm,
                 handwheel_torque_command_nm=setpoint.feel_torque_nm,

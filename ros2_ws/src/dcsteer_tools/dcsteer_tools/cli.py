@@ -82,6 +82,10 @@ def _bench(args: argparse.Namespace) -> int:
         from dcsteer_tools.bench_tracking import main as bench_tracking
 
         return bench_tracking(rest)
+    if args.what == "failsafe":
+        from dcsteer_tools.bench_failsafe import main as bench_failsafe
+
+        return bench_failsafe(rest)
     if args.what == "can":
         from dcsteer_tools.bench_can import main as bench_can
 
@@ -151,8 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--out", help="report directory (default: <bag>/../report)")
     report.set_defaults(func=_report)
 
-    bench = sub.add_parser("bench", help="benchmarks: plant, tracking, graph, record, can (print a table, write JSON)")
-    bench.add_argument("what", choices=("plant", "tracking", "graph", "record", "can"))
+    bench = sub.add_parser(
+        "bench", help="benchmarks: plant, tracking, failsafe, graph, record, can (print a table, write JSON)")
+    bench.add_argument("what", choices=("plant", "tracking", "failsafe", "graph", "record", "can"))
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of the benchmark (see its --help)")
     bench.set_defaults(func=_bench)

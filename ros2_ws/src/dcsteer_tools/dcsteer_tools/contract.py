@@ -54,7 +54,8 @@ def replay_topics(nodes: list[str]) -> tuple[list[str], list[str]]:
 EVERY_STEP = ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/setpoint", "/steering/controller_state",
               "/pump/swash_plate_command", "/pump/valve_command", "/pump/charge_pump_command",
               "/handwheel/torque_command")
-EVERY_TENTH_STEP = ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth")
+EVERY_TENTH_STEP = ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth", "/rear_axle/command", "/clutch/command",
+                    "/brake/yaw_request")
 
 
 def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_steps: int = 10) -> int:

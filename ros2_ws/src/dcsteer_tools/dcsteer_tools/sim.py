@@ -52,7 +52,8 @@ def graph_node(name: str, package: str, executable: str, mode: str, actuator: st
 
 
 def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
-    """The nodes every run has whatever the plant: the recorder (stopped last) and the three controllers."""
+    """The nodes every run has whatever the plant: the recorder (stopped last), the three controllers and the
+    fail-safe supervisor."""
     return [
         graph_node("recorder", "dcsteer_tools", "recorder", mode, actuator,
                    "package://dcsteer_tools/config/recorder.yaml", stop_last=True),
@@ -62,6 +63,8 @@ def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
                    *control_files("arc_controller", actuator)),
         graph_node("swash_plate_controller", "dcsteer_control", "swash_plate_controller", mode, actuator,
                    "package://dcsteer_control/config/swash_plate_controller.yaml"),
+        graph_node("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor", mode, actuator,
+                   "package://dcsteer_failsafe/config/failsafe_supervisor.yaml"),
     ]
 
 

@@ -1,0 +1,48 @@
+# Rear-axle fail-safe supervisor (dcsteer_failsafe.supervisor, chapter 6). Limits (rear
+# wheel angle and rate, yaw moment) come from dcsteer_common's limits file.
+failsafe_supervisor:
+  ros__parameters:
+    # Assumption: 8 mm of piston (about 10 degrees of road wheel) for 50 ms. ARC II's worst
+    # error on the perturbed truck is 2.7 mm (bench tracking), PID's 3.2 mm; a front that
+    # cannot hold 8 mm is not steering. Section 6 names the failures (pump flow, electrics,
+    # CAN), not thresholds.
+    tracking_error_max_m: 0.008
+    fault_confirm_s: 0.05
+    # Assumption: the steering controller's own floor (arc_controller.yaml): below it gamma
+    # of eq. 5.60 is near 0 and the ARC holds its output.
+    pump_speed_min_rpm: 300.0
+    # Assumption: half of the 20 bar charge pressure over the 1 bar tank (fl60_truck.yaml):
+    # below it the swash-plate control (appendix A.4) has no power.
+    charge_pressure_min_pa: 1.0e6
+    # Measured: a full-rate handwheel step on the linear cylinder draws the charge line down to
+    # 1.2 bar for 60 ms (the replenishing flow outruns the 2 cm3/rev charge pump); a lost
+    # charge pump stays down. Assumption: 0.3 s tells them apart.
+    charge_pressure_confirm_s: 0.3
+    # Assumption: 0.1 s of held steering-controller output (100 steps at 1 kHz).
+    controller_hold_confirm_s: 0.1
+    # Assumption: the rear axle takes over from walking pace; slower, the truck is parking
+    # and the clutch path serves (section 6.1).
+    rear_axle_speed_min_m_s: 1.0
+    # Assumption: |k_yr| of eq. 6.26 (the seed gives no number): 0.5 rad per rad/s, a loop
+    # gain of 0.8 with the rear axle's steady yaw gain of -1.57 rad/s per rad at 20 m/s.
+    yaw_rate_gain_s: 0.5
+    # Section 6.1 (figures 6.1, 6.2): the FL60's single rack keeps the worm screw, the
+    # linear cylinder a manual gearbox in parallel; both have the clutch path.
+    clutch_installed: true
+    # Assumption: yaw-rate loop of differential braking at 5 1/s.
+    yaw_moment_gain_1_s: 5.0
+    # Assumption: section 6.3 says "only temporarily"; 10 s to leave the road.
+    differential_braking_max_s: 10.0
+    vehicle:
+      # The supervisor's model is the nominal truck of dcsteer_plant's fl60_truck.yaml, as
+      # if identified on it (section 6.2.2 fits I_v and the C_i to measured yaw rates).
+      mass_kg: 11000.0
+      yaw_inertia_kg_m2: 58000.0
+      front_axle_x_m: 3.25
+      drive_axle_x_m: -1.59
+      rear_axle_x_m: -2.91
+      front_cornering_stiffness_n_rad: 2.5e5
+      drive_cornering_stiffness_n_rad: 3.5e5
+      rear_cornering_stiffness_n_rad: 3.5e5
+      # Assumption: below 2 m/s the model is taken at 2 m/s (it divides by v_x).
+      speed_min_m_s: 2.0

@@ -1,0 +1,110 @@
+"""The rear-axle fail-safe supervisor node (thin wrapper of supervisor).
+
+It decides at the vehicle rate (every ``graph.vehicle_period_steps``, the
+rate of /vehicle/state and of the commands it sends), stamping its outputs
+with the step of its inputs, so the plant in lockstep knows which step they
+answer. /failsafe/status (transient local) is sent when the mode, the faults
+or the reason change, and every ``STATUS_EVERY`` decisions besides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from dcsteer_common.diagnostics import ERROR, WARN
+from dcsteer_common.graph_node import GraphNode
+from dcsteer_common.node_main import run
+from dcsteer_common.parameters import declare
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from dcsteer_common.step_inputs import InputStream
+from dcsteer_failsafe.supervisor import FailSafeSupervisor, Mode, SupervisorInputs, SupervisorParameters
+from dcsteer_msgs.msg import (
+    ClutchCommand,
+    ControllerState,
+    FailSafeStatus,
+    PumpState,
+    RearAxleCommand,
+    RearAxleState,
+    SteeringSetpoint,
+    VehicleState,
+    YawMomentRequest,
+)
+
+#: Decisions between two unchanged /failsafe/status messages (10 Hz at the 100 Hz vehicle rate).
+STATUS_EVERY = 10
+
+
+class FailSafeSupervisorNode(GraphNode):
+    """Front health, /vehicle/state and /rear_axle/state to the fail-safe mode and the rear, clutch, brake commands."""
+
+    def __init__(self) -> None:
+        super().__init__("failsafe_supervisor")
+        self.core = FailSafeSupervisor(declare(self, SupervisorParameters), self.limits)
+        self.rear_pub = self.create_publisher(RearAxleCommand, "rear_axle/command", COMMAND_QOS)
+        self.clutch_pub = self.create_publisher(ClutchCommand, "clutch/command", COMMAND_QOS)
+        self.brake_pub = self.create_publisher(YawMomentRequest, "brake/yaw_request", COMMAND_QOS)
+        self.status_pub = self.create_publisher(FailSafeStatus, "failsafe/status", STATUS_QOS)
+        self._calls = 0
+        self._decisions = 0
+        self._last_status: tuple[Mode, tuple[str, ...], str] | None = None
+        self._mode = Mode.NORMAL
+        self.diagnostics.set_value("failsafe mode", self._mode.name)
+        slow = self.timing.vehicle_period_steps
+        self.subscribe_steps([
+            InputStream("controller_state", ControllerState, "steering/controller_state", SENSOR_QOS),
+            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
+            InputStream("setpoint", SteeringSetpoint, "steering/setpoint", COMMAND_QOS),
+            InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, slow),
+            InputStream("rear_axle", RearAxleState, "rear_axle/state", SENSOR_QOS, slow),
+        ], self.on_step)
+
+    def _decides(self, stamp: int) -> bool:
+        """True on the steps the supervisor decides: the vehicle-rate steps (lockstep) or every n-th call."""
+        period = self.timing.vehicle_period_steps
+        if self.timing.mode == "lockstep":
+            return (stamp // self.timing.step_ns) % period == 0
+        self._calls += 1
+        return self._calls % period == 1 or period == 1
+
+    def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
+        """A vehicle-rate step: the mode, the three commands and the status."""
+        if not self._decides(stamp):
+            return
+        inputs = SupervisorInputs.from_messages(
+            messages["controller_state"], messages["pump"], messages["setpoint"], messages["vehicle"],
+            messages["rear_axle"],
+        )
+        out = self.core.update(inputs, self.timing.control_period_s * self.timing.vehicle_period_steps)
+        if out.mode is not self._mode:
+            level = ERROR if out.mode >= Mode.REAR_AXLE else WARN
+            self.diagnostics.count(f"mode {out.mode.name}", level=level, message=out.reason)
+            self.get_logger().warning(f"fail-safe mode {self._mode.name} -> {out.mode.name}: {out.reason}")
+            self._mode = out.mode
+            self.diagnostics.set_value("failsafe mode", out.mode.name)
+        if out.mode is not Mode.NORMAL:
+            self.diagnostics.raise_level(ERROR if out.mode >= Mode.REAR_AXLE else WARN, out.reason)
+        self.rear_pub.publish(self.stamped(RearAxleCommand(
+            angle_rad=out.rear_angle_rad,
+            feedforward_rad=out.rear_feedforward_rad,
+            feedback_rad=out.rear_feedback_rad,
+            active=out.rear_active,
+        ), stamp))
+        self.clutch_pub.publish(self.stamped(ClutchCommand(engaged=out.clutch_engaged), stamp))
+        self.brake_pub.publish(self.stamped(
+            YawMomentRequest(yaw_moment_nm=out.yaw_moment_nm, active=out.yaw_moment_active), stamp))
+        status = (out.mode, out.active_faults, out.reason)
+        if status != self._last_status or self._decisions % STATUS_EVERY == 0:
+            self.status_pub.publish(self.stamped(FailSafeStatus(
+                mode=int(out.mode),
+                mode_name=out.mode.name,
+                active_faults=list(out.active_faults),
+                reason=out.reason,
+            ), stamp))
+            self._last_status = status
+        self._decisions += 1
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``failsafe_supervisor``."""
+    return run(FailSafeSupervisorNode, args)

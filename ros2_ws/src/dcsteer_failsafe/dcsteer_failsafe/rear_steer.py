@@ -1,0 +1,177 @@
+r"""Rear-axle steering as the fail-safe of the front steer-by-wire (section 6.2, eqs. 6.3-6.16, 6.26).
+
+The supervisor's own linear three-axle model (6.6), with the parameters it
+was identified with (section 6.2.2), gives three things:
+
+- the yaw rate the driver expects from a front steer command :math:`\delta_c`
+  (6.12), by running the model with :math:`\delta_1 = \delta_c`, :math:`\delta_3 = 0`;
+- the rear wheel angle that gives that yaw rate with the front wheels held
+  straight, the first-order filter (6.16);
+- the steady yaw moment that gives it by differential braking (section 6.3).
+
+The model's coefficients change with the speed, so every step discretizes it
+at the measured speed (never below ``speed_min_m_s``: the model divides by
+:math:`v_x`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcsteer_common.spec import quantity
+
+
+@dataclass(frozen=True)
+class LinearVehicleModel:
+    """The three-axle bicycle model the supervisor believes in (eqs. 6.1-6.6), small angles."""
+
+    mass_kg: float = quantity(1000.0, 60000.0, "kg", "m_v")
+    yaw_inertia_kg_m2: float = quantity(1000.0, 1e6, "kg m^2", "I_v")
+    front_axle_x_m: float = quantity(0.5, 10.0, "m", "x_1, front axle ahead of the centre of gravity")
+    drive_axle_x_m: float = quantity(-10.0, 0.0, "m", "x_2, signed (negative behind the centre of gravity)")
+    rear_axle_x_m: float = quantity(-10.0, -0.1, "m", "x_3, the steerable rear axle, signed")
+    front_cornering_stiffness_n_rad: float = quantity(1e4, 5e6, "N/rad", "C_1")
+    drive_cornering_stiffness_n_rad: float = quantity(1e4, 5e6, "N/rad", "C_2")
+    rear_cornering_stiffness_n_rad: float = quantity(1e4, 5e6, "N/rad", "C_3")
+    speed_min_m_s: float = quantity(0.5, 10.0, "m/s", "the model is evaluated at no lower speed (it divides by v_x)")
+
+    @property
+    def stiffness_sums(self) -> tuple[float, float, float]:
+        r""":math:`C_a = \sum C_i` (6.3), :math:`C_b = \sum x_i C_i` (6.4), :math:`C_c = \sum x_i^2 C_i` (6.5)."""
+        axles = (
+            (self.front_axle_x_m, self.front_cornering_stiffness_n_rad),
+            (self.drive_axle_x_m, self.drive_cornering_stiffness_n_rad),
+            (self.rear_axle_x_m, self.rear_cornering_stiffness_n_rad),
+        )
+        return sum(c for _, c in axles), sum(x * c for x, c in axles), sum(x * x * c for x, c in axles)
+
+    def state_space(self, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
+        r"""``(A, B)`` of (6.6) for the states :math:`[v_y, r]` and inputs :math:`[\delta_1, \delta_3, M_z]`.
+
+        .. math::
+
+            A = \begin{bmatrix} -\frac{C_a}{m_v v_x} & -\frac{C_b}{m_v v_x} - v_x \\
+                                -\frac{C_b}{I_v v_x} & -\frac{C_c}{I_v v_x} \end{bmatrix},\qquad
+            B = \begin{bmatrix} \frac{C_1}{m_v} & \frac{C_3}{m_v} & 0 \\
+                                \frac{x_1 C_1}{I_v} & \frac{x_3 C_3}{I_v} & \frac{1}{I_v} \end{bmatrix}
+
+        derived from (6.1)-(6.2): the seed's printed (6.6) has :math:`m_v v_x^2` in
+        :math:`A_{12}` and no :math:`v_x` in :math:`A_{21}`; with these entries the model
+        equals (6.7) to round-off (tested). The third input is the yaw moment of
+        differential braking (section 6.3).
+        """
+        v = max(speed_m_s, self.speed_min_m_s)
+        m, inertia = self.mass_kg, self.yaw_inertia_kg_m2
+        ca, cb, cc = self.stiffness_sums
+        a = np.array([[-ca / (m * v), -cb / (m * v) - v], [-cb / (inertia * v), -cc / (inertia * v)]])
+        c1, c3 = self.front_cornering_stiffness_n_rad, self.rear_cornering_stiffness_n_rad
+        b = np.array([
+            [c1 / m, c3 / m, 0.0],
+            [self.front_axle_x_m * c1 / inertia, self.rear_axle_x_m * c3 / inertia, 1.0 / inertia],
+        ])
+        return a, b
+
+    def rear_filter(self, speed_m_s: float) -> tuple[float, float, float]:
+        r"""Gain, zero and pole of (6.16), :math:`\delta_3/\delta_c = K\frac{s + a}{s + b}`.
+
+        .. math::
+
+            K = \frac{C_1 x_1}{C_3 x_3},\qquad
+            a = \frac{C_a - C_b/x_1}{m_v v_x},\qquad
+            b = \frac{C_a - C_b/x_3}{m_v v_x}
+        """
+        v = max(speed_m_s, self.speed_min_m_s)
+        ca, cb, _ = self.stiffness_sums
+        mv = self.mass_kg * v
+        gain = (self.front_cornering_stiffness_n_rad * self.front_axle_x_m) / (
+            self.rear_cornering_stiffness_n_rad * self.rear_axle_x_m
+        )
+        return gain, (ca - cb / self.front_axle_x_m) / mv, (ca - cb / self.rear_axle_x_m) / mv
+
+    def steady_yaw_gains(self, speed_m_s: float) -> np.ndarray:
+        r"""Steady-state yaw rate per unit of each input :math:`[\delta_1, \delta_3, M_z]`: :math:`-[A^{-1}B]_r`."""
+        a, b = self.state_space(speed_m_s)
+        gains: np.ndarray = -np.linalg.solve(a, b)[1]
+        return gains
+
+
+def trapezoidal_step(a: np.ndarray, b: np.ndarray, state: tuple[float, float], u: float, step_s: float
+                     ) -> tuple[float, float]:
+    r"""One trapezoidal (Tustin) step of the 2-state ``x' = A x + b u`` with ``u`` held, in plain floats.
+
+    .. math:: x_{k+1} = \left(I - \tfrac{h}{2}A\right)^{-1}\left(\left(I + \tfrac{h}{2}A\right)x_k + h\,b\,u_k\right)
+
+    A-stable at any step, second order; a 2x2 inverse in floats costs a few
+    microseconds where a matrix exponential per step cost a tenth of the node's CPU.
+    """
+    half = 0.5 * step_s
+    m11, m12, m21, m22 = 1.0 - half * a[0, 0], -half * a[0, 1], -half * a[1, 0], 1.0 - half * a[1, 1]
+    x1, x2 = state
+    r1 = x1 + half * (a[0, 0] * x1 + a[0, 1] * x2) + step_s * b[0] * u
+    r2 = x2 + half * (a[1, 0] * x1 + a[1, 1] * x2) + step_s * b[1] * u
+    det = m11 * m22 - m12 * m21
+    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m21 * r1) / det
+
+
+class DesiredYawRate:
+    r"""The yaw rate the driver expects from a front steer command, eq. (6.12).
+
+    Runs (6.6) with :math:`\delta_1 = \delta_c`, :math:`\delta_3 = 0`, :math:`M_z = 0`
+    (:func:`trapezoidal_step` at the step's speed).
+    """
+
+    def __init__(self, model: LinearVehicleModel) -> None:
+        self._model = model
+        self._state = (0.0, 0.0)
+
+    def reset(self) -> None:
+        """The truck driving straight."""
+        self._state = (0.0, 0.0)
+
+    def update(self, command_rad: float, speed_m_s: float, dt_s: float) -> float:
+        """Advance by ``dt_s`` with the front command ``command_rad``; the desired yaw rate, rad/s."""
+        a, b = self._model.state_space(speed_m_s)
+        self._state = trapezoidal_step(a, b[:, 0], self._state, command_rad, dt_s)
+        return self._state[1]
+
+
+class RearSteerFeedforward:
+    r"""The rear wheel angle that reproduces the front-steered yaw rate, eq. (6.16).
+
+    .. math::
+
+        \delta_3 = K\frac{s + a}{s + b}\delta_c = K\left(\delta_c + (a - b)\,w\right),
+        \qquad \dot w = -b\,w + \delta_c
+
+    :math:`w` advanced exactly over each step for the step's :math:`b`. With
+    :math:`K < 0` the rear steers against the driver, as in figure 6.5.
+    """
+
+    def __init__(self, model: LinearVehicleModel) -> None:
+        self._model = model
+        self._state = 0.0
+
+    def reset(self) -> None:
+        """No command so far."""
+        self._state = 0.0
+
+    def update(self, command_rad: float, speed_m_s: float, dt_s: float) -> float:
+        """The rear wheel angle for the front command ``command_rad`` now, then advance by ``dt_s``."""
+        gain, zero, pole = self._model.rear_filter(speed_m_s)
+        angle = gain * (command_rad + (zero - pole) * self._state)
+        decay = math.exp(-pole * dt_s)
+        self._state = decay * self._state + (1.0 - decay) / pole * command_rad
+        return angle
+
+
+def rate_limited(target: float, previous: float, rate_max: float, dt_s: float) -> tuple[float, bool]:
+    """``target`` reached from ``previous`` at no more than ``rate_max`` per second, and whether it was cut."""
+    largest = rate_max * dt_s
+    if target - previous > largest:
+        return previous + largest, True
+    if previous - target > largest:
+        return previous - largest, True
+    return target, False

@@ -1,0 +1,160 @@
+r"""Fail-safe benchmark: the ISO double lane change with the front steering lost (chapter 6).
+
+``main(["--json", FILE])`` drives the ISO 3888-1 double lane change of
+``scripts/dcsteer sim`` in the ROS-free lockstep loop
+(:func:`dcsteer_tools.batch_sim.run_closed_loop`, the supervisor's core as in
+the graph) with the pump lost at ``--fault-at`` seconds, before the first
+lane change, so the whole manoeuvre is steered by the fallback:
+
+- ``front``: no fault, the DC steer-by-wire steers (the baseline);
+- ``none``: the pump lost and no supervisor (the rear axle held straight, no
+  clutch): what the truck does without a fail-safe;
+- ``rear_axle``: the supervisor's rear-axle steering, (6.16) plus the yaw-rate
+  feedback (6.26);
+- ``rear_axle_ff``: the same with :math:`k_{yr} = 0`, the feedforward (6.16) alone;
+- ``clutch``: the rear actuator unavailable too, the driver on the mechanical gear (6.1);
+- ``braking``: as ``clutch`` on a truck without the clutch path, differential braking (6.3).
+
+Figures: the worst cone clearance of the three ISO lanes (the truck's
+centre offset plus half its width minus half the lane; > 0 touches a cone),
+the largest lateral offset from the path, the RMS of the yaw rate minus the
+yaw rate (6.12) the driver's command asks for (after the fault), when the
+supervisor left NORMAL for the mode it ended in, the peak rear wheel angle and
+braking yaw moment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from dcsteer_common.config import share_path
+from dcsteer_failsafe.supervisor import Mode
+from dcsteer_plant.driver import Gate, Scenario, double_lane_change_gates, double_lane_change_path
+from dcsteer_plant.faults import PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_tools.batch_sim import ClosedLoopRun, controller_parameters, run_closed_loop
+from dcsteer_tools.bench_tracking import machine
+
+CASES = ("front", "none", "rear_axle", "rear_axle_ff", "clutch", "braking")
+#: The lane change of `dcsteer sim` (simulation.yaml): ISO 3888-1, 3.5 m offset, 10 s.
+LANE_OFFSET_M = 3.5
+DURATION_S = 10.0
+ENGINE_SPEED_RPM = 1400.0
+
+
+def run_case(case: str, speed_m_s: float, fault_at_s: float, seed: int = 1) -> ClosedLoopRun:
+    """One lane change of ``case`` at ``speed_m_s``, the pump lost at ``fault_at_s`` (except ``front``)."""
+    if case not in CASES:
+        raise ValueError(f"case {case!r} is not one of {', '.join(CASES)}")
+    controllers = controller_parameters("single_rack")
+    failsafe = controllers.failsafe
+    if case == "rear_axle_ff":
+        failsafe = dataclasses.replace(failsafe, yaw_rate_gain_s=0.0)
+    if case == "braking":
+        failsafe = dataclasses.replace(failsafe, clutch_installed=False)
+    controllers = dataclasses.replace(controllers, failsafe=failsafe)
+    faults = [] if case == "front" else [Fault(PUMP_LOSS, "", 0.0, True, fault_at_s)]
+    if case in ("clutch", "braking"):
+        faults.append(Fault(REAR_ACTUATOR_UNAVAILABLE, "", 0.0, True, fault_at_s))
+    scenario = Scenario("double_lane_change", speed_m_s, ENGINE_SPEED_RPM, LANE_OFFSET_M, 0.0, 0.0)
+    return run_closed_loop(
+        fl60_parameters("single_rack"), scenario, controllers, DURATION_S, seed, faults=faults,
+        supervise=case != "none",
+    )
+
+
+def cone_clearance_m(run: ClosedLoopRun, gates: Sequence[Gate], vehicle_width_m: float) -> float:
+    """Worst of the lanes: centre offset from the lane's middle plus half the truck minus half the lane, m."""
+    worst = -np.inf
+    for gate in gates:
+        inside = (run.x_m >= gate.x_start_m) & (run.x_m <= gate.x_end_m)
+        if inside.any():
+            offset = np.abs(run.lateral_position_m[inside] - gate.y_m)
+            worst = max(worst, float(np.max(offset)) + 0.5 * (vehicle_width_m - gate.width_m))
+    return float(worst)
+
+
+def figures(run: ClosedLoopRun, fault_at_s: float, vehicle_width_m: float) -> dict[str, Any]:
+    """The figures of one run (see the module's text)."""
+    path = double_lane_change_path(LANE_OFFSET_M, float(run.x_m[-1]) + 10.0)
+    path_y = np.interp(run.x_m, path[:, 0], path[:, 1])
+    after = run.time_s >= fault_at_s
+    yaw_error = run.yaw_rate_rad_s[after] - run.desired_yaw_rate_rad_s[after]
+    modes = run.failsafe_mode
+    left_normal = np.flatnonzero(modes != Mode.NORMAL)
+    final = Mode(int(modes[-1]))
+    reached = np.flatnonzero(modes == final)
+    return {
+        "cone_clearance_m": cone_clearance_m(run, double_lane_change_gates(LANE_OFFSET_M, vehicle_width_m),
+                                             vehicle_width_m),
+        "path_offset_max_m": float(np.max(np.abs(run.lateral_position_m - path_y))),
+        "yaw_rate_error_rms_rad_s": float(np.sqrt(np.mean(yaw_error**2))),
+        "final_mode": final.name,
+        "left_normal_after_fault_s": float(run.time_s[left_normal[0]] - fault_at_s) if left_normal.size else None,
+        "final_mode_after_fault_s": float(run.time_s[reached[0]] - fault_at_s) if final is not Mode.NORMAL else None,
+        "rear_wheel_angle_peak_rad": float(np.max(np.abs(run.rear_wheel_angle_rad))),
+        "yaw_moment_peak_nm": float(np.max(np.abs(run.yaw_moment_request_nm))),
+    }
+
+
+def _fmt(value: float | str | None, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    return value if isinstance(value, str) else f"{value:.{digits}f}"
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """The benchmark table as text."""
+    header = (f"{'speed':>6} {'case':<13}{'cone m':>8}{'path max m':>11}{'yaw rms':>9}  {'final mode':<21}"
+              f"{'t mode s':>9}{'rear deg':>9}{'Mz kNm':>8}")
+    lines = [header, "-" * len(header)]
+    for r in rows:
+        lines.append(
+            f"{r['speed_m_s']:>6.1f} {r['case']:<13}{_fmt(r['cone_clearance_m'], 2):>8}"
+            f"{_fmt(r['path_offset_max_m'], 2):>11}{_fmt(r['yaw_rate_error_rms_rad_s'], 4):>9}  "
+            f"{r['final_mode']:<21}{_fmt(r['final_mode_after_fault_s'], 2):>9}"
+            f"{np.degrees(r['rear_wheel_angle_peak_rad']):>9.2f}{r['yaw_moment_peak_nm'] / 1e3:>8.2f}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``bench_failsafe [--json FILE] [--speeds M_S ...] [--fault-at S]``."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", type=Path, help="write the rows and the machine here")
+    parser.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0], metavar="M_S")
+    parser.add_argument("--fault-at", type=float, default=0.5, metavar="SECONDS",
+                        help="when the pump is lost (before the first lane change at 0.5 s)")
+    args = parser.parse_args(argv)
+    width = yaml.safe_load(share_path("dcsteer_tools", "config/scenarios.yaml").read_text())["vehicle_width_m"]
+    start = time.perf_counter()
+    rows = []
+    for speed in args.speeds:
+        for case in CASES:
+            run = run_case(case, speed, args.fault_at)
+            rows.append({"speed_m_s": speed, "case": case, **figures(run, args.fault_at, width)})
+    wall_s = time.perf_counter() - start
+    host = machine()
+    print(f"machine: {host['platform']}, {host['cpu']}, Python {host['python']}, commit {host['commit']}")
+    print(f"baseline: 'front', the DC steer-by-wire without a fault; ISO 3888-1 lane change, {LANE_OFFSET_M} m, "
+          f"pump lost at {args.fault_at:g} s; ROS-free lockstep at 1 kHz, seed 1; {wall_s:.0f} s of wall time")
+    print("cone m: worst clearance of the three lanes (> 0 touches a cone); yaw rms: yaw rate minus eq. 6.12, rad/s")
+    print(table(rows))
+    if args.json is not None:
+        document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,
+                    "rows": rows}
+        args.json.write_text(json.dumps(document, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

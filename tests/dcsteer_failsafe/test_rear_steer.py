@@ -1,0 +1,119 @@
+"""The supervisor's vehicle model against eq. 6.7, the rear filter (6.16) against (6.14), closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.linalg import expm
+
+from dcsteer_failsafe.rear_steer import (
+    DesiredYawRate,
+    LinearVehicleModel,
+    RearSteerFeedforward,
+    rate_limited,
+    trapezoidal_step,
+)
+from dcsteer_failsafe.supervisor import SupervisorParameters
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_plant.vehicle import yaw_rate_transfer
+
+FREQUENCIES_RAD_S = np.geomspace(0.1, 30.0, 25)
+
+
+@pytest.fixture(scope="module")
+def model(supervisor_parameters: SupervisorParameters) -> LinearVehicleModel:
+    return supervisor_parameters.vehicle
+
+
+def _yaw_response(model: LinearVehicleModel, speed_m_s: float, s: complex, input_index: int) -> complex:
+    a, b = model.state_space(speed_m_s)
+    return complex(np.linalg.solve(s * np.eye(2) - a, b[:, input_index])[1])
+
+
+def test_config_model_is_the_nominal_truck(model: LinearVehicleModel) -> None:
+    truck = fl60_parameters("single_rack").vehicle
+    for name in ("mass_kg", "yaw_inertia_kg_m2", "front_axle_x_m", "drive_axle_x_m", "rear_axle_x_m",
+                 "front_cornering_stiffness_n_rad", "drive_cornering_stiffness_n_rad",
+                 "rear_cornering_stiffness_n_rad"):
+        assert getattr(model, name) == getattr(truck, name), name
+
+
+@pytest.mark.parametrize("speed_m_s", [10.0, 25.0])
+@pytest.mark.parametrize(("axle", "index"), [("front", 0), ("rear", 1)])
+def test_state_space_equals_eq_6_7(model: LinearVehicleModel, speed_m_s: float, axle: str, index: int) -> None:
+    truck = fl60_parameters("single_rack").vehicle
+    for w in FREQUENCIES_RAD_S:
+        expected = yaw_rate_transfer(truck, speed_m_s, 1j * w, axle)
+        assert _yaw_response(model, speed_m_s, 1j * w, index) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("speed_m_s", [5.0, 20.0, 30.0])
+def test_rear_filter_times_rear_response_is_front_response(model: LinearVehicleModel, speed_m_s: float) -> None:
+    """(6.14): r/delta_3 x delta_3/delta_c = r/delta_1, at every frequency."""
+    gain, zero, pole = model.rear_filter(speed_m_s)
+    for w in FREQUENCIES_RAD_S:
+        s = 1j * w
+        filtered = gain * (s + zero) / (s + pole) * _yaw_response(model, speed_m_s, s, 1)
+        assert filtered == pytest.approx(_yaw_response(model, speed_m_s, s, 0), rel=1e-12)
+    assert gain < 0.0 < pole, "the rear steers against the driver, through a stable filter (figure 6.5)"
+
+
+def test_feedforward_step_response_is_exact(model: LinearVehicleModel) -> None:
+    """Step of delta_c: delta_3(t_k) = K delta_c (1 + (a - b)/b (1 - exp(-b t_k))) at every sample."""
+    speed, dt, command = 20.0, 0.01, 0.02
+    gain, zero, pole = model.rear_filter(speed)
+    ff = RearSteerFeedforward(model)
+    for k in range(300):
+        expected = gain * command * (1.0 + (zero - pole) / pole * (1.0 - math.exp(-pole * k * dt)))
+        assert ff.update(command, speed, dt) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+def test_trapezoidal_step_is_second_order_and_keeps_the_steady_state(model: LinearVehicleModel) -> None:
+    a, b = model.state_space(20.0)
+    column = b[:, 0]
+    exact = expm(a * 1.0)
+    errors = []
+    for h in (0.02, 0.01):
+        state = (1.0, 0.5)
+        for _ in range(round(1.0 / h)):
+            state = trapezoidal_step(a, column, state, 0.0, h)
+        errors.append(np.max(np.abs(np.array(state) - exact @ np.array([1.0, 0.5]))))
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.05)
+    state = (0.0, 0.0)
+    for _ in range(5000):
+        state = trapezoidal_step(a, column, state, 0.01, 0.01)
+    assert np.array(state) == pytest.approx(-np.linalg.solve(a, column) * 0.01, rel=1e-9)
+
+
+def test_rear_steer_reproduces_the_front_steered_yaw_rate(model: LinearVehicleModel) -> None:
+    """The linear truck steered only at the rear by (6.16) yaws as the front-steered one (6.12), 0.5 Hz sine."""
+    speed, dt = 20.0, 0.001
+    desired, ff = DesiredYawRate(model), RearSteerFeedforward(model)
+    a, b = model.state_space(speed)
+    rear_steered = (0.0, 0.0)
+    worst, peak = 0.0, 0.0
+    for k in range(6000):
+        command = 0.02 * math.sin(2.0 * math.pi * 0.5 * k * dt)
+        rear_angle = ff.update(command, speed, dt)
+        rear_steered = trapezoidal_step(a, b[:, 1], rear_steered, rear_angle, dt)
+        front_yaw = desired.update(command, speed, dt)
+        worst, peak = max(worst, abs(rear_steered[1] - front_yaw)), max(peak, abs(front_yaw))
+    assert peak > 0.02
+    assert worst < 0.01 * peak
+
+
+@given(
+    st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.0, 2.0), st.floats(1e-4, 0.1),
+)
+def test_rate_limit_never_moves_faster_and_reaches_a_near_target(
+    target: float, previous: float, rate: float, dt: float
+) -> None:
+    value, cut = rate_limited(target, previous, rate, dt)
+    assert abs(value - previous) <= rate * dt * (1 + 1e-12) + 1e-15
+    assert cut == (abs(target - previous) > rate * dt)
+    if not cut:
+        assert value == target
