@@ -20,7 +20,8 @@ from dcsteer_failsafe.supervisor import (
 
 DT_S = 0.01
 HEALTHY = SupervisorInputs(
-    tracking_error_m=2e-4, controller_inputs_valid=True, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6,
+    tracking_error_m=2e-4, controller_inputs_valid=True, controller_saturated=False, beta_command=0.1,
+    beta_measured=0.1, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6,
     driver_wheel_angle_rad=0.02, speed_m_s=20.0, yaw_rate_rad_s=0.0, rear_axle_available=True,
 )
 PUMP_LOST = dataclasses.replace(HEALTHY, pump_speed_rpm=0.0, controller_inputs_valid=False)
@@ -108,6 +109,23 @@ def test_slow_truck_uses_the_clutch(supervisor_parameters: SupervisorParameters,
     assert _run(supervisor, slow, 0.2)[-1] is Mode.CLUTCH
 
 
+def test_a_saturated_controller_is_not_a_lost_front_a_plate_that_does_not_follow_is(
+    supervisor_parameters: SupervisorParameters, limits: SteeringLimits
+) -> None:
+    supervisor = FailSafeSupervisor(supervisor_parameters, limits)
+    outrun = dataclasses.replace(HEALTHY, tracking_error_m=0.02, controller_saturated=True, beta_command=1.0,
+                                 beta_measured=0.95)
+    assert set(_run(supervisor, outrun, 1.0)) == {Mode.NORMAL}, "the setpoint outruns a pump that follows"
+    stuck = dataclasses.replace(outrun, beta_measured=0.3)
+    modes = _run(supervisor, stuck, 1.0)
+    # The residual (0.05 low-passed toward 0.7) crosses beta_error_max within one time constant
+    # (0.1 s), then the fault must last beta_confirm_s.
+    p = supervisor_parameters
+    handover_s = (modes.index(Mode.REAR_AXLE) + 1) * DT_S
+    assert p.beta_confirm_s < handover_s <= p.beta_confirm_s + 1.0 / p.beta_residual_cutoff_rad_s
+    assert "swash_plate_not_following" in supervisor.update(stuck, DT_S).reason
+
+
 def test_bad_time_step_is_refused_by_name(supervisor_parameters: SupervisorParameters, limits: SteeringLimits) -> None:
     with pytest.raises(ValueError, match=r"dt_s = 0\.0 s must be finite and > 0"):
         FailSafeSupervisor(supervisor_parameters, limits).update(HEALTHY, 0.0)
@@ -118,6 +136,9 @@ inputs = st.builds(
     SupervisorInputs,
     tracking_error_m=st.one_of(st.floats(-0.05, 0.05), st.just(math.nan)),
     controller_inputs_valid=st.booleans(),
+    controller_saturated=st.booleans(),
+    beta_command=st.one_of(st.floats(-1.0, 1.0), st.just(math.nan)),
+    beta_measured=st.one_of(st.floats(-1.0, 1.0), st.just(math.nan)),
     pump_speed_rpm=st.one_of(st.floats(0.0, 3000.0), st.just(math.nan)),
     charge_pressure_pa=st.one_of(st.floats(0.0, 3e6), st.just(math.nan)),
     driver_wheel_angle_rad=maybe_nan,

@@ -43,6 +43,7 @@ def step(cyl: SteeringCylinder, flow: float, charge: float, force: float = 0.0) 
         external_damping_n_s_m=0.0,
         burst_a=False,
         burst_b=False,
+        bypass_conductance_m3_s_pa=0.0,
     )
 
 

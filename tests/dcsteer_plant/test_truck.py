@@ -280,3 +280,27 @@ def test_clutch_engaged_the_handwheel_steers_the_wheels() -> None:
     mechanical = state.handwheel_angle_rad / params.steering_gear.ratio
     assert abs(state.handwheel_angle_rad) > 0.1
     assert state.front_wheel_angle_rad == pytest.approx(mechanical, abs=0.02)
+
+
+def _clutch_steering(params: TruckParameters) -> tuple[float, float]:
+    """Largest mechanical and true front wheel angle, pump lost, clutch engaged, a slow handwheel sine at 5 m/s."""
+    truck = Truck(params, Scenario("sinusoid", 5.0, 1400.0, 0.0, 2.0, 0.5), seed=1)
+    truck.inject(faults.Fault(faults.PUMP_LOSS, "", 0.0, True, 0.0))
+    mechanical, wheel = 0.0, 0.0
+    for _ in range(4000):
+        truck.step(replace(IDLE_COMMANDS, clutch_engaged=True), DT_S)
+        state = truck.true_state()
+        mechanical = max(mechanical, abs(state.handwheel_angle_rad) / params.steering_gear.ratio)
+        wheel = max(wheel, abs(state.front_wheel_angle_rad))
+    return mechanical, wheel
+
+
+def test_the_clutch_bypass_frees_the_cylinder_a_stopped_dc_pump_locks() -> None:
+    """Section 6.1 in a closed DC circuit: the stopped pump traps the oil unless the clutch opens the bypass."""
+    params = parameters("single_rack")
+    mechanical_open, wheel_open = _clutch_steering(params)
+    closed = replace(params, circuit=replace(params.circuit, clutch_bypass_conductance_m3_s_pa=0.0))
+    mechanical_closed, wheel_closed = _clutch_steering(closed)
+    assert wheel_open > 0.5 * mechanical_open > 0.01  # the wheels follow the gear, less its compliance
+    assert wheel_closed < 0.35 * mechanical_closed  # trapped oil: the driver twists the column
+    assert wheel_open > 2.5 * wheel_closed

@@ -68,6 +68,9 @@ plant:
       cavitation_conductance_m3_s_pa: 1.0e-8
       # Assumption: a burst hose passes 60 L/min at 1 bar.
       hose_burst_conductance_m3_s_pa: 1.0e-8
+      # Added after the reference was recorded: closed, so the reference still holds (the bypass
+      # itself is tested in test_truck.py).
+      clutch_bypass_conductance_m3_s_pa: 0.0
     swash_plate:
       # Table 7.4: +/-10 V command for +/-100 % spool.
       valve_gain_1_v: 0.1

@@ -8,6 +8,13 @@ failsafe_supervisor:
     # CAN), not thresholds.
     tracking_error_max_m: 0.008
     fault_confirm_s: 0.05
+    # Measured (bench tracking, the residual below): ARC II and PID stay under 0.1 on every test,
+    # nominal and perturbed; ARC I, which bangs beta between its limits most of the time, reaches
+    # 0.4-0.9. Assumption: 0.25 for 0.3 s, twice the plate's full stroke (appendix A: -100 % to
+    # +100 % in 0.15 s), low-passed at 10 rad/s.
+    beta_error_max: 0.25
+    beta_residual_cutoff_rad_s: 10.0
+    beta_confirm_s: 0.3
     # Assumption: the steering controller's own floor (arc_controller.yaml): below it gamma
     # of eq. 5.60 is near 0 and the ARC holds its output.
     pump_speed_min_rpm: 300.0

@@ -30,10 +30,17 @@ moves on when the means it uses goes too.
 
 Front faults, each confirmed when it lasts ``fault_confirm_s``:
 
-- ``tracking_error``: :math:`|z_1|` of /steering/controller_state beyond ``tracking_error_max_m``;
+- ``tracking_error``: :math:`|z_1|` of /steering/controller_state beyond ``tracking_error_max_m``
+  while the controller is not saturated (saturated, the pump gives all it has and the error is the
+  setpoint outrunning it: a handwheel step at a 600 rev/min pump reaches 9 mm);
 - ``pump_speed_low``: the DC pump's shaft below ``pump_speed_min_rpm`` (no flow, eq. 5.20);
 
 these two for ``fault_confirm_s``;
+
+- ``swash_plate_not_following``: the command minus the measured swash-plate angle, low-passed at
+  ``beta_residual_cutoff_rad_s`` (the plate's own lag and a chattering command average out),
+  beyond ``beta_error_max`` for ``beta_confirm_s`` (a stuck plate or valve, which saturates the
+  controller);
 - ``charge_pressure_low``: the charge pressure below ``charge_pressure_min_pa`` for
   ``charge_pressure_confirm_s`` (no swash-plate control, A.4);
 - ``controller_holding``: the steering controller held its output (inputs missing, stale or
@@ -79,6 +86,9 @@ class SupervisorParameters:
     charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
     fault_confirm_s: float = quantity(0.0, 2.0, "s", "a tracking error or low pump speed this long loses the front")
     charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
+    beta_error_max: float = quantity(0.01, 2.0, "1", "low-passed |beta command - measured beta| beyond this: fault")
+    beta_residual_cutoff_rad_s: float = quantity(0.1, 100.0, "rad/s", "low-pass of the swash-plate residual")
+    beta_confirm_s: float = quantity(0.0, 5.0, "s", "a swash plate not following this long loses the front")
     controller_hold_confirm_s: float = quantity(0.0, 5.0, "s", "the controller holding this long loses the front")
     rear_axle_speed_min_m_s: float = quantity(0.0, 10.0, "m/s", "below this the rear axle does not take over")
     yaw_rate_gain_s: float = quantity(0.0, 5.0, "s", "|k_yr| of eq. 6.26: rear wheel rad per rad/s of yaw error")
@@ -93,6 +103,9 @@ class SupervisorInputs:
 
     tracking_error_m: float  # /steering/controller_state
     controller_inputs_valid: bool  # /steering/controller_state
+    controller_saturated: bool  # /steering/controller_state
+    beta_command: float  # /steering/controller_state
+    beta_measured: float  # /pump/state
     pump_speed_rpm: float  # /pump/state
     charge_pressure_pa: float  # /pump/state
     driver_wheel_angle_rad: float  # /steering/setpoint: the front wheel angle the driver asks for
@@ -109,6 +122,9 @@ class SupervisorInputs:
         return cls(
             tracking_error_m=controller_state.tracking_error_m if controller_state else nan,
             controller_inputs_valid=bool(controller_state.inputs_valid) if controller_state else False,
+            controller_saturated=bool(controller_state.saturated) if controller_state else False,
+            beta_command=controller_state.beta_command if controller_state else nan,
+            beta_measured=pump.beta if pump else nan,
             pump_speed_rpm=pump.shaft_speed_rpm if pump else nan,
             charge_pressure_pa=pump.charge_pressure_pa if pump else nan,
             driver_wheel_angle_rad=setpoint.road_wheel_angle_rad if setpoint else nan,
@@ -168,20 +184,27 @@ class FailSafeSupervisor:
         self._time_s = 0.0
         self._braking_since_s: float | None = None
         self._rear_angle_rad = 0.0
+        self._beta_residual = 0.0
 
     @property
     def mode(self) -> Mode:
         """The current mode."""
         return self._mode
 
-    def _front_faults(self, inputs: SupervisorInputs) -> dict[str, float]:
+    def _front_faults(self, inputs: SupervisorInputs, dt_s: float) -> dict[str, float]:
         """Each front fault present now and how long it must last to be confirmed, s."""
         p = self._p
+        beta_difference = inputs.beta_command - inputs.beta_measured
+        if math.isfinite(beta_difference):
+            self._beta_residual += (1.0 - math.exp(-p.beta_residual_cutoff_rad_s * dt_s)) * (
+                beta_difference - self._beta_residual)
         present: dict[str, float] = {}
         if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.pump_speed_rpm)):
             present["front_silent"] = p.controller_hold_confirm_s
-        if abs(inputs.tracking_error_m) > p.tracking_error_max_m:
+        if abs(inputs.tracking_error_m) > p.tracking_error_max_m and not inputs.controller_saturated:
             present["tracking_error"] = p.fault_confirm_s
+        if abs(self._beta_residual) > p.beta_error_max:
+            present["swash_plate_not_following"] = p.beta_confirm_s
         if inputs.pump_speed_rpm < p.pump_speed_min_rpm:
             present["pump_speed_low"] = p.fault_confirm_s
         if inputs.charge_pressure_pa < p.charge_pressure_min_pa:
@@ -209,7 +232,7 @@ class FailSafeSupervisor:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"failsafe: time step dt_s = {dt_s} s must be finite and > 0")
         self._time_s += dt_s
-        present = self._front_faults(inputs)
+        present = self._front_faults(inputs, dt_s)
         for name in list(self._fault_since_s):
             if name not in present:
                 del self._fault_since_s[name]

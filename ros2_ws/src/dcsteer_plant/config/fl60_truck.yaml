@@ -68,6 +68,11 @@ plant:
       cavitation_conductance_m3_s_pa: 1.0e-8
       # Assumption: a burst hose passes 60 L/min at 1 bar.
       hose_burst_conductance_m3_s_pa: 1.0e-8
+      # The clutch path of section 6.1 needs the cylinder free: in the closed DC circuit a
+      # stopped pump traps the oil (bench failsafe: the driver moved the piston 1.5 mm through
+      # the engaged clutch in a lane change that needs 10 mm). Assumption: a normally closed
+      # bypass valve between A and B opens with the clutch, 60 L/min at 5 bar.
+      clutch_bypass_conductance_m3_s_pa: 2.0e-9
     swash_plate:
       # Table 7.4: +/-10 V command for +/-100 % spool.
       valve_gain_1_v: 0.1

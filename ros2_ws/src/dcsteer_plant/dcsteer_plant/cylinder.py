@@ -9,12 +9,14 @@ conductance whose branch is found by re-solving until it is consistent
 
 .. math::
 
-    C_{H,A}\\dot p_A &= -Q_p + A_A\\dot x - Q_{s,i} - Q_{r,A} + Q_{ch,A} + Q_{cav,A} - Q_{burst,A}\\\\
-    C_{H,B}\\dot p_B &= \\phantom{-}Q_p - A_B\\dot x + Q_{s,i} - Q_{r,B} + Q_{ch,B} + Q_{cav,B} - Q_{burst,B}\\\\
+    C_{H,A}\\dot p_A &= -Q_p + A_A\\dot x - Q_{s,i} - Q_{by} - Q_{r,A} + Q_{ch,A} + Q_{cav,A} - Q_{burst,A}\\\\
+    C_{H,B}\\dot p_B &= \\phantom{-}Q_p - A_B\\dot x + Q_{s,i} + Q_{by} - Q_{r,B} + Q_{ch,B} + Q_{cav,B}
+                        - Q_{burst,B}\\\\
     C_c\\dot p_c &= Q_{cp} - Q_{sv} - Q_{r,c} - Q_{ch,A} - Q_{ch,B} + Q_{cav,c}\\\\
     m_{eq}\\ddot x &= -b\\dot x - F_f - A_A p_A + A_B p_B + F_{ext} + F_{stop}
 
-with :math:`C_{H,A} = ((H/2 - x)A_A + V_{dead} + V_{L,A})/K` (4.8) and
+with :math:`C_{H,A} = ((H/2 - x)A_A + V_{dead} + V_{L,A})/K` (4.8),
+:math:`Q_{by} = G_{by}(p_A - p_B)` the bypass valve the clutch opens (section 6.1), and
 :math:`C_{H,B}` likewise (4.10). The pump delivers :math:`Q_p` from port A
 to port B, so :math:`\\beta > 0` moves the piston to positive :math:`x`, the
 sign of (5.8). The four unknowns of the step are reduced to the piston
@@ -107,13 +109,15 @@ class SteeringCylinder:
         external_damping_n_s_m: float,
         burst_a: bool,
         burst_b: bool,
+        bypass_conductance_m3_s_pa: float,
     ) -> None:
         """Advance one step.
 
         ``pump_flow_m3_s`` is the pump's effective flow A to B at the present
         pressure difference and ``pump_conductance_m3_s_pa`` its slope, so the
         pump leakage is implicit too. The external force (load, clutch) is
-        linearized as ``F + k (x_k - x) - c v``.
+        linearized as ``F + k (x_k - x) - c v``. ``bypass_conductance_m3_s_pa``
+        joins A and B as the internal leakage does (0 while the bypass is closed).
         """
         act = self.actuator
         x_k, v_k = self.position_m, self.velocity_m_s
@@ -135,7 +139,7 @@ class SteeringCylinder:
         area_a, area_b = self.area_a_m2, self.area_b_m2
         tank, relief, charge_relief = self.tank_pa, self.relief_pa, self.charge_relief_pa
         g_relief, g_check, g_cav, g_burst, g_charge_relief = self._conductances
-        g_leak = act.internal_leakage_m3_s_pa + pump_conductance_m3_s_pa
+        g_leak = act.internal_leakage_m3_s_pa + pump_conductance_m3_s_pa + bypass_conductance_m3_s_pa
         dp_k = pb_k - pa_k
         # Pump flow at the new pressures: Q_p = q0 - g_pump (dp - dp_k); q_const = q0 + g_pump dp_k.
         q_const = pump_flow_m3_s + pump_conductance_m3_s_pa * dp_k

@@ -68,6 +68,9 @@ class CircuitParameters:
     relief_conductance_m3_s_pa: float = quantity(1e-12, 1e-6, "m^3/(s Pa)", "relief flow per Pa over cracking")
     cavitation_conductance_m3_s_pa: float = quantity(1e-12, 1e-5, "m^3/(s Pa)", "refill from tank below tank pressure")
     hose_burst_conductance_m3_s_pa: float = quantity(1e-12, 1e-5, "m^3/(s Pa)", "flow per Pa out of a burst hose")
+    clutch_bypass_conductance_m3_s_pa: float = quantity(
+        0.0, 1e-5, "m^3/(s Pa)", "A-B bypass valve opened with the clutch, flow per Pa (section 6.1)"
+    )
 
 
 @dataclass(frozen=True)

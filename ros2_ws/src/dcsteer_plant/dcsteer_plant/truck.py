@@ -397,6 +397,7 @@ class Truck:
             external_damping_n_s_m=damping_x,
             burst_a=self._burst_a,
             burst_b=self._burst_b,
+            bypass_conductance_m3_s_pa=p.circuit.clutch_bypass_conductance_m3_s_pa if cmd.clutch_engaged else 0.0,
         )
         new_wheel_angle = cyl.position_m / lever
         self.load.update_twist(new_wheel_angle - wheel_angle, scenario.speed_m_s, h)

@@ -297,7 +297,8 @@ def run_closed_loop(
         commands = truck.commands
         if k % timing.vehicle_period_steps == 0:
             failsafe = supervisor.update(SupervisorInputs.from_messages(
-                SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid), pump,
+                SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid,
+                                saturated=steer.saturated, beta_command=steer.beta_command), pump,
                 setpoint, vehicle, SimpleNamespace(available=m.rear_axle_available),
             ), supervisor_dt_s)
             if supervise:

@@ -121,7 +121,7 @@ def table(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"{r['speed_m_s']:>6.1f} {r['case']:<13}{_fmt(r['cone_clearance_m'], 2):>8}"
             f"{_fmt(r['path_offset_max_m'], 2):>11}{_fmt(r['yaw_rate_error_rms_rad_s'], 4):>9}  "
-            f"{r['final_mode']:<21}{_fmt(r['final_mode_after_fault_s'], 2):>9}"
+            f"{r['final_mode'] + ('' if r['case'] != 'none' else ' *'):<21}{_fmt(r['final_mode_after_fault_s'], 2):>9}"
             f"{np.degrees(r['rear_wheel_angle_peak_rad']):>9.2f}{r['yaw_moment_peak_nm'] / 1e3:>8.2f}"
         )
     return "\n".join(lines)
@@ -147,7 +147,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"machine: {host['platform']}, {host['cpu']}, Python {host['python']}, commit {host['commit']}")
     print(f"baseline: 'front', the DC steer-by-wire without a fault; ISO 3888-1 lane change, {LANE_OFFSET_M} m, "
           f"pump lost at {args.fault_at:g} s; ROS-free lockstep at 1 kHz, seed 1; {wall_s:.0f} s of wall time")
-    print("cone m: worst clearance of the three lanes (> 0 touches a cone); yaw rms: yaw rate minus eq. 6.12, rad/s")
+    print("cone m: worst clearance of the three lanes (> 0 touches a cone); yaw rms: yaw rate minus eq. 6.12, rad/s;"
+          " t mode: fault to final mode; * decided, not applied")
     print(table(rows))
     if args.json is not None:
         document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,

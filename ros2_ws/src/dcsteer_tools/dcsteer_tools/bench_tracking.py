@@ -21,7 +21,10 @@ JSON (``true``):
 - ``feedforward_share``: :math:`\sum|\beta_a| / (\sum|\beta_a| + \sum|\beta_s|)` (figure 5.19);
 - ``peak_valve_v``: largest :math:`|v_{sv}|`;
 - ``eta_settle_s`` (ARC II): the time after which :math:`\hat\eta_1` stays
-  within 10 % of its final value (the mean of the last 5 % of the run).
+  within 10 % of its final value (the mean of the last 5 % of the run);
+- ``failsafe_worst_mode``: the worst mode of the fail-safe supervisor, which
+  runs in every run but whose commands do not reach the truck here (a lost
+  front would otherwise change the steering law's figures).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ import numpy as np
 from dcsteer_common.config import share_path
 from dcsteer_common.spec import build, choice, flatten, integer, parse_yaml, quantity, text
 from dcsteer_control.steering import CONTROLLERS
+from dcsteer_failsafe.supervisor import FRONT_LOST_MODES, Mode
 from dcsteer_plant.driver import KINDS, OPEN_LOOP, Scenario
 from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_tools.batch_sim import (
@@ -113,8 +117,10 @@ def simulate(settings: BenchSettings, test: TrackingTest, controller: str, plant
     if plant == "perturbed":
         params = perturb_plant(params, settings.perturbation)
         scenario = sweep_engine(scenario, settings.perturbation, test.duration_s)
+    # The supervisor decides but does not act: a false trip would change the steering law's figures.
     return run_closed_loop(
-        params, scenario, controller_parameters(test.actuator, controller), test.duration_s, settings.seed
+        params, scenario, controller_parameters(test.actuator, controller), test.duration_s, settings.seed,
+        supervise=False,
     )
 
 
@@ -162,6 +168,7 @@ def figures(settings: BenchSettings, test: TrackingTest, run: ClosedLoopRun) -> 
         "peak_valve_v": float(np.max(np.abs(run.valve_voltage_v))),
         "saturated_share": float(np.mean(run.saturated)),
         "eta_settle_s": eta_settle_s(run),
+        "failsafe_worst_mode": Mode(int(np.max(run.failsafe_mode))).name,
     }
 
 
@@ -272,6 +279,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("errors: measured position minus desired, after the first "
           f"{settings.startup_s:g} s; 'true max' uses the true piston position")
     print(table(rows, tests))
+    lost = [f"{r['test']}/{r['controller']}/{r['plant']}: {r['failsafe_worst_mode']}" for r in rows
+            if Mode[r["failsafe_worst_mode"]] in FRONT_LOST_MODES]
+    print(f"fail-safe supervisor (decides, does not act): front lost in {len(lost)} of {len(rows)} runs"
+          + (f": {', '.join(lost)}" if lost else ""))
     checks = targets(rows, tests) if len(tests) == len(load_bench()[1]) else []
     for c in checks:
         verdict = "PASS" if c["pass"] else "FAIL"
