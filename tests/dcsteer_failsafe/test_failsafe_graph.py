@@ -32,14 +32,23 @@ def _messages(bag: Path, topic: str) -> list[tuple[int, object]]:
         ]
 
 
-def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_loop_does(tmp_path: Path) -> None:
-    result = subprocess.run(
-        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--out", str(tmp_path / "run"), "--duration",
-         str(DURATION_S), "--seed", "3", "--fault", f"pump_loss@{FAULT_AT_S}"],
-        capture_output=True, text=True, timeout=300, check=False,
-    )
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "dcsteer_tools.cli", *args],
+                          capture_output=True, text=True, timeout=300, check=False)
+
+
+@pytest.fixture(scope="module")
+def pump_loss_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`sim` of the lane change, seed 3, the pump lost at FAULT_AT_S: its run directory."""
+    run = tmp_path_factory.mktemp("failsafe") / "run"
+    result = _cli("sim", "--out", str(run), "--duration", str(DURATION_S), "--seed", "3",
+                  "--fault", f"pump_loss@{FAULT_AT_S}")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    bag = tmp_path / "run/bag"
+    return run
+
+
+def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_loop_does(pump_loss_run: Path) -> None:
+    bag = pump_loss_run / "bag"
     assert missing_steps(bag, round(DURATION_S * 1000)) == 0
 
     status = _messages(bag, "/failsafe/status")
@@ -48,8 +57,8 @@ def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_l
     before = [mode for t, mode in modes if t < FAULT_AT_S]
     assert max(before) <= Mode.DEGRADED and before[-1] is Mode.NORMAL
     handover_s = min(t for t, mode in modes if mode is Mode.REAR_AXLE)
-    # fault_confirm_s = 0.05 s, decided at the 10 ms vehicle rate.
-    assert FAULT_AT_S < handover_s <= FAULT_AT_S + 0.07
+    # fault_confirm_s = 0.05 s after the pump speed reading falls below 300 rev/min; sent at the 10 ms vehicle rate.
+    assert FAULT_AT_S + 0.05 < handover_s <= FAULT_AT_S + 0.08
     assert all(mode is Mode.REAR_AXLE for t, mode in modes if t >= handover_s)
     last = status[-1][1]
     assert "pump_speed_low" in last.reason and last.mode_name == "REAR_AXLE"  # type: ignore[attr-defined]
@@ -69,3 +78,38 @@ def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_l
     steps = np.round(stamps_s * 1000).astype(int)
     inside = steps < batch.time_s.size
     np.testing.assert_array_equal(angles[inside], batch.rear_angle_command_rad[steps[inside]])
+    moments = np.array([msg.yaw_moment_nm for _, msg in _messages(bag, "/brake/yaw_request")])  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(moments[inside], batch.yaw_moment_request_nm[steps[inside]])
+    clutch = np.array([msg.engaged for _, msg in _messages(bag, "/clutch/command")])  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(clutch[inside], batch.failsafe_mode[steps[inside]] == Mode.CLUTCH)
+    status_steps = np.array([round(t * 1000) for t, _ in modes])
+    status_modes = np.array([int(mode) for _, mode in modes])
+    kept = status_steps < batch.time_s.size
+    np.testing.assert_array_equal(status_modes[kept], batch.failsafe_mode[status_steps[kept]])
+
+
+def _comparison(output: str) -> dict[str, tuple[int, int, int, str]]:
+    rows = {}
+    for line in output.splitlines():
+        if line.startswith("/"):
+            topic, steps, identical, missing, *difference = line.split()
+            rows[topic] = (int(steps), int(identical), int(missing), " ".join(difference))
+    return rows
+
+
+def test_replay_through_the_supervisor_is_bit_for_bit_and_shows_a_changed_gain(
+        pump_loss_run: Path, tmp_path: Path) -> None:
+    """The recorded inputs through a fresh supervisor: the same commands; k_yr = 0 changes the rear axle's."""
+    same = _cli("replay", str(pump_loss_run / "bag"), "--through", "failsafe_supervisor", "--out",
+                str(tmp_path / "same"))
+    assert same.returncode == 0, same.stdout[-3000:] + same.stderr[-3000:]
+    rows = _comparison(same.stdout)
+    for topic in ("/rear_axle/command", "/clutch/command", "/brake/yaw_request", "/failsafe/status"):
+        steps, identical, missing, _ = rows[topic]
+        assert steps >= 25 and identical == steps and missing == 0, (topic, rows[topic])
+    assert rows["/rear_axle/command"][0] == round(DURATION_S * 100) + 1  # every vehicle step, 0 to the end
+    changed = _cli("replay", str(pump_loss_run / "bag"), "--through", "failsafe_supervisor", "--out",
+                   str(tmp_path / "changed"), "--set", "failsafe_supervisor.yaw_rate_gain_s=0.0")
+    assert changed.returncode == 0, changed.stdout[-3000:] + changed.stderr[-3000:]
+    steps, identical, missing, difference = _comparison(changed.stdout)["/rear_axle/command"]
+    assert missing == 0 and identical < steps and "feedback_rad" in difference

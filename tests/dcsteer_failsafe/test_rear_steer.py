@@ -98,10 +98,9 @@ def test_rear_steer_reproduces_the_front_steered_yaw_rate(model: LinearVehicleMo
     worst, peak = 0.0, 0.0
     for k in range(6000):
         command = 0.02 * math.sin(2.0 * math.pi * 0.5 * k * dt)
-        rear_angle = ff.update(command, speed, dt)
-        rear_steered = trapezoidal_step(a, b[:, 1], rear_steered, rear_angle, dt)
-        front_yaw = desired.update(command, speed, dt)
+        front_yaw = desired.update(command, speed, dt)  # both yaw rates at step k, before it is advanced
         worst, peak = max(worst, abs(rear_steered[1] - front_yaw)), max(peak, abs(front_yaw))
+        rear_steered = trapezoidal_step(a, b[:, 1], rear_steered, ff.update(command, speed, dt), dt)
     assert peak > 0.02
     assert worst < 0.01 * peak
 

@@ -44,6 +44,12 @@ class GraphNode(Node):
             raise RuntimeError("input_age_s before subscribe_steps")
         return self._inputs.age_beyond_period_s(self.get_clock().now().nanoseconds, messages)
 
+    def fresh_inputs(self) -> dict[str, Any]:
+        """Real time: the latest message of each input now, None where it never came or is stale."""
+        if self._inputs is None:
+            raise RuntimeError("fresh_inputs before subscribe_steps")
+        return self._inputs.fresh_messages(self.get_clock().now().nanoseconds)
+
     def report_held(self, fault: str, held_count: int) -> None:
         """Count a step whose inputs were refused and the last safe output held."""
         self.diagnostics.count(f"held: {fault}", level=ERROR if fault == "output_not_finite" else WARN)

@@ -88,8 +88,7 @@ class StepInputs:
                 return
             self._latest[name] = (stamp, msg)
             if name == self._trigger:
-                now = self._node.get_clock().now().nanoseconds
-                self._on_step(stamp, {n: self._fresh(n, now) for n in self.aligner.inputs})
+                self._on_step(stamp, self.fresh_messages(self._node.get_clock().now().nanoseconds))
 
         return receive
 
@@ -102,6 +101,10 @@ class StepInputs:
             return float("inf")
         beyond_ns = max(now_ns - stamp_ns(m) - self._max_age_ns[n] for n, m in messages.items())
         return max(0.0, beyond_ns * 1e-9 + self._max_age_s)
+
+    def fresh_messages(self, now_ns: int) -> dict[str, Any]:
+        """Real time: the latest message of each input, None where it never came or is stale at ``now_ns``."""
+        return {n: self._fresh(n, now_ns) for n in self.aligner.inputs}
 
     def _fresh(self, name: str, now_ns: int) -> Any:
         entry = self._latest.get(name)

@@ -8,6 +8,10 @@ failsafe_supervisor:
     # CAN), not thresholds.
     tracking_error_max_m: 0.008
     fault_confirm_s: 0.05
+    # Assumption: saturated, the error may be the setpoint outrunning the pump (9.4 mm at a
+    # 600 rev/min pump in the linear step of bench tracking); 15 mm for 0.2 s is not that.
+    tracking_error_saturated_max_m: 0.015
+    saturated_confirm_s: 0.2
     # Measured (bench tracking, the residual below): ARC II and PID stay under 0.1 on every test,
     # nominal and perturbed; ARC I, which bangs beta between its limits most of the time, reaches
     # 0.4-0.9. Assumption: 0.25 for 0.3 s, twice the plate's full stroke (appendix A: -100 % to
@@ -27,9 +31,18 @@ failsafe_supervisor:
     charge_pressure_confirm_s: 0.3
     # Assumption: 0.1 s of held steering-controller output (100 steps at 1 kHz).
     controller_hold_confirm_s: 0.1
-    # Assumption: the rear axle takes over from walking pace; slower, the truck is parking
-    # and the clutch path serves (section 6.1).
-    rear_axle_speed_min_m_s: 1.0
+    # Assumption: at standstill (key-on before the engine runs, a stall, start-stop) a low
+    # pump speed is no loss of steering: below 0.5 m/s a front fault is DEGRADED only, and a
+    # lost front healthy again for 1 s there is trusted again.
+    standstill_speed_m_s: 0.5
+    rearm_after_s: 1.0
+    # Assumption: a rear axle that drops out, a vehicle state that stops, a speed below the
+    # rear axle's change the fallback after 0.1 s (ten vehicle-state periods), not on one
+    # late frame.
+    fallback_confirm_s: 0.1
+    # The rear axle steers from the speed the model below is evaluated at (2 m/s): slower, its
+    # desired yaw rate would be the model's at 2 m/s; the clutch path serves (section 6.1).
+    rear_axle_speed_min_m_s: 2.0
     # Assumption: |k_yr| of eq. 6.26 (the seed gives no number): 0.5 rad per rad/s, a loop
     # gain of 0.8 with the rear axle's steady yaw gain of -1.57 rad/s per rad at 20 m/s.
     yaw_rate_gain_s: 0.5

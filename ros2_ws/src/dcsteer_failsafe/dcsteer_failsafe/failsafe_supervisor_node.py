@@ -1,10 +1,12 @@
 """The rear-axle fail-safe supervisor node (thin wrapper of supervisor).
 
-It decides at the vehicle rate (every ``graph.vehicle_period_steps``, the
-rate of /vehicle/state and of the commands it sends), stamping its outputs
-with the step of its inputs, so the plant in lockstep knows which step they
-answer. /failsafe/status (transient local) is sent when the mode, the faults
-or the reason change, and every ``STATUS_EVERY`` decisions besides.
+It watches every control step and sends its commands at the vehicle rate
+(every ``graph.vehicle_period_steps`` steps, the rate of /vehicle/state),
+stamped with the step of its inputs, so the plant in lockstep knows which
+step they answer. /failsafe/status (transient local) is sent when the mode,
+the faults or the reason change, and every ``STATUS_EVERY`` sends besides.
+In real time a watchdog decides from what is still coming in when the
+steering controller's state, which paces the node, stops.
 """
 
 from __future__ import annotations
@@ -18,7 +20,13 @@ from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_common.step_inputs import InputStream
-from dcsteer_failsafe.supervisor import FailSafeSupervisor, Mode, SupervisorInputs, SupervisorParameters
+from dcsteer_failsafe.supervisor import (
+    FailSafeSupervisor,
+    Mode,
+    SupervisorInputs,
+    SupervisorOutput,
+    SupervisorParameters,
+)
 from dcsteer_msgs.msg import (
     ClutchCommand,
     ControllerState,
@@ -31,7 +39,7 @@ from dcsteer_msgs.msg import (
     YawMomentRequest,
 )
 
-#: Decisions between two unchanged /failsafe/status messages (10 Hz at the 100 Hz vehicle rate).
+#: Sends between two unchanged /failsafe/status messages (10 Hz at the 100 Hz vehicle rate).
 STATUS_EVERY = 10
 
 
@@ -46,7 +54,8 @@ class FailSafeSupervisorNode(GraphNode):
         self.brake_pub = self.create_publisher(YawMomentRequest, "brake/yaw_request", COMMAND_QOS)
         self.status_pub = self.create_publisher(FailSafeStatus, "failsafe/status", STATUS_QOS)
         self._calls = 0
-        self._decisions = 0
+        self._sends = 0
+        self._last_step_ns: int | None = None  # the watchdog waits for the first controller state
         self._last_status: tuple[Mode, tuple[str, ...], str] | None = None
         self._mode = Mode.NORMAL
         self.diagnostics.set_value("failsafe mode", self._mode.name)
@@ -58,24 +67,48 @@ class FailSafeSupervisorNode(GraphNode):
             InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, slow),
             InputStream("rear_axle", RearAxleState, "rear_axle/state", SENSOR_QOS, slow),
         ], self.on_step)
-
-    def _decides(self, stamp: int) -> bool:
-        """True on the steps the supervisor decides: the vehicle-rate steps (lockstep) or every n-th call."""
-        period = self.timing.vehicle_period_steps
-        if self.timing.mode == "lockstep":
-            return (stamp // self.timing.step_ns) % period == 0
-        self._calls += 1
-        return self._calls % period == 1 or period == 1
+        self._watchdog_period_s = self.timing.control_period_s * slow
+        if self.timing.mode == "realtime":
+            self.create_timer(self._watchdog_period_s, self._watchdog)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
-        """A vehicle-rate step: the mode, the three commands and the status."""
-        if not self._decides(stamp):
+        """A control step: the core; the commands and the status on the vehicle-rate steps."""
+        now = self.get_clock().now().nanoseconds
+        dt_s = self.timing.control_period_s
+        if self.timing.mode == "realtime" and self._last_step_ns is not None:
+            dt_s = max((now - self._last_step_ns) * 1e-9, 1e-6)  # real time: the time that passed
+        self._last_step_ns = now
+        out = self.core.update(self._supervisor_inputs(messages), dt_s)
+        self._calls += 1
+        period = self.timing.vehicle_period_steps
+        if self.timing.mode == "lockstep":
+            sends = (stamp // self.timing.step_ns) % period == 0
+        else:
+            sends = self._calls % period == 1 or period == 1
+        if sends:
+            self._send(out, stamp)
+
+    def _watchdog(self) -> None:
+        """Real time: no controller state for a vehicle period and the timeout; decide from what is left."""
+        if self._last_step_ns is None:
             return
-        inputs = SupervisorInputs.from_messages(
+        now = self.get_clock().now().nanoseconds
+        silent_s = (now - self._last_step_ns) * 1e-9
+        if silent_s < self._watchdog_period_s + self.limits.input_timeout_s:
+            return
+        self.diagnostics.count("no steering controller state: watchdog decides")
+        self._last_step_ns = now
+        self._send(self.core.update(self._supervisor_inputs(self.fresh_inputs()), silent_s), now)
+
+    @staticmethod
+    def _supervisor_inputs(messages: Mapping[str, Any]) -> SupervisorInputs:
+        return SupervisorInputs.from_messages(
             messages["controller_state"], messages["pump"], messages["setpoint"], messages["vehicle"],
             messages["rear_axle"],
         )
-        out = self.core.update(inputs, self.timing.control_period_s * self.timing.vehicle_period_steps)
+
+    def _send(self, out: SupervisorOutput, stamp: int) -> None:
+        """The three commands and (when it changed, or every STATUS_EVERY sends) the status, stamped ``stamp``."""
         if out.mode is not self._mode:
             level = ERROR if out.mode >= Mode.REAR_AXLE else WARN
             self.diagnostics.count(f"mode {out.mode.name}", level=level, message=out.reason)
@@ -94,7 +127,7 @@ class FailSafeSupervisorNode(GraphNode):
         self.brake_pub.publish(self.stamped(
             YawMomentRequest(yaw_moment_nm=out.yaw_moment_nm, active=out.yaw_moment_active), stamp))
         status = (out.mode, out.active_faults, out.reason)
-        if status != self._last_status or self._decisions % STATUS_EVERY == 0:
+        if status != self._last_status or self._sends % STATUS_EVERY == 0:
             self.status_pub.publish(self.stamped(FailSafeStatus(
                 mode=int(out.mode),
                 mode_name=out.mode.name,
@@ -102,7 +135,7 @@ class FailSafeSupervisorNode(GraphNode):
                 reason=out.reason,
             ), stamp))
             self._last_status = status
-        self._decisions += 1
+        self._sends += 1
 
 
 def main(args: list[str] | None = None) -> int:

@@ -132,10 +132,14 @@ class DesiredYawRate:
         self._state = (0.0, 0.0)
 
     def update(self, command_rad: float, speed_m_s: float, dt_s: float) -> float:
-        """Advance by ``dt_s`` with the front command ``command_rad``; the desired yaw rate, rad/s."""
+        """The desired yaw rate now, rad/s; then advance by ``dt_s`` with the front command ``command_rad``.
+
+        Now, as :class:`RearSteerFeedforward`: the yaw rate it is compared with is measured now.
+        """
+        desired = self._state[1]
         a, b = self._model.state_space(speed_m_s)
         self._state = trapezoidal_step(a, b[:, 0], self._state, command_rad, dt_s)
-        return self._state[1]
+        return desired
 
 
 class RearSteerFeedforward:

@@ -5,53 +5,65 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
 ``NORMAL``
     The DC steer-by-wire steers the front axle.
 ``DEGRADED``
-    Something is off but not confirmed (a front fault shorter than its
-    confirmation time, a controller holding its output, no vehicle state, the
-    rear axle unavailable): steering goes on; clears by itself.
+    Something is off but the front is not lost: a front fault not confirmed
+    yet, or at standstill (below), no vehicle state, the rear axle
+    unavailable. Steering goes on; it clears by itself.
 ``REAR_AXLE``
-    The front is lost (confirmed): the rear axle steers with the feedforward
-    (6.16) and the yaw-rate feedback (6.26), section 6.2.
+    The front is lost: the rear axle steers with the feedforward (6.16) of
+    the part of the driver's command the front does not deliver, plus the
+    yaw-rate feedback (6.26), section 6.2.
 ``CLUTCH``
-    The front is lost and the rear axle is not there (or no vehicle state to
-    steer it by, or the truck too slow for the model): the clutch puts the
-    driver on the mechanical steering gear, section 6.1.
+    The front is lost and the rear axle cannot steer (failed, no vehicle
+    state to steer it by, or the truck below ``rear_axle_speed_min_m_s``):
+    the clutch puts the driver on the mechanical steering gear (6.1).
 ``DIFFERENTIAL_BRAKING``
     As ``CLUTCH`` on a truck without the clutch path: differential braking
     yaws the truck toward the driver's yaw rate, for at most
-    ``differential_braking_max_s`` (section 6.3: only temporarily).
+    ``differential_braking_max_s`` in all (section 6.3: only temporarily).
 ``SAFE_STOP``
-    No steering path left: everything neutral, the status tells the driver
+    No steering path left: everything neutral; the status tells the driver
     (and any stopping function) to stop.
 
-A lost front is latched: once in ``REAR_AXLE`` or beyond the mode never goes
-back to a less severe one while the node runs, because a front that failed
-once is not trusted again without a service check. From there the mode only
-moves on when the means it uses goes too.
+**Front faults**, each confirmed when it lasts its time:
 
-Front faults, each confirmed when it lasts ``fault_confirm_s``:
-
-- ``tracking_error``: :math:`|z_1|` of /steering/controller_state beyond ``tracking_error_max_m``
-  while the controller is not saturated (saturated, the pump gives all it has and the error is the
-  setpoint outrunning it: a handwheel step at a 600 rev/min pump reaches 9 mm);
-- ``pump_speed_low``: the DC pump's shaft below ``pump_speed_min_rpm`` (no flow, eq. 5.20);
-
-these two for ``fault_confirm_s``;
-
-- ``swash_plate_not_following``: the command minus the measured swash-plate angle, low-passed at
-  ``beta_residual_cutoff_rad_s`` (the plate's own lag and a chattering command average out),
-  beyond ``beta_error_max`` for ``beta_confirm_s`` (a stuck plate or valve, which saturates the
-  controller);
-- ``charge_pressure_low``: the charge pressure below ``charge_pressure_min_pa`` for
+- ``tracking_error``: :math:`|z_1|` of /steering/controller_state beyond
+  ``tracking_error_max_m`` while the controller is not saturated, or beyond
+  ``tracking_error_saturated_max_m`` while it is (saturated, the pump gives
+  all it has and the error may be the setpoint outrunning it: a handwheel
+  step at a 600 rev/min pump reaches 9 mm); ``fault_confirm_s`` and
+  ``saturated_confirm_s``;
+- ``pump_speed_low``: the DC pump's shaft below ``pump_speed_min_rpm`` (no
+  flow, eq. 5.20), ``fault_confirm_s``;
+- ``swash_plate_not_following``: the command minus the measured swash-plate
+  angle, low-passed at ``beta_residual_cutoff_rad_s``, beyond
+  ``beta_error_max``, ``beta_confirm_s`` (a stuck plate or valve);
+- ``charge_pressure_low``: below ``charge_pressure_min_pa``,
   ``charge_pressure_confirm_s`` (no swash-plate control, A.4);
-- ``controller_holding``: the steering controller held its output (inputs missing, stale or
-  not finite) for ``controller_hold_confirm_s``;
-- ``front_silent``: no controller state or pump state at all (the node is given NaN).
+- ``controller_holding``: the steering controller held its output (inputs
+  missing, stale or not finite), ``controller_hold_confirm_s``;
+- ``front_silent``: no controller state or pump state at all,
+  ``controller_hold_confirm_s``.
+
+Every condition is timed in whole control steps, so a confirmation time
+means the same number of steps whenever it starts.
+
+**Latching.** A front fault confirmed while the truck moves loses the front,
+and the mode stays at ``REAR_AXLE`` or beyond, because a front that failed
+once is not trusted again on the move. At standstill (below
+``standstill_speed_m_s``: key-on before the engine runs, a stall,
+start-stop) a front fault is only ``DEGRADED``, and a lost front is re-armed
+once the front has been healthy for ``rearm_after_s``. Among the fallbacks
+the mode follows what is available: a failed rear axle (confirmed over
+``fallback_confirm_s``) is not trusted again, a missing vehicle state or a
+low speed moves to ``CLUTCH`` only once it has lasted ``fallback_confirm_s``
+and back once it is over; the filters hold the last vehicle state meanwhile.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,6 +71,9 @@ from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import flag, quantity
 from dcsteer_control.guard import saturate
 from dcsteer_failsafe.rear_steer import DesiredYawRate, LinearVehicleModel, RearSteerFeedforward, rate_limited
+
+#: Slack on a confirmation time, s: far below one control step, above the sum's round-off.
+_TIME_SLACK_S = 1e-9
 
 
 class Mode(enum.IntEnum):
@@ -72,7 +87,7 @@ class Mode(enum.IntEnum):
     SAFE_STOP = 5
 
 
-#: The modes a lost front leads to; once in one of them the mode never returns below REAR_AXLE.
+#: The modes of a lost front.
 FRONT_LOST_MODES = (Mode.REAR_AXLE, Mode.CLUTCH, Mode.DIFFERENTIAL_BRAKING, Mode.SAFE_STOP)
 
 
@@ -81,16 +96,21 @@ class SupervisorParameters:
     """Thresholds and gains of the supervisor (node key ``failsafe_supervisor``)."""
 
     vehicle: LinearVehicleModel
-    tracking_error_max_m: float = quantity(1e-4, 0.1, "m", "|z_1| beyond this is a front fault")
-    pump_speed_min_rpm: float = quantity(0.0, 3000.0, "rev/min", "DC pump shaft speed below this is a front fault")
-    charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
+    tracking_error_max_m: float = quantity(1e-4, 0.1, "m", "|z_1| beyond this, not saturated, is a front fault")
     fault_confirm_s: float = quantity(0.0, 2.0, "s", "a tracking error or low pump speed this long loses the front")
-    charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
+    tracking_error_saturated_max_m: float = quantity(1e-4, 0.2, "m", "|z_1| beyond this, saturated: a front fault")
+    saturated_confirm_s: float = quantity(0.0, 5.0, "s", "a saturated tracking error this long loses the front")
+    pump_speed_min_rpm: float = quantity(0.0, 3000.0, "rev/min", "DC pump shaft speed below this is a front fault")
     beta_error_max: float = quantity(0.01, 2.0, "1", "low-passed |beta command - measured beta| beyond this: fault")
     beta_residual_cutoff_rad_s: float = quantity(0.1, 100.0, "rad/s", "low-pass of the swash-plate residual")
     beta_confirm_s: float = quantity(0.0, 5.0, "s", "a swash plate not following this long loses the front")
+    charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
+    charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
     controller_hold_confirm_s: float = quantity(0.0, 5.0, "s", "the controller holding this long loses the front")
-    rear_axle_speed_min_m_s: float = quantity(0.0, 10.0, "m/s", "below this the rear axle does not take over")
+    standstill_speed_m_s: float = quantity(0.0, 5.0, "m/s", "below: a front fault does not latch, a lost one re-arms")
+    rearm_after_s: float = quantity(0.0, 60.0, "s", "at standstill, a front healthy this long is trusted again")
+    fallback_confirm_s: float = quantity(0.0, 2.0, "s", "rear axle out, no vehicle state, too slow: for this long")
+    rear_axle_speed_min_m_s: float = quantity(0.0, 10.0, "m/s", "below this the rear axle does not steer")
     yaw_rate_gain_s: float = quantity(0.0, 5.0, "s", "|k_yr| of eq. 6.26: rear wheel rad per rad/s of yaw error")
     clutch_installed: bool = flag("true: the mechanical steering gear and its clutch are fitted (section 6.1)")
     yaw_moment_gain_1_s: float = quantity(0.0, 50.0, "1/s", "differential braking: I_v times this per rad/s of error")
@@ -111,6 +131,7 @@ class SupervisorInputs:
     driver_wheel_angle_rad: float  # /steering/setpoint: the front wheel angle the driver asks for
     speed_m_s: float  # /vehicle/state
     yaw_rate_rad_s: float  # /vehicle/state
+    front_wheel_angle_rad: float  # /vehicle/state: what the front delivers
     rear_axle_available: bool  # /rear_axle/state
 
     @classmethod
@@ -130,6 +151,7 @@ class SupervisorInputs:
             driver_wheel_angle_rad=setpoint.road_wheel_angle_rad if setpoint else nan,
             speed_m_s=vehicle.speed_m_s if vehicle else nan,
             yaw_rate_rad_s=vehicle.yaw_rate_rad_s if vehicle else nan,
+            front_wheel_angle_rad=vehicle.front_wheel_angle_rad if vehicle else nan,
             rear_axle_available=bool(rear_axle.available) if rear_axle else False,
         )
 
@@ -152,12 +174,20 @@ class SupervisorOutput:
     desired_yaw_rate_rad_s: float
 
 
-def _finite_or(value: float, default: float) -> float:
-    return value if math.isfinite(value) else default
+class _Timers:
+    """How long each named condition has been present, s, summed over whole steps."""
+
+    def __init__(self) -> None:
+        self.since: dict[str, float] = {}
+
+    def update(self, present: Mapping[str, float], dt_s: float) -> list[str]:
+        """Advance by ``dt_s`` with ``present`` (name: its confirmation time); the confirmed names."""
+        self.since = {name: self.since.get(name, 0.0) + dt_s for name in present}
+        return sorted(n for n, hold_s in present.items() if self.since[n] >= hold_s - _TIME_SLACK_S)
 
 
 class FailSafeSupervisor:
-    """Mode logic and the commands of each mode; ``reset()`` and ``update(inputs, dt)``.
+    """Mode logic and the commands of each mode; ``reset()`` and ``update(inputs, dt)`` every control step.
 
     Parameters
     ----------
@@ -180,11 +210,16 @@ class FailSafeSupervisor:
         self._feedforward.reset()
         self._mode = Mode.NORMAL
         self._reason = "no fault"
-        self._fault_since_s: dict[str, float] = {}
-        self._time_s = 0.0
-        self._braking_since_s: float | None = None
-        self._rear_angle_rad = 0.0
+        self._front_lost = False
+        self._rear_failed = False
+        self._braking_used_s = 0.0
+        self._front_timers = _Timers()
+        self._fallback_timers = _Timers()
+        self._healthy_s = 0.0
         self._beta_residual = 0.0
+        self._rear_angle_rad = 0.0
+        # The last vehicle state seen: speed, yaw rate, front wheel angle (NaN: never seen).
+        self._vehicle = (math.nan, math.nan, math.nan)
 
     @property
     def mode(self) -> Mode:
@@ -201,76 +236,96 @@ class FailSafeSupervisor:
         present: dict[str, float] = {}
         if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.pump_speed_rpm)):
             present["front_silent"] = p.controller_hold_confirm_s
-        if abs(inputs.tracking_error_m) > p.tracking_error_max_m and not inputs.controller_saturated:
+        error = abs(inputs.tracking_error_m)
+        if inputs.controller_saturated and error > p.tracking_error_saturated_max_m:
+            present["tracking_error"] = p.saturated_confirm_s
+        elif not inputs.controller_saturated and error > p.tracking_error_max_m:
             present["tracking_error"] = p.fault_confirm_s
-        if abs(self._beta_residual) > p.beta_error_max:
-            present["swash_plate_not_following"] = p.beta_confirm_s
         if inputs.pump_speed_rpm < p.pump_speed_min_rpm:
             present["pump_speed_low"] = p.fault_confirm_s
+        if abs(self._beta_residual) > p.beta_error_max:
+            present["swash_plate_not_following"] = p.beta_confirm_s
         if inputs.charge_pressure_pa < p.charge_pressure_min_pa:
             present["charge_pressure_low"] = p.charge_pressure_confirm_s
         if not inputs.controller_inputs_valid:
             present["controller_holding"] = p.controller_hold_confirm_s
         return present
 
-    def _fallback_mode(self, inputs: SupervisorInputs, vehicle_known: bool) -> tuple[Mode, str]:
+    def _fallback(self, confirmed: list[str]) -> tuple[Mode, str]:
         """The least severe mode a lost front can use now, and why."""
         p = self._p
-        if inputs.rear_axle_available and vehicle_known and inputs.speed_m_s >= p.rear_axle_speed_min_m_s:
+        if self._rear_failed:
+            why = "rear axle failed"
+        elif "vehicle_state_missing" in confirmed:
+            why = "no vehicle state"
+        elif "too_slow" in confirmed:
+            why = f"below {p.rear_axle_speed_min_m_s:g} m/s"
+        else:
             return Mode.REAR_AXLE, "rear axle steers"
-        why = "rear axle unavailable" if not inputs.rear_axle_available else (
-            "no vehicle state" if not vehicle_known else "too slow for rear-axle steering")
         if p.clutch_installed:
             return Mode.CLUTCH, f"{why}: mechanical steering through the clutch"
-        if vehicle_known and (self._braking_since_s is None
-                              or self._time_s - self._braking_since_s < p.differential_braking_max_s):
+        if "vehicle_state_missing" not in confirmed and self._braking_used_s < p.differential_braking_max_s:
             return Mode.DIFFERENTIAL_BRAKING, f"{why}, no clutch: differential braking"
-        return Mode.SAFE_STOP, f"{why}, no clutch, differential braking over or impossible: stop"
+        return Mode.SAFE_STOP, f"{why}, no clutch, no differential braking: stop"
 
     def update(self, inputs: SupervisorInputs, dt_s: float) -> SupervisorOutput:
-        """One step of ``dt_s`` seconds: the mode, then its commands."""
+        """One control step of ``dt_s`` seconds: the mode, then its commands."""
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"failsafe: time step dt_s = {dt_s} s must be finite and > 0")
-        self._time_s += dt_s
-        present = self._front_faults(inputs, dt_s)
-        for name in list(self._fault_since_s):
-            if name not in present:
-                del self._fault_since_s[name]
-        for name in present:
-            self._fault_since_s.setdefault(name, self._time_s - dt_s)
-        confirmed = sorted(n for n, hold_s in present.items() if self._time_s - self._fault_since_s[n] >= hold_s)
-        vehicle_known = math.isfinite(inputs.speed_m_s) and math.isfinite(inputs.yaw_rate_rad_s)
-        notes = [] if vehicle_known else ["vehicle_state_missing"]
-        if not inputs.rear_axle_available:
-            notes.append("rear_axle_unavailable")
-        active = tuple(sorted(present)) + tuple(notes)
+        p = self._p
+        seen = (inputs.speed_m_s, inputs.yaw_rate_rad_s, inputs.front_wheel_angle_rad)
+        vehicle_now = math.isfinite(inputs.speed_m_s) and math.isfinite(inputs.yaw_rate_rad_s)
+        if vehicle_now:
+            self._vehicle = seen
+        speed = self._vehicle[0]
+        # Never seen a speed: taken as moving, so a fault latches (the cautious side).
+        at_standstill = math.isfinite(speed) and speed < p.standstill_speed_m_s
 
-        if self._mode in FRONT_LOST_MODES or confirmed:
-            fallback, why = self._fallback_mode(inputs, vehicle_known)
-            if self._mode not in FRONT_LOST_MODES:
-                self._reason = f"front lost ({', '.join(confirmed)}): {why}"
-                self._mode = fallback
-            elif fallback > self._mode:
-                self._reason = f"{self._reason}; then {why}"
-                self._mode = fallback
+        present = self._front_faults(inputs, dt_s)
+        confirmed = self._front_timers.update(present, dt_s)
+        self._healthy_s = 0.0 if present else self._healthy_s + dt_s
+        conditions: dict[str, float] = {}
+        if not inputs.rear_axle_available:
+            conditions["rear_axle_unavailable"] = p.fallback_confirm_s
+        if not vehicle_now:
+            conditions["vehicle_state_missing"] = p.fallback_confirm_s
+        if math.isfinite(speed) and speed < p.rear_axle_speed_min_m_s:
+            conditions["too_slow"] = p.fallback_confirm_s
+        fallback_confirmed = self._fallback_timers.update(conditions, dt_s)
+        if "rear_axle_unavailable" in fallback_confirmed:
+            self._rear_failed = True  # a rear axle that dropped out is not trusted again
+        notes = tuple(n for n in ("rear_axle_unavailable", "vehicle_state_missing") if n in conditions)
+        active = tuple(sorted(present)) + notes
+
+        if self._front_lost and at_standstill and self._healthy_s >= p.rearm_after_s - _TIME_SLACK_S:
+            self._front_lost, self._rear_failed, self._braking_used_s = False, False, 0.0
+        if not self._front_lost and confirmed and not at_standstill:
+            self._front_lost = True
+            self._reason = f"front lost ({', '.join(confirmed)})"
+        if self._front_lost:
+            self._mode, why = self._fallback(fallback_confirmed)
+            reason = f"{self._reason}: {why}"
         elif active:
-            self._mode, self._reason = Mode.DEGRADED, ", ".join(active)
+            self._mode, reason = Mode.DEGRADED, ", ".join(active) + (" at standstill" if at_standstill else "")
         else:
-            self._mode, self._reason = Mode.NORMAL, "no fault"
-        if self._mode is Mode.DIFFERENTIAL_BRAKING and self._braking_since_s is None:
-            self._braking_since_s = self._time_s
-        return self._commands(inputs, dt_s, vehicle_known, active)
+            self._mode, reason = Mode.NORMAL, "no fault"
+        if self._mode is Mode.DIFFERENTIAL_BRAKING:
+            self._braking_used_s += dt_s
+        return self._commands(inputs, dt_s, active, reason)
 
     def _commands(
-        self, inputs: SupervisorInputs, dt_s: float, vehicle_known: bool, active: tuple[str, ...]
+        self, inputs: SupervisorInputs, dt_s: float, active: tuple[str, ...], reason: str
     ) -> SupervisorOutput:
         p, limits, mode = self._p, self._limits, self._mode
-        speed = _finite_or(inputs.speed_m_s, 0.0)
-        command = _finite_or(inputs.driver_wheel_angle_rad, 0.0)
+        speed, yaw_rate, front = (v if math.isfinite(v) else 0.0 for v in self._vehicle)
+        command = inputs.driver_wheel_angle_rad if math.isfinite(inputs.driver_wheel_angle_rad) else 0.0
         # The filters run in every mode, so they are settled on the driver's command when the rear takes over.
         desired_yaw = self._desired.update(command, speed, dt_s)
-        feedforward = self._feedforward.update(command, speed, dt_s)
-        yaw_error = desired_yaw - _finite_or(inputs.yaw_rate_rad_s, desired_yaw)
+        # By superposition in (6.7), the rear supplies what the front does not: (6.16) of delta_c - delta_1,
+        # which is (6.16) itself with the front held straight.
+        shortfall = command - front
+        feedforward = self._feedforward.update(shortfall, speed, dt_s)
+        yaw_error = desired_yaw - yaw_rate
         gains = p.vehicle.steady_yaw_gains(speed)
         # k_yr of (6.26) takes the sign of the rear axle's steady yaw gain, so the feedback is negative.
         feedback = math.copysign(p.yaw_rate_gain_s, gains[1]) * yaw_error
@@ -282,10 +337,11 @@ class FailSafeSupervisor:
             target, self._rear_angle_rad, limits.rear_wheel_rate_max_rad_s, dt_s
         )
 
-        braking = mode is Mode.DIFFERENTIAL_BRAKING and vehicle_known
+        braking = mode is Mode.DIFFERENTIAL_BRAKING
         moment = 0.0
         if braking:
-            moment_feedforward = desired_yaw / gains[2]
+            # The steady moment that yaws as the front's shortfall would (6.7 at s = 0), plus feedback.
+            moment_feedforward = gains[0] * shortfall / gains[2]
             moment, _ = saturate(
                 moment_feedforward + p.yaw_moment_gain_1_s * p.vehicle.yaw_inertia_kg_m2 * yaw_error,
                 limits.yaw_moment_max_nm,
@@ -293,13 +349,13 @@ class FailSafeSupervisor:
         return SupervisorOutput(
             mode=mode,
             active_faults=active,
-            reason=self._reason,
+            reason=reason,
             rear_angle_rad=self._rear_angle_rad,
             rear_feedforward_rad=feedforward if rear_active else 0.0,
             rear_feedback_rad=feedback if rear_active else 0.0,
             rear_active=rear_active,
             rear_saturated=angle_cut or rate_cut,
-            clutch_engaged=p.clutch_installed and mode in FRONT_LOST_MODES and mode is not Mode.REAR_AXLE,
+            clutch_engaged=mode is Mode.CLUTCH,
             yaw_moment_nm=moment,
             yaw_moment_active=braking,
             desired_yaw_rate_rad_s=desired_yaw,

@@ -12,11 +12,12 @@ lockstep mode (``graph_lockstep.yaml``). At step :math:`k`:
    alignment of a slow stream, :mod:`dcsteer_common.lockstep`);
 3. the steering controller from the setpoint, actuator and pump state of :math:`k`;
 4. the swash-plate controller from the beta command and pump state of :math:`k`;
-5. every :math:`N_{veh}` steps, the fail-safe supervisor from the controller
-   state, pump state and setpoint of :math:`k` and the vehicle and rear-axle
-   state of :math:`k` (``SupervisorInputs.from_messages``, as the node); its
-   rear-axle, clutch and yaw-moment commands are held between, as the plant
-   node holds a slow stream's;
+5. the fail-safe supervisor from the controller state, pump state and
+   setpoint of :math:`k` and the vehicle and rear-axle state of
+   :math:`k - k \bmod N_{veh}` (``SupervisorInputs.from_messages``, as the
+   node); its rear-axle, clutch and yaw-moment commands of the steps
+   :math:`k \bmod N_{veh} = 0` reach the truck and are held between, as the
+   plant node holds a slow stream's;
 6. ``truck.step`` with the valve voltage, charge pump speed and feel torque of
    :math:`k` and the supervisor's commands.
 
@@ -205,7 +206,7 @@ class ClosedLoopRun:
     lateral_position_m: np.ndarray  # true y of the centre of gravity
     feel_torque_nm: np.ndarray
     inputs_valid: np.ndarray  # every core used its inputs (nothing held)
-    failsafe_mode: np.ndarray  # the supervisor's Mode, held between its vehicle-rate decisions
+    failsafe_mode: np.ndarray  # the supervisor's Mode, every step
     rear_angle_command_rad: np.ndarray  # the supervisor's /rear_axle/command
     rear_wheel_angle_rad: np.ndarray  # true
     yaw_rate_rad_s: np.ndarray  # true
@@ -273,20 +274,20 @@ def run_closed_loop(
     steering = SteeringController(controllers.steering, controllers.limits)
     swash_plate = SwashPlateController(controllers.swash_plate, controllers.limits)
     supervisor = FailSafeSupervisor(controllers.failsafe, controllers.limits)
-    supervisor_dt_s = dt_s * timing.vehicle_period_steps
     for fault in faults:
         truck.inject(fault)
-    failsafe = None
     lever_m = truck_params.actuator.piston_per_wheel_m_rad
     rows: dict[str, list[Any]] = {name: [] for name in _SERIES}
     estimates: dict[str, list[float]] = {}
     vehicle: SimpleNamespace | None = None
+    rear_axle: SimpleNamespace | None = None
     for k in range(round(duration_s / dt_s)):
         m = truck.measure()
         actuator = SimpleNamespace(**m.actuator_fields(lever_m))
         pump = SimpleNamespace(**m.pump_fields())
         if k % timing.vehicle_period_steps == 0:
             vehicle = SimpleNamespace(**m.vehicle_fields(lever_m))
+            rear_axle = SimpleNamespace(available=m.rear_axle_available)
         setpoint = handwheel.update(
             HandwheelInputs.from_messages(SimpleNamespace(**m.handwheel_fields()), actuator, vehicle, 0.0), dt_s
         )
@@ -294,22 +295,20 @@ def run_closed_loop(
         valve = swash_plate.update(
             SwashPlateInputs.from_messages(SimpleNamespace(beta=steer.beta_command), pump, 0.0), dt_s
         )
+        failsafe = supervisor.update(SupervisorInputs.from_messages(
+            SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid,
+                            saturated=steer.saturated, beta_command=steer.beta_command), pump,
+            setpoint, vehicle, rear_axle,
+        ), dt_s)
         commands = truck.commands
-        if k % timing.vehicle_period_steps == 0:
-            failsafe = supervisor.update(SupervisorInputs.from_messages(
-                SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid,
-                                saturated=steer.saturated, beta_command=steer.beta_command), pump,
-                setpoint, vehicle, SimpleNamespace(available=m.rear_axle_available),
-            ), supervisor_dt_s)
-            if supervise:
-                commands = replace(
-                    commands,
-                    rear_wheel_angle_command_rad=failsafe.rear_angle_rad,
-                    rear_axle_active=failsafe.rear_active,
-                    clutch_engaged=failsafe.clutch_engaged,
-                    yaw_moment_request_nm=failsafe.yaw_moment_nm,
-                )
-        assert failsafe is not None  # step 0 decides
+        if supervise and k % timing.vehicle_period_steps == 0:
+            commands = replace(
+                commands,
+                rear_wheel_angle_command_rad=failsafe.rear_angle_rad,
+                rear_axle_active=failsafe.rear_active,
+                clutch_engaged=failsafe.clutch_engaged,
+                yaw_moment_request_nm=failsafe.yaw_moment_nm,
+            )
         truth = truck.true_state()
         for name, value in (
             ("time_s", truth.time_s),

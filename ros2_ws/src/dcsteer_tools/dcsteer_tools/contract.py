@@ -37,6 +37,11 @@ CONTROL_NODES = {
         ("/pump/swash_plate_command", "/pump/state"),
         ("/pump/valve_command", "/pump/charge_pump_command"),
     ),
+    "failsafe_supervisor": NodeIO(
+        "dcsteer_failsafe", "failsafe_supervisor", "package://dcsteer_failsafe/config/failsafe_supervisor.yaml",
+        ("/steering/controller_state", "/pump/state", "/steering/setpoint", "/vehicle/state", "/rear_axle/state"),
+        ("/rear_axle/command", "/clutch/command", "/brake/yaw_request", "/failsafe/status"),
+    ),
 }
 
 

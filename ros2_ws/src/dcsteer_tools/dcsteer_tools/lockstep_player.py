@@ -3,9 +3,11 @@
 For each step of the bag (the header stamps of the fed topics) it publishes
 /clock and every fed message of that step, then waits until each awaited
 output topic has answered with that step's stamp, as the plant does in a
-lockstep simulation. The controllers therefore see exactly the inputs they
-saw when the bag was recorded, and the same controller version gives the
-same outputs, bit for bit.
+lockstep simulation; a topic is awaited at the steps the bag recorded it at
+(the fail-safe supervisor answers every vehicle step, its status on change).
+The controllers therefore see exactly the inputs they saw when the bag was
+recorded, and the same controller version gives the same outputs, bit for
+bit.
 """
 
 from __future__ import annotations
@@ -53,8 +55,11 @@ class LockstepPlayer(Node):
         publishers: dict[str, Any] = {}
         types: dict[str, str] = {}
         seen: set[tuple[str, int]] = set()
+        self.expected: dict[str, set[int]] = {t: set() for t in awaited}
         for schema, channel, message in read_messages(Path(self.params.bag_path)):
             types.setdefault(channel.topic, schema.name if schema else "")
+            if channel.topic in self.expected:
+                self.expected[channel.topic].add(header_stamp_ns(message.data))
             if channel.topic not in feeds:
                 continue
             if channel.topic not in publishers:
@@ -102,7 +107,7 @@ class LockstepPlayer(Node):
             for topic, data in self.steps[stamp]:
                 self.publishers_by_topic[topic].publish(data)
             timeout = time.monotonic() + self.params.answer_timeout_s
-            while not all(stamp in got for got in self.answers.values()):
+            while not all(stamp in got for t, got in self.answers.items() if stamp in self.expected[t]):
                 if not running(self):
                     break
                 if time.monotonic() > timeout:

@@ -1,0 +1,91 @@
+"""The supervisor node as a process in real time: it decides by its watchdog when the steering controller stops."""
+
+from __future__ import annotations
+
+import subprocess
+from typing import Any
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from dcsteer_common.config import share_path
+from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS, STATUS_QOS
+from dcsteer_msgs.msg import (
+    ControllerState,
+    FailSafeStatus,
+    PumpState,
+    RearAxleCommand,
+    RearAxleState,
+    SteeringSetpoint,
+    VehicleState,
+)
+from dcsteer_tools.profile import package_prefix
+
+pytestmark = pytest.mark.graph
+
+
+def _supervisor() -> subprocess.Popen[str]:
+    files = [share_path("dcsteer_common", "config/graph_realtime.yaml"),
+             share_path("dcsteer_common", "config/limits_single_rack.yaml"),
+             share_path("dcsteer_failsafe", "config/failsafe_supervisor.yaml")]
+    command = [str(package_prefix("dcsteer_failsafe") / "lib/dcsteer_failsafe/failsafe_supervisor"), "--ros-args"]
+    for path in files:
+        command += ["--params-file", str(path)]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any) -> None:
+    node = _supervisor()
+    statuses: list[FailSafeStatus] = []
+    rear: list[RearAxleCommand] = []
+    reports: list[str] = []
+    ros_node.create_subscription(FailSafeStatus, "/failsafe/status", statuses.append, STATUS_QOS)
+    ros_node.create_subscription(RearAxleCommand, "/rear_axle/command", rear.append, COMMAND_QOS)
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: reports.extend(v.key for s in m.status for v in s.values), DIAGNOSTICS_QOS)
+    publishers = {
+        "state": ros_node.create_publisher(ControllerState, "/steering/controller_state", SENSOR_QOS),
+        "pump": ros_node.create_publisher(PumpState, "/pump/state", SENSOR_QOS),
+        "setpoint": ros_node.create_publisher(SteeringSetpoint, "/steering/setpoint", COMMAND_QOS),
+        "vehicle": ros_node.create_publisher(VehicleState, "/vehicle/state", SENSOR_QOS),
+        "rear": ros_node.create_publisher(RearAxleState, "/rear_axle/state", SENSOR_QOS),
+    }
+
+    alive = [True]
+
+    def publish() -> None:
+        controller_alive = alive[0]
+        stamp = ros_node.get_clock().now().to_msg()
+        messages: dict[str, Any] = {
+            "pump": PumpState(beta=0.0, shaft_speed_rpm=1400.0, charge_pressure_pa=2.1e6),
+            "setpoint": SteeringSetpoint(road_wheel_angle_rad=0.02),
+            "vehicle": VehicleState(speed_m_s=20.0),
+            "rear": RearAxleState(available=True),
+        }
+        if controller_alive:
+            messages["state"] = ControllerState(inputs_valid=True)
+        for name, msg in messages.items():
+            msg.header.stamp = stamp
+            publishers[name].publish(msg)
+
+    def drive(controller_alive: bool, seconds: float) -> None:
+        alive[0] = controller_alive
+        spin(ros_node, lambda: False, seconds)
+
+    try:
+        assert spin(ros_node, lambda: all(p.get_subscription_count() for p in publishers.values())
+                    and ros_node.count_publishers("/failsafe/status") > 0, 30.0)
+        ros_node.create_timer(0.001, publish)  # the graph's 1 kHz
+        drive(True, 1.0)
+        # A loaded machine may delay a message past the watchdog (DEGRADED for a moment), never for 0.1 s.
+        assert statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in statuses), [s.reason for s in statuses]
+        assert any(s.mode_name == "NORMAL" for s in statuses)
+        drive(False, 1.5)
+        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in reports, 3.0), reports
+    finally:
+        node.terminate()
+        node.communicate(timeout=20)
+    last = statuses[-1]
+    assert last.mode_name == "REAR_AXLE", [s.reason for s in statuses[-3:]]
+    assert "front_silent" in last.reason or "controller_holding" in last.reason
+    assert rear[-1].active
