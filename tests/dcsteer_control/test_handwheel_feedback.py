@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_control.guard import InputFault, all_finite
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_tools.batch_sim import controller_parameters
 
 DT_S = 0.001
 angles = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False)
@@ -211,3 +213,11 @@ def test_huge_finite_inputs_give_finite_limited_outputs(
     assert all_finite(out)
     assert abs(out.feel_torque_nm) <= limits.handwheel_torque_max_nm
     assert abs(out.position_m) <= limits.piston_position_max_m
+
+
+@pytest.mark.parametrize("actuator", ["single_rack", "linear"])
+def test_the_setpoint_uses_the_trucks_own_linkage(actuator: str) -> None:
+    """The setpoint's road wheel angle and the truck's are the same angle: one piston travel per wheel radian."""
+    linkage = controller_parameters(actuator).handwheel.linkage
+    assert linkage.pitch_radius_m * linkage.linkage_ratio == pytest.approx(
+        fl60_parameters(actuator).actuator.piston_per_wheel_m_rad, rel=1e-12)

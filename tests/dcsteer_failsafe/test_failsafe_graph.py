@@ -12,7 +12,7 @@ from rosbags.highlevel import AnyReader
 
 from dcsteer_failsafe.supervisor import Mode
 from dcsteer_plant.driver import Scenario
-from dcsteer_plant.faults import PUMP_LOSS, Fault
+from dcsteer_plant.faults import PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
 from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
 from dcsteer_tools.contract import missing_steps
@@ -20,6 +20,7 @@ from dcsteer_tools.contract import missing_steps
 pytestmark = pytest.mark.graph
 
 FAULT_AT_S = 1.0
+REAR_OUT_AT_S = 2.0  # then the rear actuator drops out too: the clutch
 DURATION_S = 2.5
 
 
@@ -39,10 +40,10 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="module")
 def pump_loss_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """`sim` of the lane change, seed 3, the pump lost at FAULT_AT_S: its run directory."""
+    """`sim` of the lane change, seed 3, the pump lost at FAULT_AT_S, the rear axle at REAR_OUT_AT_S: its run."""
     run = tmp_path_factory.mktemp("failsafe") / "run"
     result = _cli("sim", "--out", str(run), "--duration", str(DURATION_S), "--seed", "3",
-                  "--fault", f"pump_loss@{FAULT_AT_S}")
+                  "--fault", f"pump_loss@{FAULT_AT_S}", "--fault", f"rear_actuator_unavailable@{REAR_OUT_AT_S}")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     return run
 
@@ -59,21 +60,28 @@ def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_l
     handover_s = min(t for t, mode in modes if mode is Mode.REAR_AXLE)
     # fault_confirm_s = 0.05 s after the pump speed reading falls below 300 rev/min; sent at the 10 ms vehicle rate.
     assert FAULT_AT_S + 0.05 < handover_s <= FAULT_AT_S + 0.08
-    assert all(mode is Mode.REAR_AXLE for t, mode in modes if t >= handover_s)
+    assert all(mode is Mode.REAR_AXLE for t, mode in modes if handover_s <= t < REAR_OUT_AT_S)
+    # fallback_confirm_s = 0.1 s after the rear axle's state says it is out (sent every 10 ms).
+    clutch_s = min(t for t, mode in modes if mode is Mode.CLUTCH)
+    assert REAR_OUT_AT_S + 0.1 <= clutch_s <= REAR_OUT_AT_S + 0.13
+    assert all(mode is Mode.CLUTCH for t, mode in modes if t >= clutch_s)
     last = status[-1][1]
-    assert "pump_speed_low" in last.reason and last.mode_name == "REAR_AXLE"  # type: ignore[attr-defined]
+    assert "pump_speed_low" in last.reason and "rear axle failed" in last.reason  # type: ignore[attr-defined]
 
     commands = _messages(bag, "/rear_axle/command")
     angles = np.array([msg.angle_rad for _, msg in commands])  # type: ignore[attr-defined]
     active = np.array([msg.active for _, msg in commands])  # type: ignore[attr-defined]
     stamps_s = np.array([stamp for stamp, _ in commands]) * 1e-9
-    assert not active[stamps_s < FAULT_AT_S].any() and active[stamps_s > handover_s].all()
-    assert np.max(np.abs(angles[stamps_s > handover_s])) > 0.005  # the rear axle steers the lane change
+    steering = (stamps_s > handover_s) & (stamps_s < REAR_OUT_AT_S)
+    assert not active[stamps_s < FAULT_AT_S].any() and active[steering].all() and not active[-1]
+    assert np.max(np.abs(angles[steering])) > 0.005  # the rear axle steers the lane change
 
     # The node and the ROS-free loop run the same core on the same inputs: the same commands, step for step.
     batch = run_closed_loop(
         fl60_parameters("single_rack"), Scenario("double_lane_change", 20.0, 1400.0, 3.5, 0.0, 0.0),
-        controller_parameters("single_rack"), DURATION_S, seed=3, faults=[Fault(PUMP_LOSS, "", 0.0, True, FAULT_AT_S)],
+        controller_parameters("single_rack"), DURATION_S, seed=3,
+        faults=[Fault(PUMP_LOSS, "", 0.0, True, FAULT_AT_S),
+                Fault(REAR_ACTUATOR_UNAVAILABLE, "", 0.0, True, REAR_OUT_AT_S)],
     )
     steps = np.round(stamps_s * 1000).astype(int)
     inside = steps < batch.time_s.size
@@ -81,6 +89,7 @@ def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_l
     moments = np.array([msg.yaw_moment_nm for _, msg in _messages(bag, "/brake/yaw_request")])  # type: ignore[attr-defined]
     np.testing.assert_array_equal(moments[inside], batch.yaw_moment_request_nm[steps[inside]])
     clutch = np.array([msg.engaged for _, msg in _messages(bag, "/clutch/command")])  # type: ignore[attr-defined]
+    assert clutch[-1] and not clutch[0]
     np.testing.assert_array_equal(clutch[inside], batch.failsafe_mode[steps[inside]] == Mode.CLUTCH)
     status_steps = np.array([round(t * 1000) for t, _ in modes])
     status_modes = np.array([int(mode) for _, mode in modes])

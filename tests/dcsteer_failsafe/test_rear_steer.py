@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -103,6 +104,34 @@ def test_rear_steer_reproduces_the_front_steered_yaw_rate(model: LinearVehicleMo
         rear_steered = trapezoidal_step(a, b[:, 1], rear_steered, ff.update(command, speed, dt), dt)
     assert peak > 0.02
     assert worst < 0.01 * peak
+
+
+def test_the_rear_filling_in_for_any_front_angle_gives_the_front_steered_yaw_rate(model: LinearVehicleModel) -> None:
+    """Superposition in (6.7): a front wandering by itself plus the rear on (6.16) of the shortfall."""
+    speed, dt = 15.0, 0.001
+    desired, ff = DesiredYawRate(model), RearSteerFeedforward(model)
+    a, b = model.state_space(speed)
+    truck = (0.0, 0.0)
+    worst, peak = 0.0, 0.0
+    for k in range(8000):
+        t = k * dt
+        command = 0.03 * math.sin(2.0 * math.pi * 0.4 * t)
+        front = 0.01 * math.copysign(1.0, math.sin(2.0 * math.pi * 0.9 * t)) + 0.008 * math.sin(7.0 * t)
+        wanted = desired.update(command, speed, dt)
+        worst, peak = max(worst, abs(truck[1] - wanted)), max(peak, abs(wanted))
+        rear = ff.update(command - front, speed, dt)
+        # Both wheel angles held over the step: the truck's response to each, added.
+        front_part = trapezoidal_step(a, b[:, 0], (0.0, 0.0), front, dt)
+        rest = trapezoidal_step(a, b[:, 1], truck, rear, dt)
+        truck = (rest[0] + front_part[0], rest[1] + front_part[1])
+    assert peak > 0.02
+    assert worst < 0.01 * peak
+
+
+def test_a_geometry_with_an_unstable_rear_filter_is_refused(model: LinearVehicleModel) -> None:
+    """A steered axle ahead of a heavy drive axle (a pusher): the pole of (6.16) would not be stable."""
+    with pytest.raises(ValueError, match=r"C_a - C_b/x_3 = .* must be > 0 for a stable rear filter"):
+        dataclasses.replace(model, rear_axle_x_m=-0.3, drive_axle_x_m=-3.0, drive_cornering_stiffness_n_rad=2e6)
 
 
 @given(

@@ -169,6 +169,47 @@ def test_a_large_saturated_error_loses_the_front(supervisor: FailSafeSupervisor,
     assert modes.index(Mode.REAR_AXLE) + 1 == round(p.saturated_confirm_s / DT_S)
 
 
+def test_a_stale_standstill_speed_does_not_keep_a_moving_truck_from_latching(
+    supervisor: FailSafeSupervisor,
+) -> None:
+    """Stopped, the yaw-rate reading drops out; the truck drives off and loses its pump: the front is lost."""
+    _run(supervisor, dataclasses.replace(HEALTHY, speed_m_s=0.0), 1.0)
+    no_gyro = dataclasses.replace(PUMP_LOST, yaw_rate_rad_s=math.nan)
+    out = _run(supervisor, no_gyro, 0.5)[-1]
+    assert out.mode in FRONT_LOST_MODES, out.reason
+    assert _run(supervisor, dataclasses.replace(HEALTHY, speed_m_s=math.nan), 2.0)[-1].mode in FRONT_LOST_MODES, (
+        "no speed at all is no standstill: no re-arming")
+
+
+def test_a_rear_axle_out_while_the_front_steers_degrades_and_is_trusted_again(
+    supervisor: FailSafeSupervisor, supervisor_parameters: SupervisorParameters
+) -> None:
+    out = _run(supervisor, dataclasses.replace(HEALTHY, rear_axle_available=False), 0.5)[-1]
+    assert out.mode is Mode.DEGRADED and "rear_axle_unavailable" in out.active_faults
+    assert _run(supervisor, HEALTHY, DT_S)[-1].mode is Mode.NORMAL
+    assert _run(supervisor, PUMP_LOST, 0.2)[-1].mode is Mode.REAR_AXLE, "the rear axle is back: it steers"
+
+
+def test_rearming_counts_healthy_time_at_standstill_only(
+    supervisor: FailSafeSupervisor, supervisor_parameters: SupervisorParameters
+) -> None:
+    _run(supervisor, HEALTHY, 2.0)
+    _run(supervisor, PUMP_LOST, 0.2)
+    assert _run(supervisor, HEALTHY, 2.0)[-1].mode is Mode.REAR_AXLE
+    stopped = _modes(_run(supervisor, dataclasses.replace(HEALTHY, speed_m_s=0.0), supervisor_parameters.rearm_after_s))
+    assert stopped[-2] in FRONT_LOST_MODES and stopped[-1] is Mode.NORMAL, "the 2 s healthy on the move do not count"
+
+
+def test_standing_without_clutch_or_rear_axle_is_a_safe_stop_with_no_braking(
+    supervisor_parameters: SupervisorParameters, limits: SteeringLimits
+) -> None:
+    supervisor = FailSafeSupervisor(dataclasses.replace(supervisor_parameters, clutch_installed=False), limits)
+    no_rear = dataclasses.replace(PUMP_LOST, rear_axle_available=False)
+    assert _run(supervisor, no_rear, 0.5)[-1].mode is Mode.DIFFERENTIAL_BRAKING
+    out = _run(supervisor, dataclasses.replace(no_rear, speed_m_s=0.0), 0.2)[-1]
+    assert out.mode is Mode.SAFE_STOP and not out.yaw_moment_active
+
+
 def test_bad_time_step_is_refused_by_name(supervisor: FailSafeSupervisor) -> None:
     with pytest.raises(ValueError, match=r"dt_s = 0\.0 s must be finite and > 0"):
         supervisor.update(HEALTHY, 0.0)
@@ -200,10 +241,9 @@ def test_any_input_sequence_keeps_limits_and_leaves_a_lost_front_only_at_standst
 ) -> None:
     params = dataclasses.replace(supervisor_parameters, clutch_installed=clutch_installed)
     supervisor = FailSafeSupervisor(params, limits)
-    previous_angle, previous_mode, speed = 0.0, Mode.NORMAL, math.nan
+    previous_angle, previous_mode = 0.0, Mode.NORMAL
     for step_inputs, repeat in sequence:
-        if math.isfinite(step_inputs.speed_m_s) and math.isfinite(step_inputs.yaw_rate_rad_s):
-            speed = step_inputs.speed_m_s  # the supervisor holds the last whole vehicle state
+        speed = step_inputs.speed_m_s  # standstill needs a fresh speed; a missing one counts as moving
         standing = math.isfinite(speed) and speed < params.standstill_speed_m_s
         for _ in range(repeat):
             out = supervisor.update(step_inputs, DT_S)
@@ -218,5 +258,6 @@ def test_any_input_sequence_keeps_limits_and_leaves_a_lost_front_only_at_standst
             assert out.rear_active == (out.mode is Mode.REAR_AXLE)
             assert out.clutch_engaged == (out.mode is Mode.CLUTCH)
             assert out.yaw_moment_active == (out.mode is Mode.DIFFERENTIAL_BRAKING)
+            assert not (out.yaw_moment_active and standing), "no braking budget spent standing"
             assert out.mode is not Mode.CLUTCH or clutch_installed
             previous_angle, previous_mode = out.rear_angle_rad, out.mode

@@ -28,9 +28,11 @@ handwheel_feedback:
     linkage:
       # Section 7.1.1: the single-rack cylinder (ZF RCS40) with a rotary output.
       rotary_output: true
-      # Assumption: 75 mm of piston travel (limits file) for 90 deg of pitman
-      # arm: r = 0.075 m / (pi/2 rad) = 0.0477 m.
-      pitch_radius_m: 0.0477
+      # The single rack's sector pitch radius, as the truck has it (dcsteer_plant
+      # config/actuator_single_rack.yaml): the 75 mm of travel turn the Pitman arm
+      # +/-47 deg. (Until 2026-12-12 this file assumed 90 deg for the 75 mm, 0.0477 m,
+      # so the wheels turned 4.4 % more than the setpoint's road wheel angle.)
+      pitch_radius_m: 0.0457
       # Assumption: pitman arm and steering arm of equal length, so the road
       # wheel turns with the output shaft (eq. 4.14, R_link = 1).
       linkage_ratio: 1.0

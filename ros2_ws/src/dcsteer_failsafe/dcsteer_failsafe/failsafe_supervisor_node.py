@@ -3,14 +3,16 @@
 It watches every control step and sends its commands at the vehicle rate
 (every ``graph.vehicle_period_steps`` steps, the rate of /vehicle/state),
 stamped with the step of its inputs, so the plant in lockstep knows which
-step they answer. /failsafe/status (transient local) is sent when the mode,
-the faults or the reason change, and every ``STATUS_EVERY`` sends besides.
+step they answer. /failsafe/status (transient local) is sent at the step the
+mode, the faults or the reason change, and every ``STATUS_EVERY`` sends
+besides.
 In real time a watchdog decides from what is still coming in when the
 steering controller's state, which paces the node, stops.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -55,7 +57,8 @@ class FailSafeSupervisorNode(GraphNode):
         self.status_pub = self.create_publisher(FailSafeStatus, "failsafe/status", STATUS_QOS)
         self._calls = 0
         self._sends = 0
-        self._last_step_ns: int | None = None  # the watchdog waits for the first controller state
+        self._last_step_ns: int | None = None  # steady clock; the watchdog waits for the first controller state
+        self._silent = False
         self._last_status: tuple[Mode, tuple[str, ...], str] | None = None
         self._mode = Mode.NORMAL
         self.diagnostics.set_value("failsafe mode", self._mode.name)
@@ -72,12 +75,13 @@ class FailSafeSupervisorNode(GraphNode):
             self.create_timer(self._watchdog_period_s, self._watchdog)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
-        """A control step: the core; the commands and the status on the vehicle-rate steps."""
-        now = self.get_clock().now().nanoseconds
+        """A control step: the core; the commands on the vehicle-rate steps, the status when it changes."""
+        now = time.monotonic_ns()
         dt_s = self.timing.control_period_s
         if self.timing.mode == "realtime" and self._last_step_ns is not None:
-            dt_s = max((now - self._last_step_ns) * 1e-9, 1e-6)  # real time: the time that passed
+            dt_s = max((now - self._last_step_ns) * 1e-9, 1e-6)  # real time: what passed, on a steady clock
         self._last_step_ns = now
+        self._silent = False
         out = self.core.update(self._supervisor_inputs(messages), dt_s)
         self._calls += 1
         period = self.timing.vehicle_period_steps
@@ -85,20 +89,22 @@ class FailSafeSupervisorNode(GraphNode):
             sends = (stamp // self.timing.step_ns) % period == 0
         else:
             sends = self._calls % period == 1 or period == 1
-        if sends:
-            self._send(out, stamp)
+        self._report(out, stamp, sends)
 
     def _watchdog(self) -> None:
         """Real time: no controller state for a vehicle period and the timeout; decide from what is left."""
         if self._last_step_ns is None:
             return
-        now = self.get_clock().now().nanoseconds
+        now = time.monotonic_ns()
         silent_s = (now - self._last_step_ns) * 1e-9
-        if silent_s < self._watchdog_period_s + self.limits.input_timeout_s:
+        # Once silent, every tick decides until a controller state comes again.
+        if not self._silent and silent_s < self._watchdog_period_s + self.limits.input_timeout_s:
             return
+        self._silent = True
         self.diagnostics.count("no steering controller state: watchdog decides")
         self._last_step_ns = now
-        self._send(self.core.update(self._supervisor_inputs(self.fresh_inputs()), silent_s), now)
+        out = self.core.update(self._supervisor_inputs(self.fresh_inputs()), silent_s)
+        self._report(out, self.get_clock().now().nanoseconds, sends=True)
 
     @staticmethod
     def _supervisor_inputs(messages: Mapping[str, Any]) -> SupervisorInputs:
@@ -107,16 +113,27 @@ class FailSafeSupervisorNode(GraphNode):
             messages["rear_axle"],
         )
 
-    def _send(self, out: SupervisorOutput, stamp: int) -> None:
-        """The three commands and (when it changed, or every STATUS_EVERY sends) the status, stamped ``stamp``."""
+    def _report(self, out: SupervisorOutput, stamp: int, sends: bool) -> None:
+        """A changed mode logged and counted, a changed status sent, at any step; the commands if ``sends``."""
         if out.mode is not self._mode:
             level = ERROR if out.mode >= Mode.REAR_AXLE else WARN
             self.diagnostics.count(f"mode {out.mode.name}", level=level, message=out.reason)
             self.get_logger().warning(f"fail-safe mode {self._mode.name} -> {out.mode.name}: {out.reason}")
             self._mode = out.mode
             self.diagnostics.set_value("failsafe mode", out.mode.name)
-        if out.mode is not Mode.NORMAL:
-            self.diagnostics.raise_level(ERROR if out.mode >= Mode.REAR_AXLE else WARN, out.reason)
+        status = (out.mode, out.active_faults, out.reason)
+        if status != self._last_status or (sends and self._sends % STATUS_EVERY == 0):
+            if out.mode is not Mode.NORMAL:
+                self.diagnostics.raise_level(ERROR if out.mode >= Mode.REAR_AXLE else WARN, out.reason)
+            self.status_pub.publish(self.stamped(FailSafeStatus(
+                mode=int(out.mode),
+                mode_name=out.mode.name,
+                active_faults=list(out.active_faults),
+                reason=out.reason,
+            ), stamp))
+            self._last_status = status
+        if not sends:
+            return
         self.rear_pub.publish(self.stamped(RearAxleCommand(
             angle_rad=out.rear_angle_rad,
             feedforward_rad=out.rear_feedforward_rad,
@@ -126,15 +143,6 @@ class FailSafeSupervisorNode(GraphNode):
         self.clutch_pub.publish(self.stamped(ClutchCommand(engaged=out.clutch_engaged), stamp))
         self.brake_pub.publish(self.stamped(
             YawMomentRequest(yaw_moment_nm=out.yaw_moment_nm, active=out.yaw_moment_active), stamp))
-        status = (out.mode, out.active_faults, out.reason)
-        if status != self._last_status or self._sends % STATUS_EVERY == 0:
-            self.status_pub.publish(self.stamped(FailSafeStatus(
-                mode=int(out.mode),
-                mode_name=out.mode.name,
-                active_faults=list(out.active_faults),
-                reason=out.reason,
-            ), stamp))
-            self._last_status = status
         self._sends += 1
 
 

@@ -38,6 +38,16 @@ class LinearVehicleModel:
     rear_cornering_stiffness_n_rad: float = quantity(1e4, 5e6, "N/rad", "C_3")
     speed_min_m_s: float = quantity(0.5, 10.0, "m/s", "the model is evaluated at no lower speed (it divides by v_x)")
 
+    def __post_init__(self) -> None:
+        ca, cb, _ = self.stiffness_sums
+        # The pole of (6.16) is (C_a - C_b/x_3)/(m_v v_x): it must be stable at every speed.
+        if not ca - cb / self.rear_axle_x_m > 0.0:
+            raise ValueError(
+                f"vehicle: C_a - C_b/x_3 = {ca - cb / self.rear_axle_x_m:.6g} N/rad must be > 0 for a stable rear "
+                f"filter (6.16); check rear_axle_x_m = {self.rear_axle_x_m} m against drive_axle_x_m = "
+                f"{self.drive_axle_x_m} m and the cornering stiffnesses"
+            )
+
     @property
     def stiffness_sums(self) -> tuple[float, float, float]:
         r""":math:`C_a = \sum C_i` (6.3), :math:`C_b = \sum x_i C_i` (6.4), :math:`C_c = \sum x_i^2 C_i` (6.5)."""

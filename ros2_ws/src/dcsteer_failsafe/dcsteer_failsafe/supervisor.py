@@ -17,12 +17,12 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
     state to steer it by, or the truck below ``rear_axle_speed_min_m_s``):
     the clutch puts the driver on the mechanical steering gear (6.1).
 ``DIFFERENTIAL_BRAKING``
-    As ``CLUTCH`` on a truck without the clutch path: differential braking
-    yaws the truck toward the driver's yaw rate, for at most
-    ``differential_braking_max_s`` in all (section 6.3: only temporarily).
+    As ``CLUTCH`` on a truck without the clutch path, while it moves:
+    differential braking yaws the truck toward the driver's yaw rate, for at
+    most ``differential_braking_max_s`` in all (section 6.3: only temporarily).
 ``SAFE_STOP``
-    No steering path left: everything neutral; the status tells the driver
-    (and any stopping function) to stop.
+    No steering path left, or standing without the clutch path: everything
+    neutral; the status tells the driver (and any stopping function) to stop.
 
 **Front faults**, each confirmed when it lasts its time:
 
@@ -49,14 +49,16 @@ means the same number of steps whenever it starts.
 
 **Latching.** A front fault confirmed while the truck moves loses the front,
 and the mode stays at ``REAR_AXLE`` or beyond, because a front that failed
-once is not trusted again on the move. At standstill (below
+once is not trusted again on the move. At standstill (a fresh speed below
 ``standstill_speed_m_s``: key-on before the engine runs, a stall,
-start-stop) a front fault is only ``DEGRADED``, and a lost front is re-armed
-once the front has been healthy for ``rearm_after_s``. Among the fallbacks
-the mode follows what is available: a failed rear axle (confirmed over
-``fallback_confirm_s``) is not trusted again, a missing vehicle state or a
-low speed moves to ``CLUTCH`` only once it has lasted ``fallback_confirm_s``
-and back once it is over; the filters hold the last vehicle state meanwhile.
+start-stop; a missing speed counts as moving) a front fault is only
+``DEGRADED``, and a lost front is re-armed once the front has been healthy
+there for ``rearm_after_s``. Among the fallbacks the mode follows what is
+available, each change confirmed over ``fallback_confirm_s``: a rear axle
+that drops out while the front is lost is not trusted again (before, it is
+only ``DEGRADED``); a missing vehicle state or a low speed moves to
+``CLUTCH`` and back once it is over; the filters hold the last value of each
+vehicle signal meanwhile.
 """
 
 from __future__ import annotations
@@ -251,7 +253,7 @@ class FailSafeSupervisor:
             present["controller_holding"] = p.controller_hold_confirm_s
         return present
 
-    def _fallback(self, confirmed: list[str]) -> tuple[Mode, str]:
+    def _fallback(self, confirmed: list[str], at_standstill: bool) -> tuple[Mode, str]:
         """The least severe mode a lost front can use now, and why."""
         p = self._p
         if self._rear_failed:
@@ -264,6 +266,8 @@ class FailSafeSupervisor:
             return Mode.REAR_AXLE, "rear axle steers"
         if p.clutch_installed:
             return Mode.CLUTCH, f"{why}: mechanical steering through the clutch"
+        if at_standstill:
+            return Mode.SAFE_STOP, f"{why}, no clutch, standing: stay stopped"
         if "vehicle_state_missing" not in confirmed and self._braking_used_s < p.differential_braking_max_s:
             return Mode.DIFFERENTIAL_BRAKING, f"{why}, no clutch: differential braking"
         return Mode.SAFE_STOP, f"{why}, no clutch, no differential braking: stop"
@@ -273,27 +277,28 @@ class FailSafeSupervisor:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"failsafe: time step dt_s = {dt_s} s must be finite and > 0")
         p = self._p
-        seen = (inputs.speed_m_s, inputs.yaw_rate_rad_s, inputs.front_wheel_angle_rad)
+        # The filters hold the last finite value of each vehicle signal; standstill needs a fresh speed.
+        self._vehicle = tuple(  # type: ignore[assignment]
+            new if math.isfinite(new) else old
+            for new, old in zip((inputs.speed_m_s, inputs.yaw_rate_rad_s, inputs.front_wheel_angle_rad),
+                                self._vehicle, strict=True)
+        )
         vehicle_now = math.isfinite(inputs.speed_m_s) and math.isfinite(inputs.yaw_rate_rad_s)
-        if vehicle_now:
-            self._vehicle = seen
-        speed = self._vehicle[0]
-        # Never seen a speed: taken as moving, so a fault latches (the cautious side).
-        at_standstill = math.isfinite(speed) and speed < p.standstill_speed_m_s
+        # A missing speed counts as moving, so a fault latches (the cautious side).
+        at_standstill = math.isfinite(inputs.speed_m_s) and inputs.speed_m_s < p.standstill_speed_m_s
 
         present = self._front_faults(inputs, dt_s)
         confirmed = self._front_timers.update(present, dt_s)
-        self._healthy_s = 0.0 if present else self._healthy_s + dt_s
+        # Re-arming counts healthy time at standstill only.
+        self._healthy_s = self._healthy_s + dt_s if not present and at_standstill else 0.0
         conditions: dict[str, float] = {}
         if not inputs.rear_axle_available:
             conditions["rear_axle_unavailable"] = p.fallback_confirm_s
         if not vehicle_now:
             conditions["vehicle_state_missing"] = p.fallback_confirm_s
-        if math.isfinite(speed) and speed < p.rear_axle_speed_min_m_s:
+        if math.isfinite(inputs.speed_m_s) and inputs.speed_m_s < p.rear_axle_speed_min_m_s:
             conditions["too_slow"] = p.fallback_confirm_s
         fallback_confirmed = self._fallback_timers.update(conditions, dt_s)
-        if "rear_axle_unavailable" in fallback_confirmed:
-            self._rear_failed = True  # a rear axle that dropped out is not trusted again
         notes = tuple(n for n in ("rear_axle_unavailable", "vehicle_state_missing") if n in conditions)
         active = tuple(sorted(present)) + notes
 
@@ -303,7 +308,9 @@ class FailSafeSupervisor:
             self._front_lost = True
             self._reason = f"front lost ({', '.join(confirmed)})"
         if self._front_lost:
-            self._mode, why = self._fallback(fallback_confirmed)
+            if "rear_axle_unavailable" in fallback_confirmed:
+                self._rear_failed = True  # a rear axle that drops out once the front is lost is not trusted again
+            self._mode, why = self._fallback(fallback_confirmed, at_standstill)
             reason = f"{self._reason}: {why}"
         elif active:
             self._mode, reason = Mode.DEGRADED, ", ".join(active) + (" at standstill" if at_standstill else "")
