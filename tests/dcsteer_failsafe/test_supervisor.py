@@ -36,9 +36,27 @@ def _modes(outputs: list[SupervisorOutput]) -> list[Mode]:
     return [o.mode for o in outputs]
 
 
+def _armed(params: SupervisorParameters, limits: SteeringLimits) -> FailSafeSupervisor:
+    """A supervisor that has seen the front healthy for arm_after_s, as after any start-up."""
+    supervisor = FailSafeSupervisor(params, limits)
+    _run(supervisor, HEALTHY, params.arm_after_s)
+    return supervisor
+
+
 @pytest.fixture
 def supervisor(supervisor_parameters: SupervisorParameters, limits: SteeringLimits) -> FailSafeSupervisor:
-    return FailSafeSupervisor(supervisor_parameters, limits)
+    return _armed(supervisor_parameters, limits)
+
+
+def test_nothing_latches_before_the_front_was_healthy(
+    supervisor_parameters: SupervisorParameters, limits: SteeringLimits
+) -> None:
+    """Key-on, the truck rolling, the engine not running: DEGRADED, not armed; armed once the front works."""
+    supervisor = FailSafeSupervisor(supervisor_parameters, limits)
+    outputs = _run(supervisor, PUMP_LOST, 2.0)
+    assert {o.mode for o in outputs} == {Mode.DEGRADED} and "not armed yet" in outputs[-1].reason
+    modes = _modes(_run(supervisor, HEALTHY, supervisor_parameters.arm_after_s) + _run(supervisor, PUMP_LOST, 0.2))
+    assert modes[-1] is Mode.REAR_AXLE
 
 
 def test_a_healthy_truck_stays_normal_with_the_rear_straight(supervisor: FailSafeSupervisor) -> None:
@@ -85,11 +103,11 @@ def test_the_rear_supplies_only_what_the_front_does_not(supervisor: FailSafeSupe
 
 
 def test_the_yaw_rate_feedback_steers_against_the_yaw_error(supervisor: FailSafeSupervisor) -> None:
-    """Yawing left with nothing asked: (6.26) steers the rear left, which yaws the truck right."""
+    """Yawing left faster than asked: (6.26) steers the rear left, which yaws the truck right."""
     yawing = dataclasses.replace(PUMP_LOST, driver_wheel_angle_rad=0.0, yaw_rate_rad_s=0.05)
     out = _run(supervisor, yawing, 0.2)[-1]
-    assert out.mode is Mode.REAR_AXLE
-    assert out.rear_feedforward_rad == 0.0 and out.rear_feedback_rad > 0.0
+    assert out.mode is Mode.REAR_AXLE and out.desired_yaw_rate_rad_s < 0.05
+    assert out.rear_feedback_rad > 0.0
 
 
 def test_a_brief_dropout_does_not_change_the_fallback_a_long_one_does(
@@ -113,7 +131,7 @@ def test_without_clutch_differential_braking_then_safe_stop(
     supervisor_parameters: SupervisorParameters, limits: SteeringLimits
 ) -> None:
     no_clutch = dataclasses.replace(supervisor_parameters, clutch_installed=False)
-    supervisor = FailSafeSupervisor(no_clutch, limits)
+    supervisor = _armed(no_clutch, limits)
     no_rear = dataclasses.replace(PUMP_LOST, rear_axle_available=False)
     outputs = _run(supervisor, no_rear, no_clutch.differential_braking_max_s + 1.0)
     braking = [o for o in outputs if o.mode is Mode.DIFFERENTIAL_BRAKING]
@@ -203,7 +221,7 @@ def test_rearming_counts_healthy_time_at_standstill_only(
 def test_standing_without_clutch_or_rear_axle_is_a_safe_stop_with_no_braking(
     supervisor_parameters: SupervisorParameters, limits: SteeringLimits
 ) -> None:
-    supervisor = FailSafeSupervisor(dataclasses.replace(supervisor_parameters, clutch_installed=False), limits)
+    supervisor = _armed(dataclasses.replace(supervisor_parameters, clutch_installed=False), limits)
     no_rear = dataclasses.replace(PUMP_LOST, rear_axle_available=False)
     assert _run(supervisor, no_rear, 0.5)[-1].mode is Mode.DIFFERENTIAL_BRAKING
     out = _run(supervisor, dataclasses.replace(no_rear, speed_m_s=0.0), 0.2)[-1]

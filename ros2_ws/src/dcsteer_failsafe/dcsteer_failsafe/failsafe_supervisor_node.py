@@ -79,7 +79,7 @@ class FailSafeSupervisorNode(GraphNode):
         now = time.monotonic_ns()
         dt_s = self.timing.control_period_s
         if self.timing.mode == "realtime" and self._last_step_ns is not None:
-            dt_s = max((now - self._last_step_ns) * 1e-9, 1e-6)  # real time: what passed, on a steady clock
+            dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
         self._silent = False
         out = self.core.update(self._supervisor_inputs(messages), dt_s)
@@ -102,9 +102,18 @@ class FailSafeSupervisorNode(GraphNode):
             return
         self._silent = True
         self.diagnostics.count("no steering controller state: watchdog decides")
+        dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
-        out = self.core.update(self._supervisor_inputs(self.fresh_inputs()), silent_s)
+        out = self.core.update(self._supervisor_inputs(self.fresh_inputs()), dt_s)
         self._report(out, self.get_clock().now().nanoseconds, sends=True)
+
+    def _elapsed_s(self, now_ns: int, last_ns: int) -> float:
+        """Real time: the steady time since the last update, at most a watchdog period.
+
+        A pause longer than that (a graph still starting, a stalled machine) counts as one period, so
+        one late call never confirms a fault on its own; the watchdog's ticks count the rest.
+        """
+        return min(max((now_ns - last_ns) * 1e-9, 1e-6), self._watchdog_period_s)
 
     @staticmethod
     def _supervisor_inputs(messages: Mapping[str, Any]) -> SupervisorInputs:

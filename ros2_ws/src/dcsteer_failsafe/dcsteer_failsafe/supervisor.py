@@ -47,6 +47,11 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
 Every condition is timed in whole control steps, so a confirmation time
 means the same number of steps whenever it starts.
 
+**Arming.** Nothing latches until the front has been healthy for
+``arm_after_s`` (after start-up, or a key-on with the engine off, a front
+fault is ``DEGRADED``). A front that never worked is never trusted, and
+never handed over either: the status says ``not armed yet``.
+
 **Latching.** A front fault confirmed while the truck moves loses the front,
 and the mode stays at ``REAR_AXLE`` or beyond, because a front that failed
 once is not trusted again on the move. At standstill (a fresh speed below
@@ -109,6 +114,7 @@ class SupervisorParameters:
     charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
     charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
     controller_hold_confirm_s: float = quantity(0.0, 5.0, "s", "the controller holding this long loses the front")
+    arm_after_s: float = quantity(0.0, 10.0, "s", "a front fault latches only after the front was healthy this long")
     standstill_speed_m_s: float = quantity(0.0, 5.0, "m/s", "below: a front fault does not latch, a lost one re-arms")
     rearm_after_s: float = quantity(0.0, 60.0, "s", "at standstill, a front healthy this long is trusted again")
     fallback_confirm_s: float = quantity(0.0, 2.0, "s", "rear axle out, no vehicle state, too slow: for this long")
@@ -213,6 +219,8 @@ class FailSafeSupervisor:
         self._mode = Mode.NORMAL
         self._reason = "no fault"
         self._front_lost = False
+        self._armed = False
+        self._healthy_run_s = 0.0
         self._rear_failed = False
         self._braking_used_s = 0.0
         self._front_timers = _Timers()
@@ -289,8 +297,10 @@ class FailSafeSupervisor:
 
         present = self._front_faults(inputs, dt_s)
         confirmed = self._front_timers.update(present, dt_s)
-        # Re-arming counts healthy time at standstill only.
+        # Re-arming counts healthy time at standstill only; arming, healthy time anywhere.
         self._healthy_s = self._healthy_s + dt_s if not present and at_standstill else 0.0
+        self._healthy_run_s = 0.0 if present else self._healthy_run_s + dt_s
+        self._armed = self._armed or self._healthy_run_s >= p.arm_after_s - _TIME_SLACK_S
         conditions: dict[str, float] = {}
         if not inputs.rear_axle_available:
             conditions["rear_axle_unavailable"] = p.fallback_confirm_s
@@ -304,7 +314,7 @@ class FailSafeSupervisor:
 
         if self._front_lost and at_standstill and self._healthy_s >= p.rearm_after_s - _TIME_SLACK_S:
             self._front_lost, self._rear_failed, self._braking_used_s = False, False, 0.0
-        if not self._front_lost and confirmed and not at_standstill:
+        if not self._front_lost and confirmed and self._armed and not at_standstill:
             self._front_lost = True
             self._reason = f"front lost ({', '.join(confirmed)})"
         if self._front_lost:
@@ -313,7 +323,8 @@ class FailSafeSupervisor:
             self._mode, why = self._fallback(fallback_confirmed, at_standstill)
             reason = f"{self._reason}: {why}"
         elif active:
-            self._mode, reason = Mode.DEGRADED, ", ".join(active) + (" at standstill" if at_standstill else "")
+            where = "" if self._armed else " (not armed yet)"
+            self._mode, reason = Mode.DEGRADED, ", ".join(active) + (" at standstill" if at_standstill else where)
         else:
             self._mode, reason = Mode.NORMAL, "no fault"
         if self._mode is Mode.DIFFERENTIAL_BRAKING:
