@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import contextlib
 import math
+import threading
+import time
 from typing import Any
 
+import can
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dcsteer_plant.can_bridge_node import TOPIC_TYPES, check_topics
+from dcsteer_plant.can_bus import close_bus
 from dcsteer_plant.can_codec import (
     FD_LENGTHS,
     STEERING_TO_TRUCK,
@@ -238,3 +242,29 @@ def test_worst_case_classic_frame_times_are_the_known_ones() -> None:
 def test_the_bus_is_less_than_half_loaded_at_1_and_5_mbit_s() -> None:
     load = CODEC.bus_load(1e6, 5e6)
     assert load == pytest.approx(0.445, abs=5e-4)  # the figure the README gives
+
+
+def test_closing_a_bus_whose_peer_does_not_answer_takes_at_most_the_timeout() -> None:
+    """python-can-remote's shutdown reads until its server closes; the bridge must still end in time."""
+    released = threading.Event()
+
+    class SlowPeerBus(can.BusABC):
+        def __init__(self) -> None:
+            super().__init__(channel="test")
+
+        def send(self, msg: can.Message, timeout: float | None = None) -> None: ...
+
+        def _recv_internal(self, timeout: float | None) -> tuple[None, bool]:
+            return None, False
+
+        def shutdown(self) -> None:
+            released.wait(5.0)  # a server that keeps the connection open
+            super().shutdown()
+
+    bus = SlowPeerBus()
+    start = time.monotonic()
+    close_bus(bus, timeout_s=0.3)
+    took_s = time.monotonic() - start
+    released.set()
+    assert 0.3 <= took_s < 1.0
+    assert bus._is_shutdown

@@ -122,14 +122,31 @@ class BusServer:
         self._server.server_close()
 
 
-def close_bus(bus: can.BusABC) -> None:
-    """Shut ``bus`` down; a peer that went first (the simulated truck's server) is no error, nor any other."""
-    try:
-        bus.shutdown()
-    except Exception:
-        # python-can-remote raises (OSError, ValueError) when the server closed first: mark the bus shut
-        # down for its finalizer, which would try again.
-        can.BusABC.shutdown(bus)
+#: Longest wait for a bus to shut down, s: python-can-remote's client reads until its server closes.
+CLOSE_TIMEOUT_S = 0.5
+
+
+def close_bus(bus: can.BusABC, timeout_s: float = CLOSE_TIMEOUT_S) -> None:
+    """Shut ``bus`` down within ``timeout_s``; a peer that went first, or one slow to answer, is no error.
+
+    python-can-remote's ``shutdown`` reads until the server closes the connection, which a server whose
+    process is still ending (the simulated truck waits for its readers) may not do for seconds; the
+    node that closes must still end inside the launcher's 3 s.
+    """
+
+    def shut_down() -> None:
+        try:
+            bus.shutdown()
+        except Exception:
+            # python-can-remote raises (OSError, ValueError) when the server closed first: mark the bus shut
+            # down for its finalizer, which would try again.
+            can.BusABC.shutdown(bus)
+
+    closer = threading.Thread(target=shut_down, name="can-close", daemon=True)
+    closer.start()
+    closer.join(timeout_s)
+    if closer.is_alive():
+        can.BusABC.shutdown(bus)  # the socket goes with the process; the finalizer must not wait again
 
 
 def free_port() -> int:
