@@ -48,15 +48,18 @@ def supervisor(supervisor_parameters: SupervisorParameters, limits: SteeringLimi
     return _armed(supervisor_parameters, limits)
 
 
-def test_nothing_latches_before_the_front_was_healthy(
+def test_nothing_latches_before_every_input_has_come_then_a_dead_front_is_handed_over(
     supervisor_parameters: SupervisorParameters, limits: SteeringLimits
 ) -> None:
-    """Key-on, the truck rolling, the engine not running: DEGRADED, not armed; armed once the front works."""
+    """A graph still starting (no controller state yet) is no lost front; a pump dead from the start is."""
     supervisor = FailSafeSupervisor(supervisor_parameters, limits)
-    outputs = _run(supervisor, PUMP_LOST, 2.0)
+    silent = dataclasses.replace(PUMP_LOST, tracking_error_m=math.nan)
+    outputs = _run(supervisor, silent, 2.0)
     assert {o.mode for o in outputs} == {Mode.DEGRADED} and "not armed yet" in outputs[-1].reason
-    modes = _modes(_run(supervisor, HEALTHY, supervisor_parameters.arm_after_s) + _run(supervisor, PUMP_LOST, 0.2))
-    assert modes[-1] is Mode.REAR_AXLE
+    modes = _modes(_run(supervisor, PUMP_LOST, 0.5))
+    arming_steps = round(supervisor_parameters.arm_after_s / DT_S)
+    assert set(modes[: arming_steps - 1]) == {Mode.DEGRADED}
+    assert modes[arming_steps - 1] is Mode.REAR_AXLE, "armed, the fault present since the start latches at once"
 
 
 def test_a_healthy_truck_stays_normal_with_the_rear_straight(supervisor: FailSafeSupervisor) -> None:
@@ -258,7 +261,7 @@ def test_any_input_sequence_keeps_limits_and_leaves_a_lost_front_only_at_standst
     sequence: list[tuple[SupervisorInputs, int]], clutch_installed: bool,
 ) -> None:
     params = dataclasses.replace(supervisor_parameters, clutch_installed=clutch_installed)
-    supervisor = FailSafeSupervisor(params, limits)
+    supervisor = _armed(params, limits)
     previous_angle, previous_mode = 0.0, Mode.NORMAL
     for step_inputs, repeat in sequence:
         speed = step_inputs.speed_m_s  # standstill needs a fresh speed; a missing one counts as moving

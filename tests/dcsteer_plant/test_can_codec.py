@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import socket
 import threading
 import time
 from typing import Any
@@ -246,11 +247,13 @@ def test_the_bus_is_less_than_half_loaded_at_1_and_5_mbit_s() -> None:
 
 def test_closing_a_bus_whose_peer_does_not_answer_takes_at_most_the_timeout() -> None:
     """python-can-remote's shutdown reads until its server closes; the bridge must still end in time."""
-    released = threading.Event()
+    ours, peer = socket.socketpair()  # a peer that keeps the connection open and never answers
 
     class SlowPeerBus(can.BusABC):
         def __init__(self) -> None:
             super().__init__(channel="test")
+            self.socket = ours
+            self.closer_ended = threading.Event()
 
         def send(self, msg: can.Message, timeout: float | None = None) -> None: ...
 
@@ -258,13 +261,19 @@ def test_closing_a_bus_whose_peer_does_not_answer_takes_at_most_the_timeout() ->
             return None, False
 
         def shutdown(self) -> None:
-            released.wait(5.0)  # a server that keeps the connection open
-            super().shutdown()
+            try:
+                self.socket.recv(1)  # python-can-remote reads until the server closes
+            except OSError:
+                pass
+            finally:
+                self.closer_ended.set()
 
     bus = SlowPeerBus()
     start = time.monotonic()
     close_bus(bus, timeout_s=0.3)
     took_s = time.monotonic() - start
-    released.set()
     assert 0.3 <= took_s < 1.0
     assert bus._is_shutdown
+    assert bus.closer_ended.wait(1.0), "the connection is cut under the waiting read: no thread is left behind"
+    assert ours.fileno() == -1
+    peer.close()

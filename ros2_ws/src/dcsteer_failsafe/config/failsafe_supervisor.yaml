@@ -31,8 +31,9 @@ failsafe_supervisor:
     charge_pressure_confirm_s: 0.3
     # Assumption: 0.1 s of held steering-controller output (100 steps at 1 kHz).
     controller_hold_confirm_s: 0.1
-    # Assumption: armed after 0.2 s of a healthy front, so the start-up (the pump speed
-    # reading starts at 0, a real-time graph still matching) is never a lost front.
+    # Assumption: armed once every input has come for 0.2 s in a row, so a start-up (a
+    # real-time graph still matching) is never a lost front; a front dead from the start
+    # is handed over as soon as it is armed.
     arm_after_s: 0.2
     # Assumption: at standstill (key-on before the engine runs, a stall, start-stop) a low
     # pump speed is no loss of steering: below 0.5 m/s a front fault is DEGRADED only, and a

@@ -47,10 +47,11 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
 Every condition is timed in whole control steps, so a confirmation time
 means the same number of steps whenever it starts.
 
-**Arming.** Nothing latches until the front has been healthy for
-``arm_after_s`` (after start-up, or a key-on with the engine off, a front
-fault is ``DEGRADED``). A front that never worked is never trusted, and
-never handed over either: the status says ``not armed yet``.
+**Arming.** Nothing latches until every input (the controller state, the
+pump state, the vehicle state) has come for ``arm_after_s`` in a row: while
+a graph starts, or the node restarts, a silence is no lost front. A front
+fault before that is ``DEGRADED``, "not armed yet"; from then on a fault
+latches as below, even one present since the start.
 
 **Latching.** A front fault confirmed while the truck moves loses the front,
 and the mode stays at ``REAR_AXLE`` or beyond, because a front that failed
@@ -114,7 +115,7 @@ class SupervisorParameters:
     charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
     charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
     controller_hold_confirm_s: float = quantity(0.0, 5.0, "s", "the controller holding this long loses the front")
-    arm_after_s: float = quantity(0.0, 10.0, "s", "a front fault latches only after the front was healthy this long")
+    arm_after_s: float = quantity(0.0, 10.0, "s", "a front fault latches only after every input came this long")
     standstill_speed_m_s: float = quantity(0.0, 5.0, "m/s", "below: a front fault does not latch, a lost one re-arms")
     rearm_after_s: float = quantity(0.0, 60.0, "s", "at standstill, a front healthy this long is trusted again")
     fallback_confirm_s: float = quantity(0.0, 2.0, "s", "rear axle out, no vehicle state, too slow: for this long")
@@ -220,7 +221,7 @@ class FailSafeSupervisor:
         self._reason = "no fault"
         self._front_lost = False
         self._armed = False
-        self._healthy_run_s = 0.0
+        self._heard_s = 0.0
         self._rear_failed = False
         self._braking_used_s = 0.0
         self._front_timers = _Timers()
@@ -297,10 +298,11 @@ class FailSafeSupervisor:
 
         present = self._front_faults(inputs, dt_s)
         confirmed = self._front_timers.update(present, dt_s)
-        # Re-arming counts healthy time at standstill only; arming, healthy time anywhere.
+        # Re-arming counts healthy time at standstill only; arming, the time every input has come.
         self._healthy_s = self._healthy_s + dt_s if not present and at_standstill else 0.0
-        self._healthy_run_s = 0.0 if present else self._healthy_run_s + dt_s
-        self._armed = self._armed or self._healthy_run_s >= p.arm_after_s - _TIME_SLACK_S
+        heard = vehicle_now and math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.pump_speed_rpm)
+        self._heard_s = self._heard_s + dt_s if heard else 0.0
+        self._armed = self._armed or self._heard_s >= p.arm_after_s - _TIME_SLACK_S
         conditions: dict[str, float] = {}
         if not inputs.rear_axle_available:
             conditions["rear_axle_unavailable"] = p.fallback_confirm_s
@@ -323,8 +325,8 @@ class FailSafeSupervisor:
             self._mode, why = self._fallback(fallback_confirmed, at_standstill)
             reason = f"{self._reason}: {why}"
         elif active:
-            where = "" if self._armed else " (not armed yet)"
-            self._mode, reason = Mode.DEGRADED, ", ".join(active) + (" at standstill" if at_standstill else where)
+            where = (" at standstill" if at_standstill else "") + ("" if self._armed else " (not armed yet)")
+            self._mode, reason = Mode.DEGRADED, ", ".join(active) + where
         else:
             self._mode, reason = Mode.NORMAL, "no fault"
         if self._mode is Mode.DIFFERENTIAL_BRAKING:

@@ -11,6 +11,7 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import socket
 import threading
@@ -146,7 +147,15 @@ def close_bus(bus: can.BusABC, timeout_s: float = CLOSE_TIMEOUT_S) -> None:
     closer.start()
     closer.join(timeout_s)
     if closer.is_alive():
-        can.BusABC.shutdown(bus)  # the socket goes with the process; the finalizer must not wait again
+        # Cut the connection under the waiting read (python-can-remote's RemoteBus.socket), so the thread
+        # ends and nothing leaks while the bridge reconnects; mark the bus shut down for its finalizer.
+        connection = getattr(bus, "socket", None)
+        if isinstance(connection, socket.socket):
+            with contextlib.suppress(OSError):
+                connection.shutdown(socket.SHUT_RDWR)
+            connection.close()
+        can.BusABC.shutdown(bus)
+        closer.join(timeout_s)
 
 
 def free_port() -> int:
