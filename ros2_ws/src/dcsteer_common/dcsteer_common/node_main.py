@@ -30,7 +30,7 @@ EXECUTORS = ("events", "single")
 #: Wall time a node that ends on its own (the plant at the end of its run) waits, in all, for its
 #: readers to acknowledge what it published: longer than Fast DDS's 3 s heartbeat, which asks for repairs.
 ACKNOWLEDGE_WAIT_S = 5.0
-#: The same after SIGINT or SIGTERM, counted from the signal: inside the 3 s the launcher gives a
+#: The same after SIGINT or SIGTERM, counted from the signal: well inside the 5 s the launcher gives a
 #: stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
 STOPPED_ACKNOWLEDGE_WAIT_S = 2.0
 

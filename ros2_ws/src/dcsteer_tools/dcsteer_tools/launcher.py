@@ -21,8 +21,10 @@ from typing import IO, TextIO
 from dcsteer_common.domain import DomainReservation, reserve_domain_id
 from dcsteer_tools.profile import NodeSpec, Profile
 
-#: Seconds a node has to end after SIGINT before it is killed.
-STOP_GRACE_S = 3.0
+#: Seconds a node has to end after SIGINT before it is killed: its 2 s of waiting for acknowledgements
+#: (node_main.STOPPED_ACKNOWLEDGE_WAIT_S) and a teardown that took over 1 s on this loaded two-core
+#: machine (a fresh-clone test run killed a swash_plate_controller at the 3 s this was).
+STOP_GRACE_S = 5.0
 _CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 #: Seconds between two CPU samples of the nodes.
 CPU_SAMPLE_S = 0.5
