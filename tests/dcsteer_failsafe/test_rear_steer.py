@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -90,40 +91,42 @@ def test_trapezoidal_step_is_second_order_and_keeps_the_steady_state(model: Line
     assert np.array(state) == pytest.approx(-np.linalg.solve(a, column) * 0.01, rel=1e-9)
 
 
-def test_rear_steer_reproduces_the_front_steered_yaw_rate(model: LinearVehicleModel) -> None:
-    """The linear truck steered only at the rear by (6.16) yaws as the front-steered one (6.12), 0.5 Hz sine."""
-    speed, dt = 20.0, 0.001
+def _yaw_against_front_steered(
+    model: LinearVehicleModel, speed: float, steps: int, command: Callable[[float], float],
+    front: Callable[[float], float],
+) -> tuple[float, float]:
+    """The linear truck with ``front(t)`` at the front and (6.16) of ``command - front`` at the rear, 1 ms steps:
+    the largest difference of its yaw rate from the front-steered one (6.12), and that one's peak."""
+    dt = 0.001
     desired, ff = DesiredYawRate(model), RearSteerFeedforward(model)
     a, b = model.state_space(speed)
-    rear_steered = (0.0, 0.0)
+    truck = (0.0, 0.0)
     worst, peak = 0.0, 0.0
-    for k in range(6000):
-        command = 0.02 * math.sin(2.0 * math.pi * 0.5 * k * dt)
-        front_yaw = desired.update(command, speed, dt)  # both yaw rates at step k, before it is advanced
-        worst, peak = max(worst, abs(rear_steered[1] - front_yaw)), max(peak, abs(front_yaw))
-        rear_steered = trapezoidal_step(a, b[:, 1], rear_steered, ff.update(command, speed, dt), dt)
+    for k in range(steps):
+        t = k * dt
+        wanted = desired.update(command(t), speed, dt)  # both yaw rates at step k, before it is advanced
+        worst, peak = max(worst, abs(truck[1] - wanted)), max(peak, abs(wanted))
+        rear = ff.update(command(t) - front(t), speed, dt)
+        # Both wheel angles held over the step: the truck's response to each, added.
+        front_part = trapezoidal_step(a, b[:, 0], (0.0, 0.0), front(t), dt)
+        rest = trapezoidal_step(a, b[:, 1], truck, rear, dt)
+        truck = (rest[0] + front_part[0], rest[1] + front_part[1])
+    return worst, peak
+
+
+def test_rear_steer_reproduces_the_front_steered_yaw_rate(model: LinearVehicleModel) -> None:
+    """The linear truck steered only at the rear by (6.16) yaws as the front-steered one (6.12), 0.5 Hz sine."""
+    worst, peak = _yaw_against_front_steered(
+        model, 20.0, 6000, lambda t: 0.02 * math.sin(2.0 * math.pi * 0.5 * t), lambda t: 0.0)
     assert peak > 0.02
     assert worst < 0.01 * peak
 
 
 def test_the_rear_filling_in_for_any_front_angle_gives_the_front_steered_yaw_rate(model: LinearVehicleModel) -> None:
     """Superposition in (6.7): a front wandering by itself plus the rear on (6.16) of the shortfall."""
-    speed, dt = 15.0, 0.001
-    desired, ff = DesiredYawRate(model), RearSteerFeedforward(model)
-    a, b = model.state_space(speed)
-    truck = (0.0, 0.0)
-    worst, peak = 0.0, 0.0
-    for k in range(8000):
-        t = k * dt
-        command = 0.03 * math.sin(2.0 * math.pi * 0.4 * t)
-        front = 0.01 * math.copysign(1.0, math.sin(2.0 * math.pi * 0.9 * t)) + 0.008 * math.sin(7.0 * t)
-        wanted = desired.update(command, speed, dt)
-        worst, peak = max(worst, abs(truck[1] - wanted)), max(peak, abs(wanted))
-        rear = ff.update(command - front, speed, dt)
-        # Both wheel angles held over the step: the truck's response to each, added.
-        front_part = trapezoidal_step(a, b[:, 0], (0.0, 0.0), front, dt)
-        rest = trapezoidal_step(a, b[:, 1], truck, rear, dt)
-        truck = (rest[0] + front_part[0], rest[1] + front_part[1])
+    worst, peak = _yaw_against_front_steered(
+        model, 15.0, 8000, lambda t: 0.03 * math.sin(2.0 * math.pi * 0.4 * t),
+        lambda t: 0.01 * math.copysign(1.0, math.sin(2.0 * math.pi * 0.9 * t)) + 0.008 * math.sin(7.0 * t))
     assert peak > 0.02
     assert worst < 0.01 * peak
 

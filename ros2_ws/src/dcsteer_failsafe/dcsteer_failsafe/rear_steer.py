@@ -16,12 +16,13 @@ at the measured speed (never below ``speed_min_m_s``: the model divides by
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from dcsteer_common.spec import quantity
+from dcsteer_common.spec import ParameterError, quantity
 
 
 @dataclass(frozen=True)
@@ -42,10 +43,10 @@ class LinearVehicleModel:
         ca, cb, _ = self.stiffness_sums
         # The pole of (6.16) is (C_a - C_b/x_3)/(m_v v_x): it must be stable at every speed.
         if not ca - cb / self.rear_axle_x_m > 0.0:
-            raise ValueError(
-                f"vehicle: C_a - C_b/x_3 = {ca - cb / self.rear_axle_x_m:.6g} N/rad must be > 0 for a stable rear "
-                f"filter (6.16); check rear_axle_x_m = {self.rear_axle_x_m} m against drive_axle_x_m = "
-                f"{self.drive_axle_x_m} m and the cornering stiffnesses"
+            raise ParameterError(
+                f"parameters 'vehicle.*': C_a - C_b/x_3 = {ca - cb / self.rear_axle_x_m:.6g} N/rad must be > 0 "
+                f"for a stable rear filter (6.16); check rear_axle_x_m = {self.rear_axle_x_m} m against "
+                f"drive_axle_x_m = {self.drive_axle_x_m} m and the cornering stiffnesses"
             )
 
     @property
@@ -58,6 +59,8 @@ class LinearVehicleModel:
         )
         return sum(c for _, c in axles), sum(x * c for x, c in axles), sum(x * x * c for x, c in axles)
 
+    # Cached (a frozen model, a handful of them): the 100 Hz vehicle speed repeats for ten control steps.
+    @functools.lru_cache(maxsize=8)  # noqa: B019
     def state_space(self, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
         r"""``(A, B)`` of (6.6) for the states :math:`[v_y, r]` and inputs :math:`[\delta_1, \delta_3, M_z]`.
 
@@ -82,6 +85,8 @@ class LinearVehicleModel:
             [c1 / m, c3 / m, 0.0],
             [self.front_axle_x_m * c1 / inertia, self.rear_axle_x_m * c3 / inertia, 1.0 / inertia],
         ])
+        a.setflags(write=False)  # cached: shared by every caller at this speed
+        b.setflags(write=False)
         return a, b
 
     def rear_filter(self, speed_m_s: float) -> tuple[float, float, float]:
@@ -101,10 +106,12 @@ class LinearVehicleModel:
         )
         return gain, (ca - cb / self.front_axle_x_m) / mv, (ca - cb / self.rear_axle_x_m) / mv
 
+    @functools.lru_cache(maxsize=8)  # noqa: B019
     def steady_yaw_gains(self, speed_m_s: float) -> np.ndarray:
         r"""Steady-state yaw rate per unit of each input :math:`[\delta_1, \delta_3, M_z]`: :math:`-[A^{-1}B]_r`."""
         a, b = self.state_space(speed_m_s)
         gains: np.ndarray = -np.linalg.solve(a, b)[1]
+        gains.setflags(write=False)
         return gains
 
 
