@@ -22,6 +22,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "container = dcsteer_tools.container:main",
             "topic_relay = dcsteer_tools.topic_relay:main",
             "recorder = dcsteer_tools.recorder:main",
             "player = dcsteer_tools.player:main",

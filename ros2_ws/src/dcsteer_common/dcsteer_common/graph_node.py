@@ -18,8 +18,8 @@ from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
 class GraphNode(Node):
     """A node that reads ``graph.*`` and ``limits.*`` and computes once per step."""
 
-    def __init__(self, name: str) -> None:
-        super().__init__(name)
+    def __init__(self, name: str, **node_options: Any) -> None:
+        super().__init__(name, **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         self.diagnostics = Diagnostics(self)

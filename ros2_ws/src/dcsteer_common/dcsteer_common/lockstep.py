@@ -104,3 +104,100 @@ class StepAligner(Generic[T]):
             buffer = self._buffers[name]
             for old in [s for s in buffer if s < keep_from]:
                 del buffer[old]
+
+
+class StepWait:
+    """What a lockstep producer (the plant, the CAN truck) is to do while step ``step`` is not answered."""
+
+    WAIT = "wait"
+    RESEND = "resend"  # step 0 again: the graph's subscriptions may still be matching
+    HOLD = "hold"  # a command of the step is lost: advance on the last ones (as a bus does)
+    STARTUP_TIMEOUT = "startup_timeout"  # nothing answered step 0: the graph is not there
+
+
+class LockstepProducer(Generic[T]):
+    """The producer's side of lockstep: which commands step k waits for, and for how long.
+
+    The producer publishes step k, ``offer()``s each command with its stamp,
+    and advances once :meth:`complete` (the commands of step k of every
+    stream due at k are in; a stream of ``period_steps`` p is due at
+    k % p == 0) or once :meth:`poll` says HOLD (``command_timeout_s`` of
+    wall time without them). Step 0 is resent every ``resend_s`` until
+    answered, and abandoned after ``startup_timeout_s``. ``take(k)`` hands
+    out the commands of step k (older ones are dropped). Times are wall
+    seconds of one monotonic clock.
+    """
+
+    def __init__(self, step_ns: int, waited: list[StepInput], *, command_timeout_s: float,
+                 startup_timeout_s: float, resend_s: float) -> None:
+        if step_ns <= 0:
+            raise ValueError(f"step_ns = {step_ns} must be > 0")
+        self.step_ns = step_ns
+        self.waited = {w.name: w for w in waited}
+        self.command_timeout_s = command_timeout_s
+        self.startup_timeout_s = startup_timeout_s
+        self.resend_s = resend_s
+        self._buffers: dict[str, dict[int, T]] = {w.name: {} for w in waited}
+        self.step = 0
+        self._started_s: float | None = None
+        self._step_since_s = 0.0
+        self._last_send_s = 0.0
+
+    @property
+    def started(self) -> bool:
+        """True once step 0 was published."""
+        return self._started_s is not None
+
+    def published(self, now_s: float) -> None:
+        """The current step was just published (the first call starts the run's clock)."""
+        if self._started_s is None:
+            self._started_s = now_s
+            self._step_since_s = now_s
+        self._last_send_s = now_s
+
+    def offer(self, name: str, stamp_ns: int, value: T) -> None:
+        """Keep command ``value`` of stream ``name`` for the step its stamp names; ValueError if off-step."""
+        step, remainder = divmod(stamp_ns, self.step_ns)
+        if remainder:
+            raise ValueError(f"stamp {stamp_ns} ns is not a multiple of the step {self.step_ns} ns")
+        if step >= self.step:
+            self._buffers[name][step] = value
+
+    def due(self, step: int) -> list[str]:
+        """The waited streams that carry a command at ``step``."""
+        return [n for n, w in self.waited.items() if step % w.period_steps == 0]
+
+    def missing(self) -> list[str]:
+        """The due streams whose command of the current step has not come."""
+        return [n for n in self.due(self.step) if self.step not in self._buffers[n]]
+
+    def complete(self) -> bool:
+        """True when every stream due at the current step has its command of the step."""
+        return not self.missing()
+
+    def take(self, name: str) -> T | None:
+        """The command of the current step on stream ``name`` (None if it did not come); older ones go."""
+        buffer = self._buffers[name]
+        value = buffer.pop(self.step, None)
+        for old in [s for s in buffer if s < self.step]:
+            del buffer[old]
+        return value
+
+    def advance(self, now_s: float) -> None:
+        """The current step was computed: on to the next."""
+        self.step += 1
+        self._step_since_s = now_s
+
+    def poll(self, now_s: float) -> str:
+        """What to do at ``now_s`` while the current step is not complete (a StepWait value)."""
+        if self._started_s is None or self.complete():
+            return StepWait.WAIT
+        if self.step == 0:
+            if now_s - self._started_s > self.startup_timeout_s:
+                return StepWait.STARTUP_TIMEOUT
+            return StepWait.RESEND if now_s - self._last_send_s >= self.resend_s else StepWait.WAIT
+        return StepWait.HOLD if now_s - self._step_since_s >= self.command_timeout_s else StepWait.WAIT
+
+    def elapsed_s(self, now_s: float) -> float:
+        """Wall time since step 0 was first published."""
+        return 0.0 if self._started_s is None else now_s - self._started_s

@@ -1,4 +1,13 @@
-"""The standard main() of every dcsteer node."""
+"""The standard main() of every dcsteer node, and what a node may ask of the process it runs in.
+
+A composable node (every node of the steering graph) is a class whose
+``__init__(**node_options)`` passes the options to rclpy's Node and that
+does all its work in callbacks: it never blocks the executor, so it runs
+alone (:func:`run`) or beside others on one executor
+(:mod:`dcsteer_tools.container`). A node that ends on its own (the plant at
+the end of its run) says so with :func:`end_node`; its host then stops
+spinning it.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +18,7 @@ import threading
 import time
 from collections.abc import Callable
 from typing import Any, TypeVar
+from weakref import WeakKeyDictionary
 
 import rclpy
 from rclpy.duration import Duration
@@ -55,6 +65,28 @@ class _StopSignal:
 
 
 _stop = _StopSignal()
+#: The exit code of each node that ended on its own (end_node), until its host destroys it.
+_ended: WeakKeyDictionary[Node, int] = WeakKeyDictionary()
+
+
+def end_node(node: Node, code: int = 0) -> None:
+    """Say that ``node`` has ended on its own with exit code ``code`` (0: done; else a failure)."""
+    _ended.setdefault(node, code)
+
+
+def exit_code(node: Node) -> int | None:
+    """The code ``node`` ended with (:func:`end_node`), None while it runs."""
+    return _ended.get(node)
+
+
+def stop_signalled() -> bool:
+    """True once SIGINT or SIGTERM came."""
+    return _stop.event.is_set()
+
+
+def install_stop_signal() -> None:
+    """Handle SIGINT and SIGTERM as :func:`run` does (once: stop; twice: KeyboardInterrupt)."""
+    _stop.install()
 
 
 def make_executor(node: Node, kind: str | None = None) -> Executor:
@@ -68,8 +100,8 @@ def make_executor(node: Node, kind: str | None = None) -> Executor:
 
 
 def running(node: Node) -> bool:
-    """True until SIGINT or SIGTERM came (see :func:`run`) or the node's context shut down."""
-    return not _stop.event.is_set() and rclpy.ok(context=node.context)
+    """True until SIGINT or SIGTERM came (see :func:`run`), the node ended or its context shut down."""
+    return not _stop.event.is_set() and node not in _ended and rclpy.ok(context=node.context)
 
 
 def wait_unless_stopped(timeout_s: float) -> bool:
@@ -102,7 +134,7 @@ def wait_for_acknowledgements(node: Node, deadline_s: float) -> list[str]:
     return unacknowledged
 
 
-def _acknowledgement_deadline_s() -> float:
+def acknowledgement_deadline_s() -> float:
     """Till when a node that is ending waits for acknowledgements (after a signal: counted from it)."""
     if _stop.event.is_set():
         return _stop.time_s + STOPPED_ACKNOWLEDGE_WAIT_S
@@ -145,11 +177,12 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        code = exit_code(node) if node is not None else None
         if node is not None:
-            unacknowledged = wait_for_acknowledgements(node, _acknowledgement_deadline_s())
+            unacknowledged = wait_for_acknowledgements(node, acknowledgement_deadline_s())
             if unacknowledged:
                 print(f"[{node.get_name()}] not acknowledged by every reader as it ended: "
                       f"{', '.join(unacknowledged)}", file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code or 0

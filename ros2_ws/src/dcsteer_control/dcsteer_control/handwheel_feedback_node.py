@@ -27,8 +27,8 @@ from dcsteer_msgs.msg import (
 class HandwheelFeedbackNode(GraphNode):
     """/handwheel/state, /vehicle/state, /actuator/state to /steering/setpoint and the feel torque."""
 
-    def __init__(self) -> None:
-        super().__init__("handwheel_feedback")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("handwheel_feedback", **node_options)
         self.core = HandwheelFeedback(declare(self, HandwheelFeedbackParameters), self.limits)
         self.setpoint_pub = self.create_publisher(SteeringSetpoint, "steering/setpoint", COMMAND_QOS)
         self.torque_pub = self.create_publisher(HandwheelTorqueCommand, "handwheel/torque_command", COMMAND_QOS)
@@ -54,6 +54,10 @@ class HandwheelFeedbackNode(GraphNode):
         self.torque_pub.publish(self.stamped(
             HandwheelTorqueCommand(torque_nm=out.feel_torque_nm, saturated=out.torque_saturated), stamp
         ))
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = HandwheelFeedbackNode
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,8 +28,8 @@ from dcsteer_msgs.msg import (
 class SteeringControllerNode(GraphNode):
     """/steering/setpoint, /actuator/state, /pump/state to /pump/swash_plate_command and the ARC's internals."""
 
-    def __init__(self) -> None:
-        super().__init__("steering_controller")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("steering_controller", **node_options)
         self.parameters = declare(self, SteeringControllerParameters)
         self.core = SteeringController(self.parameters, self.limits)
         self.diagnostics.set_value("controller", self.parameters.controller)
@@ -65,6 +65,10 @@ class SteeringControllerNode(GraphNode):
             saturated=out.saturated,
             inputs_valid=out.inputs_valid,
         ), stamp))
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = SteeringControllerNode
 
 
 def main(args: list[str] | None = None) -> int:

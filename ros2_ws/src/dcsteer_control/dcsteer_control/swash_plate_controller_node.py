@@ -26,8 +26,8 @@ from dcsteer_msgs.msg import (
 class SwashPlateControllerNode(GraphNode):
     """/pump/swash_plate_command, /pump/state to /pump/valve_command and /pump/charge_pump_command."""
 
-    def __init__(self) -> None:
-        super().__init__("swash_plate_controller")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("swash_plate_controller", **node_options)
         self.core = SwashPlateController(declare(self, SwashPlateParameters), self.limits)
         self.valve_pub = self.create_publisher(ValveCommand, "pump/valve_command", COMMAND_QOS)
         self.charge_pub = self.create_publisher(ChargePumpCommand, "pump/charge_pump_command", COMMAND_QOS)
@@ -45,6 +45,10 @@ class SwashPlateControllerNode(GraphNode):
             self.report_held(out.fault.value, out.held_count)
         self.valve_pub.publish(self.stamped(ValveCommand(voltage_v=out.valve_voltage_v), stamp))
         self.charge_pub.publish(self.stamped(ChargePumpCommand(speed_rpm=out.charge_pump_speed_rpm), stamp))
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = SwashPlateControllerNode
 
 
 def main(args: list[str] | None = None) -> int:

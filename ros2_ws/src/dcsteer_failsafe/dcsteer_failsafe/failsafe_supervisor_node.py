@@ -48,8 +48,8 @@ STATUS_EVERY = 10
 class FailSafeSupervisorNode(GraphNode):
     """Front health, /vehicle/state and /rear_axle/state to the fail-safe mode and the rear, clutch, brake commands."""
 
-    def __init__(self) -> None:
-        super().__init__("failsafe_supervisor")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("failsafe_supervisor", **node_options)
         self.core = FailSafeSupervisor(declare(self, SupervisorParameters), self.limits)
         self.rear_pub = self.create_publisher(RearAxleCommand, "rear_axle/command", COMMAND_QOS)
         self.clutch_pub = self.create_publisher(ClutchCommand, "clutch/command", COMMAND_QOS)
@@ -153,6 +153,10 @@ class FailSafeSupervisorNode(GraphNode):
         self.brake_pub.publish(self.stamped(
             YawMomentRequest(yaw_moment_nm=out.yaw_moment_nm, active=out.yaw_moment_active), stamp))
         self._sends += 1
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = FailSafeSupervisorNode
 
 
 def main(args: list[str] | None = None) -> int:

@@ -78,8 +78,8 @@ def check_topics(codec: CanCodec) -> None:
 class CanBridgeNode(Node):
     """Topics to frames and frames to topics, counting what it cannot convert."""
 
-    def __init__(self) -> None:
-        super().__init__("can_bridge")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("can_bridge", **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.bus_params = declare(self, CanBusParameters, "can.")
         try:
@@ -262,6 +262,10 @@ class CanBridgeNode(Node):
         self._receiver.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         close_bus(self.bus)
         super().destroy_node()
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = CanBridgeNode
 
 
 def main(args: list[str] | None = None) -> int:

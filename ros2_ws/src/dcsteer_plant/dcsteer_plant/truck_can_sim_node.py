@@ -19,12 +19,13 @@ held and counted. A malformed frame is counted and dropped.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
 from types import SimpleNamespace
 from typing import Any
 
 import can
-from rclpy.executors import Executor
 
 from dcsteer_common.diagnostics import WARN
 from dcsteer_common.node_main import run
@@ -48,6 +49,9 @@ from dcsteer_plant.can_codec import (
 )
 from dcsteer_plant.truck import TruckCommands
 from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, TruckSimNode
+
+#: How long the receive thread blocks on the bus before it looks whether the node is stopping.
+RECEIVE_POLL_S = 0.1
 
 
 class TruckCanSimNode(TruckSimNode):
@@ -92,6 +96,12 @@ class TruckCanSimNode(TruckSimNode):
             raise ParameterError(f"parameter 'can_server.port': {exc}") from None
         self.bus = can.Bus(interface="virtual", channel=self.bus_params.channel)
         self.sensor_pubs = {}
+        # Frames are read in a thread and handed to the executor, so the node never blocks the others.
+        self._frames: deque[can.Message] = deque()
+        self._frames_waiting = self.create_guard_condition(self.take_frames)
+        self._stop_receiving = threading.Event()
+        self._frame_reader = threading.Thread(target=self._receive_loop, name="can-truck-receive", daemon=True)
+        self._frame_reader.start()
         self.diagnostics.set_value("CAN bus", self.server.url)
 
     def commands_connected(self) -> bool:
@@ -109,24 +119,24 @@ class TruckCanSimNode(TruckSimNode):
                 except FrameError as exc:
                     self.diagnostics.count(f"sensor frame {name} not sent", level=WARN, message=str(exc))
 
-    def wait_for_input(self, executor: Executor, timeout_s: float) -> None:
-        """Lockstep: wait on the bus for the step's command frames (and let ROS callbacks run)."""
-        message = self.bus.recv(timeout_s)
-        if message is not None:
-            self.on_frame(message)
-        self.take_frames()
-        executor.spin_once(timeout_sec=0.0)
+    def _receive_loop(self) -> None:
+        while not self._stop_receiving.is_set():
+            message = self.bus.recv(RECEIVE_POLL_S)
+            if message is not None:
+                self._frames.append(message)
+                self._frames_waiting.trigger()
 
     def take_frames(self) -> None:
-        """Every frame that is waiting on the bus."""
-        while (message := self.bus.recv(0.0)) is not None:
-            self.on_frame(message)
+        """Every frame the receive thread has read (lockstep: each may complete the step)."""
+        while self._frames:
+            self.on_frame(self._frames.popleft())
 
     def commands_for(self, step: int) -> TruckCommands:
-        """Take the frames that came since the last step; in real time apply safe values for silent ones."""
-        self.take_frames()
+        """The step's commands; in real time the frames that came since the last step, and safe values for
+        silent ones."""
         if self.timing.mode == "lockstep":
             return super().commands_for(step)  # a lost command is held and counted, as with topics
+        self.take_frames()
         now = time.time()  # the clock of the frames' timestamps (python-can: epoch seconds)
         for name, received_s in list(self._received_s.items()):
             if now - received_s > self.command_timeout_s[name]:
@@ -150,24 +160,29 @@ class TruckCanSimNode(TruckSimNode):
             self.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
             return
         command = SimpleNamespace(**signals)
-        self._latest[stream.name] = command
         # The sender's time (the virtual bus stamps a frame as it is sent), not when this loop took it.
         self._received_s[stream.name] = float(message.timestamp)
-        if stream.name in self._by_step:
-            # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
-            step, self._command_step = self._command_step, None
-            if step is None:
-                self.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
-                return
-            self._by_step[stream.name][step] = command
+        step, self._command_step = self._command_step, None
+        if stream.name in self.producer.waited and step is None:
+            self.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
+            self._latest[stream.name] = command
+            return
+        # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
+        self.offer_command(stream, (step or 0) * self.timing.step_ns, command)
 
     def destroy_node(self) -> None:
-        """Close the bus and stop serving it."""
+        """Stop receiving, close the bus and stop serving it."""
+        self._stop_receiving.set()
+        self._frame_reader.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         close_bus(self.bus)
         self.server.close()
         super().destroy_node()
 
 
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = TruckCanSimNode
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``truck_can_sim``: simulates ``sim.duration_s`` in real time, then ends."""
-    return run(TruckCanSimNode, args, body=lambda node: node.run())
+    return run(TruckCanSimNode, args)

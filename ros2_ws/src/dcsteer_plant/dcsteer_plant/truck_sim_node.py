@@ -17,13 +17,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from rclpy.executors import Executor
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
-from dcsteer_common.node_main import make_executor, run, running
+from dcsteer_common.lockstep import LockstepProducer, StepInput, StepWait
+from dcsteer_common.node_main import end_node, run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
@@ -55,6 +57,8 @@ STARTUP_RESEND_S = 0.2
 PROGRESS_PERIOD_S = 2.0
 #: Wall time given to the last subscriptions to match once every output has one.
 SUBSCRIPTION_SETTLE_S = 0.3
+#: Wall time between two looks of the lockstep watch (resend, lost command): far below its 0.2 s and 0.5 s.
+TICK_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -145,8 +149,8 @@ SENSOR_TOPICS: dict[str, Any] = {
 class TruckSimNode(Node):
     """The simulated FL60 on the graph's topics."""
 
-    def __init__(self) -> None:
-        super().__init__("plant")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("plant", **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.sim = declare(self, SimulationParameters, "sim.")
         self.truck_params = declare(self, TruckParameters)
@@ -162,7 +166,12 @@ class TruckSimNode(Node):
                 f"parameter 'sim.lockstep_inputs' names {', '.join(unknown)}; allowed: {', '.join(known)}"
             )
         # Real time takes the latest command of every stream; only lockstep waits.
-        self.waited = [known[n] for n in names] if self.timing.mode == "lockstep" else []
+        waited = [known[n] for n in names] if self.timing.mode == "lockstep" else []
+        slow_steps = self.timing.vehicle_period_steps
+        self.producer: LockstepProducer[Any] = LockstepProducer(
+            self.timing.step_ns, [StepInput(s.name, slow_steps if s.slow else 1) for s in waited],
+            command_timeout_s=self.timing.command_timeout_s, startup_timeout_s=self.sim.startup_timeout_s,
+            resend_s=STARTUP_RESEND_S)
         scenario = driver.Scenario(
             self.sim.scenario,
             self.sim.speed_m_s,
@@ -182,7 +191,7 @@ class TruckSimNode(Node):
         self.step = 0
         self.total_steps = round(self.sim.duration_s / self.timing.control_period_s)
         self._latest: dict[str, Any] = {}
-        self._by_step: dict[str, dict[int, Any]] = {s.name: {} for s in self.waited}
+        self.overruns = 0
         self._rejected_seen = 0
         self._measurement: tuple[int, Measurements] | None = None
 
@@ -190,6 +199,7 @@ class TruckSimNode(Node):
         self.truth_pub = self.create_publisher(GroundTruth, "sim/ground_truth", SENSOR_QOS)
         self.create_subscription(FaultInjection, "sim/fault", self._on_fault, COMMAND_QOS)
         self.connect_io()
+        self.start_stepping()
 
     def connect_io(self) -> None:
         """The truck's sensors and commands as topics (the CAN-wired truck overrides this)."""
@@ -202,14 +212,7 @@ class TruckSimNode(Node):
     # ---- inputs
     def _receiver(self, stream: CommandStream) -> Callable[[Any], None]:
         def receive(msg: Any) -> None:
-            stamp = stamp_ns(msg)
-            if stream.name in self._by_step:
-                step, remainder = divmod(stamp, self.timing.step_ns)
-                if remainder:
-                    self.diagnostics.count(f"off-step stamp on {stream.topic}")
-                    return
-                self._by_step[stream.name][step] = msg
-            self._latest[stream.name] = msg
+            self.offer_command(stream, stamp_ns(msg), msg)
 
         return receive
 
@@ -220,22 +223,14 @@ class TruckSimNode(Node):
         except ValueError as exc:
             self.diagnostics.count("refused fault injection", message=str(exc))
 
-    def _due(self, stream: CommandStream, step: int) -> bool:
-        return not stream.slow or step % self.timing.vehicle_period_steps == 0
-
-    def commands_complete(self, step: int) -> bool:
-        """True when every waited stream due at ``step`` has its command of ``step``."""
-        return all(step in self._by_step[s.name] for s in self.waited if self._due(s, step))
-
     def commands_for(self, step: int) -> TruckCommands:
         """The truck's commands for ``step``: the step's own where waited for, else the latest."""
         commands = self.truck.commands
         for stream in COMMAND_STREAMS:
-            buffer = self._by_step.get(stream.name)
-            msg = buffer.pop(step, None) if buffer is not None else self._latest.get(stream.name)
-            if buffer is not None:
-                for old in [s for s in buffer if s < step]:
-                    del buffer[old]
+            if stream.name in self.producer.waited:
+                msg = self.producer.take(stream.name) if step == self.producer.step else None
+            else:
+                msg = self._latest.get(stream.name)
             if msg is not None:
                 commands = stream.apply(commands, msg)
         return commands
@@ -303,105 +298,140 @@ class TruckSimNode(Node):
             self._rejected_seen = self.truck.rejected_commands
         self.step += 1
 
-    # ---- loops
-    def run_lockstep(self) -> None:
-        """Step the truck in lockstep with the controllers until the duration is simulated."""
-        executor = make_executor(self)
-        step_ns = self.timing.step_ns
-        self.wait_for_subscribers(executor)
-        self.publish_step(0)
-        started = time.monotonic()
-        next_resend = started + STARTUP_RESEND_S
-        next_progress = started + PROGRESS_PERIOD_S
-        while running(self) and self.step < self.total_steps:
-            deadline = time.monotonic() + self.timing.command_timeout_s
-            while not self.commands_complete(self.step):
-                if not running(self):
-                    return
-                now = time.monotonic()
-                if self.step == 0 and now - started > self.sim.startup_timeout_s:
-                    silent = [s.topic for s in self.waited if 0 not in self._by_step[s.name]]
-                    message = f"no answer to step 0 on {', '.join(silent)} after {self.sim.startup_timeout_s:g} s"
-                    self.diagnostics.count("startup timeout", level=ERROR, message=message)
-                    self.diagnostics.publish()
-                    self.get_logger().error(message)
-                    raise SystemExit(4)
-                if self.step == 0 and now >= next_resend:
-                    self.publish_step(0)  # subscriptions may still be matching: say step 0 again
-                    next_resend = now + STARTUP_RESEND_S
-                    deadline = now + self.timing.command_timeout_s
-                if now >= deadline and self.step > 0:
-                    missing = [s.name for s in self.waited if self.step not in self._by_step[s.name]]
-                    self.diagnostics.count(f"command timeout ({', '.join(missing)}); last held", level=WARN)
-                    break
-                self.wait_for_input(executor, 0.001)
-            self.advance(self.commands_for(self.step))
-            self.publish_step(self.step * step_ns)
-            executor.spin_once(timeout_sec=0.0)
-            if time.monotonic() >= next_progress:
-                self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.1f} of "
-                                       f"{self.sim.duration_s:g} s")
-                next_progress += PROGRESS_PERIOD_S
-        # The answer to the last step is part of the run: wait for it so every run ends alike.
-        deadline = time.monotonic() + self.timing.command_timeout_s
-        while not self.commands_complete(self.step) and time.monotonic() < deadline and running(self):
-            self.wait_for_input(executor, 0.001)
-        simulated_s = self.step * self.timing.control_period_s
-        wall_s = time.monotonic() - started
-        self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
-        self.get_logger().info(f"simulated {simulated_s:.3f} s in {wall_s:.3f} s of wall time "
-                               f"(real-time factor {simulated_s / wall_s:.3f})")
-        self.diagnostics.publish()
+    # ---- stepping (callbacks only: the node runs alone or beside others on one executor)
+    def start_stepping(self) -> None:
+        """Wait for the graph on a wall-clock timer, then step in the configured mode."""
+        self._wall = RosClock(clock_type=ClockType.STEADY_TIME)
+        self._wait_until_s = time.monotonic() + self.sim.wait_for_subscribers_s
+        self._settle_until_s: float | None = None
+        self._next_progress_s = 0.0
+        self._ticker = self.create_timer(TICK_S, self._await_graph, clock=self._wall)
 
-    def wait_for_subscribers(self, executor: Executor) -> None:
+    def _await_graph(self) -> None:
         """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
-        if self.sim.wait_for_subscribers_s <= 0.0:
-            return
-        outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
-        deadline = time.monotonic() + self.sim.wait_for_subscribers_s
-        while running(self) and time.monotonic() < deadline:
+        now = time.monotonic()
+        if self.sim.wait_for_subscribers_s > 0.0 and self._settle_until_s is None:
+            outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
             if all(p.get_subscription_count() > 0 for p in outputs) and self.commands_connected():
-                settled = time.monotonic() + SUBSCRIPTION_SETTLE_S  # matching of the last ones completes
-                while time.monotonic() < settled:
-                    executor.spin_once(timeout_sec=0.01)
+                self._settle_until_s = now + SUBSCRIPTION_SETTLE_S  # matching of the last ones completes
+            elif now >= self._wait_until_s:
+                lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
+                lonely += [] if self.commands_connected() else ["the command bus"]
+                self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
+                self._settle_until_s = now
+            else:
                 return
-            executor.spin_once(timeout_sec=0.05)
-        lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
-        lonely += [] if self.commands_connected() else ["the command bus"]
-        self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
-
-    def wait_for_input(self, executor: Executor, timeout_s: float) -> None:
-        """Take what came for the step, waiting up to ``timeout_s`` for the first of it."""
-        executor.spin_once(timeout_sec=timeout_s)
+        if self._settle_until_s is not None and now < self._settle_until_s:
+            return
+        self.destroy_timer(self._ticker)
+        self._next_progress_s = now + PROGRESS_PERIOD_S
+        if self.timing.mode == "lockstep":
+            self.publish_step(0)
+            self.producer.published(now)
+            self._ticker = self.create_timer(TICK_S, self._watch_lockstep, clock=self._wall)
+        else:
+            self._realtime_start_s = now
+            self._ticker = self.create_timer(self.timing.control_period_s, self._realtime_step, clock=self._wall)
 
     def commands_connected(self) -> bool:
         """True when commands can reach the truck: on topics always (the CAN-wired truck overrides this)."""
         return True
 
-    def run_realtime(self) -> None:
-        """Step the truck on a wall-clock timer with the latest commands until the duration."""
-        executor = make_executor(self)
-        self.wait_for_subscribers(executor)
-        start = time.monotonic()
-        period = self.timing.control_period_s
-        while running(self) and self.step < self.total_steps:
-            self.advance(self.commands_for(self.step))
-            self.publish_step(self.get_clock().now().nanoseconds)
-            due = start + self.step * period
-            while (remaining := due - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=remaining)
-            if time.monotonic() - due > 10 * period:
-                self.diagnostics.count("overrun: real time lost", level=WARN)
-                start = time.monotonic() - self.step * period
+    def offer_command(self, stream: CommandStream, stamp: int, msg: Any) -> None:
+        """A command of ``stream`` stamped ``stamp``: kept for its step; lockstep steps on once all are in."""
+        self._latest[stream.name] = msg
+        if stream.name not in self.producer.waited:
+            return
+        try:
+            self.producer.offer(stream.name, stamp, msg)
+        except ValueError:
+            self.diagnostics.count(f"off-step stamp on {stream.topic}")
+            return
+        self.step_while_complete()
 
-    def run(self) -> None:
-        """Run in the configured mode."""
-        if self.timing.mode == "lockstep":
-            self.run_lockstep()
-        else:
-            self.run_realtime()
+    def step_while_complete(self) -> None:
+        """Lockstep: advance through every step whose commands are all in."""
+        if not self.producer.started:
+            return
+        while self.producer.complete():
+            if self.step >= self.total_steps:
+                self.finish_lockstep()
+                return
+            self.advance(self.commands_for(self.step))
+            self.producer.advance(time.monotonic())
+            self.publish_step(self.step * self.timing.step_ns)
+        self._progress()
+
+    def _watch_lockstep(self) -> None:
+        """Wall-clock watch of a waiting step: resend step 0, give up at start, hold a lost command."""
+        now = time.monotonic()
+        action = self.producer.poll(now)
+        if action == StepWait.RESEND:
+            self.publish_step(0)  # subscriptions may still be matching: say step 0 again
+            self.producer.published(now)
+        elif action == StepWait.STARTUP_TIMEOUT:
+            silent = ", ".join(self.waited_topics(self.producer.missing()))
+            message = f"no answer to step 0 on {silent} after {self.sim.startup_timeout_s:g} s"
+            self.diagnostics.count("startup timeout", level=ERROR, message=message)
+            self.diagnostics.publish()
+            self.get_logger().error(message)
+            self.destroy_timer(self._ticker)
+            end_node(self, 4)
+        elif action == StepWait.HOLD:
+            missing = ", ".join(self.producer.missing())
+            if self.step >= self.total_steps:
+                self.finish_lockstep()
+                return
+            self.diagnostics.count(f"command timeout ({missing}); last held", level=WARN)
+            self.advance(self.commands_for(self.step))
+            self.producer.advance(now)
+            self.publish_step(self.step * self.timing.step_ns)
+            self.step_while_complete()
+
+    def waited_topics(self, names: list[str]) -> list[str]:
+        """The topics of the command streams ``names``."""
+        by_name = {s.name: s.topic for s in COMMAND_STREAMS}
+        return [by_name[n] for n in names]
+
+    def _progress(self) -> None:
+        now = time.monotonic()
+        if now >= self._next_progress_s:
+            self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.1f} of "
+                                   f"{self.sim.duration_s:g} s")
+            self._next_progress_s = now + PROGRESS_PERIOD_S
+
+    def finish_lockstep(self) -> None:
+        """The duration is simulated (and its last step answered, or given up): report and end."""
+        self.destroy_timer(self._ticker)
+        simulated_s = self.step * self.timing.control_period_s
+        wall_s = self.producer.elapsed_s(time.monotonic())
+        self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
+        self.get_logger().info(f"simulated {simulated_s:.3f} s in {wall_s:.3f} s of wall time "
+                               f"(real-time factor {simulated_s / wall_s:.3f})")
+        self.diagnostics.publish()
+        end_node(self)
+
+    def _realtime_step(self) -> None:
+        """One step on the wall clock with the latest commands; an overrun is a step begun a period late."""
+        period = self.timing.control_period_s
+        late_s = time.monotonic() - (self._realtime_start_s + self.step * period)
+        if late_s > period:
+            self.overruns += 1
+            self.diagnostics.set_value("overruns", self.overruns)
+            if late_s > 10 * period:
+                self.diagnostics.count("overrun: real time lost", level=WARN)
+                self._realtime_start_s = time.monotonic() - self.step * period
+        self.advance(self.commands_for(self.step))
+        self.publish_step(self.get_clock().now().nanoseconds)
+        if self.step >= self.total_steps:
+            self.destroy_timer(self._ticker)
+            end_node(self)
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = TruckSimNode
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``truck_sim``: simulates ``sim.duration_s``, then ends."""
-    return run(TruckSimNode, args, body=lambda node: node.run())
+    return run(TruckSimNode, args)

@@ -1,25 +1,33 @@
-"""Starts a profile's nodes as separate OS processes and supervises them.
+"""Starts a profile's processes and supervises them.
 
-Each node runs in its own process group, so a stop reaches every process it
+A node is a process of its own, or shares one with the nodes that name the
+same ``process`` (a ``container``, :mod:`dcsteer_tools.container`). Each
+process runs in its own process group, so a stop reaches every process it
 started. The graph gets its own ROS_DOMAIN_ID (unless one is given) and the
-profile's discovery range; lines a node prints are prefixed with its name.
+profile's discovery range; lines a process prints are prefixed with its
+name. What became of each node of a shared process is read back from the
+status file the container writes.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
+import shutil
 import signal
 import subprocess
+import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
 from dcsteer_common.domain import DomainReservation, reserve_domain_id
-from dcsteer_tools.profile import NodeSpec, Profile
+from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
 
 #: Seconds a node has to end after SIGINT before it is killed: its 2 s of waiting for acknowledgements
 #: (node_main.STOPPED_ACKNOWLEDGE_WAIT_S) and a teardown that took over 1 s on this loaded two-core
@@ -35,16 +43,40 @@ DRAIN_S = 3.5
 
 @dataclass
 class NodeProcess:
-    """A started node and what became of it."""
+    """A started process (one node, or several sharing it) and what became of it."""
 
-    spec: NodeSpec
+    name: str
+    specs: tuple[NodeSpec, ...]
     process: subprocess.Popen[str]
+    status_file: Path | None = None  # a shared process's account of its nodes
     exit_code: int | None = None
     failed: bool = False
     killed: bool = False
     started_s: float = 0.0
-    cpu_s: float = 0.0  # CPU time of the node's process group, last sampled
+    cpu_s: float = 0.0  # CPU time of the process group, last sampled
     wall_s: float = 0.0
+    failed_nodes: list[str] = field(default_factory=list)
+
+    @property
+    def spec(self) -> NodeSpec:
+        """The first node of the process (the only one of a process of its own)."""
+        return self.specs[0]
+
+    @property
+    def stop_last(self) -> bool:
+        """True when the process is stopped after the others (a recorder that drains)."""
+        return any(s.stop_last for s in self.specs)
+
+    def node_events(self) -> dict[str, tuple[str, int]]:
+        """What the container said of each node that ended: name to (event, code)."""
+        if self.status_file is None or not self.status_file.exists():
+            return {}
+        events = {}
+        for line in self.status_file.read_text().splitlines():
+            with contextlib.suppress(ValueError, KeyError, TypeError):
+                record = json.loads(line)
+                events[str(record["node"])] = (str(record["event"]), int(record["code"]))
+        return events
 
     def sample_cpu(self) -> None:
         """Read the CPU time (user + system) of the node's processes from /proc."""
@@ -86,6 +118,7 @@ class Graph:
         self.nodes: list[NodeProcess] = []
         self._readers: list[threading.Thread] = []
         self._stop_requested = threading.Event()
+        self._spec_dir: Path | None = None
 
     # ---- output
     def say(self, text: str) -> None:
@@ -117,14 +150,29 @@ class Graph:
         env["PYTHONUNBUFFERED"] = "1"
         return env
 
+    def _command(self, name: str, specs: tuple[NodeSpec, ...], options: Mapping[str, object]) -> tuple[
+            list[str], Path | None]:
+        """The command line of a process, and the status file of a shared one."""
+        if specs[0].process is None:
+            return specs[0].command(), None
+        if self._spec_dir is None:
+            self._spec_dir = Path(tempfile.mkdtemp(prefix="dcsteer-launch-"))
+        spec_file, status_file = self._spec_dir / f"{name}.json", self._spec_dir / f"{name}.status"
+        spec_file.write_text(json.dumps({"process": name, "options": dict(options), "nodes": [
+            {"name": s.name, "package": s.package, "executable": s.executable, "ros_args": s.ros_arguments(),
+             "on_exit": s.on_exit} for s in specs]}))
+        container = package_prefix("dcsteer_tools") / "lib" / "dcsteer_tools" / "container"
+        return [str(container), "--spec", str(spec_file), "--status", str(status_file)], status_file
+
     def start(self) -> None:
-        """Start every node; nothing is started twice."""
+        """Start every process; nothing is started twice."""
         base_env = self.environment()
-        for spec in self.profile.nodes:
+        for name, specs, options in self.profile.units():
             env = dict(base_env)
-            env.update(spec.environment)
+            env.update(specs[0].environment)
+            command, status_file = self._command(name, specs, options)
             process = subprocess.Popen(
-                spec.command(),
+                command,
                 env=env,
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
@@ -133,11 +181,12 @@ class Graph:
                 bufsize=1,
                 start_new_session=True,
             )
-            self.nodes.append(NodeProcess(spec, process, started_s=time.monotonic()))
-            reader = threading.Thread(target=self._pump_output, args=(spec.name, process.stdout), daemon=True)
+            self.nodes.append(NodeProcess(name, specs, process, status_file, started_s=time.monotonic()))
+            reader = threading.Thread(target=self._pump_output, args=(name, process.stdout), daemon=True)
             reader.start()
             self._readers.append(reader)
-        self.say(f"started {len(self.nodes)} node(s) with ROS_DOMAIN_ID={self.domain_id}")
+        count = sum(len(n.specs) for n in self.nodes)
+        self.say(f"started {count} node(s) in {len(self.nodes)} process(es) with ROS_DOMAIN_ID={self.domain_id}")
 
     def request_stop(self) -> None:
         """Ask supervise() to stop the graph (signal handlers call this)."""
@@ -158,16 +207,26 @@ class Graph:
         return ended
 
     def _handle_exits(self, ended: list[NodeProcess]) -> bool:
-        """Report ended nodes; True when the graph must stop."""
+        """Report the nodes of ended processes; True when the graph must stop."""
         must_stop = False
-        for node in ended:
-            node.failed = node.exit_code != 0
-            what = f"exited with code {node.exit_code}" if node.failed else "finished"
-            if node.spec.on_exit == "stop":
-                self.say(f"node {node.spec.name} {what}; stopping the graph")
-                must_stop = True
-            else:
-                self.say(f"node {node.spec.name} {what}; the rest keeps running")
+        for unit in ended:
+            unit.failed = unit.exit_code != 0
+            events = unit.node_events()
+            for spec in unit.specs:
+                if spec.process is None:
+                    failed, what = unit.failed, (f"exited with code {unit.exit_code}" if unit.failed else "finished")
+                elif spec.name in events:
+                    event, code = events[spec.name]
+                    failed, what = event in ("failed", "refused"), f"{event} (code {code}) in process {unit.name}"
+                else:
+                    failed, what = unit.failed, f"ended with its process {unit.name} (code {unit.exit_code})"
+                if failed:
+                    unit.failed_nodes.append(spec.name)
+                if spec.on_exit == "stop":
+                    self.say(f"node {spec.name} {what}; stopping the graph")
+                    must_stop = True
+                else:
+                    self.say(f"node {spec.name} {what}; the rest keeps running")
         return must_stop
 
     def wait_ready(self, timeout_s: float | None = None) -> float:
@@ -188,7 +247,7 @@ class Graph:
         started = time.monotonic()
         try:
             observer = rclpy.create_node("_dcsteer_launcher", context=context, start_parameter_services=False)
-            expected = {node.spec.full_name for node in self.nodes}
+            expected = {spec.full_name for node in self.nodes for spec in node.specs}
             while True:
                 if self._handle_exits(self._poll()):
                     if self.failed_names():
@@ -200,7 +259,8 @@ class Graph:
                 present = {
                     (ns.rstrip("/") + "/" + name) for name, ns in observer.get_node_names_and_namespaces()
                 }
-                missing = sorted(expected - present - {n.spec.full_name for n in self.nodes if n.exit_code is not None})
+                ended = {s.full_name for n in self.nodes if n.exit_code is not None for s in n.specs}
+                missing = sorted(expected - present - ended)
                 if not missing:
                     elapsed = time.monotonic() - started
                     self.say(f"ready: {len(expected)} node(s) up in {elapsed:.1f} s")
@@ -238,8 +298,8 @@ class Graph:
         others have ended and DRAIN_S has passed, so that they receive
         everything the others sent.
         """
-        first = [n for n in self.nodes if n.exit_code is None and not n.spec.stop_last]
-        last = [n for n in self.nodes if n.exit_code is None and n.spec.stop_last]
+        first = [n for n in self.nodes if n.exit_code is None and not n.stop_last]
+        last = [n for n in self.nodes if n.exit_code is None and n.stop_last]
         self._stop_nodes(first)
         if last:
             time.sleep(DRAIN_S)
@@ -252,6 +312,8 @@ class Graph:
         if self._reservation is not None:
             self._reservation.release()
             self._reservation = None
+        if self._spec_dir is not None:
+            shutil.rmtree(self._spec_dir, ignore_errors=True)
 
     def _stop_nodes(self, running: list[NodeProcess]) -> None:
         for node in running:
@@ -262,18 +324,21 @@ class Graph:
                 node.exit_code = node.process.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 node.killed = True
-                self.say(f"node {node.spec.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; killing it")
+                self.say(f"process {node.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; killing it")
                 _signal_group(node.process, signal.SIGKILL)
                 node.exit_code = node.process.wait()
 
     def cpu_table(self) -> str:
         """Share of one core each node used while it ran (sampled every CPU_SAMPLE_S)."""
-        rows = [f"{n.spec.name}: {100 * n.cpu_s / n.wall_s:.0f} %" for n in self.nodes if n.wall_s > 0]
+        rows = [f"{n.name}: {100 * n.cpu_s / n.wall_s:.0f} %" for n in self.nodes if n.wall_s > 0]
         return "cpu (share of one core): " + ", ".join(rows) if rows else "cpu: not sampled"
 
     def failed_names(self) -> list[str]:
-        """Names of the nodes that failed on their own, or had to be killed."""
-        return [n.spec.name for n in self.nodes if n.failed or n.killed]
+        """Names of the nodes that failed on their own, or whose process had to be killed."""
+        names = []
+        for unit in self.nodes:
+            names += [s.name for s in unit.specs] if unit.killed else unit.failed_nodes
+        return list(dict.fromkeys(names))
 
 
 def _signal_group(process: subprocess.Popen[str], signum: int) -> None:
@@ -314,7 +379,7 @@ def launch(profile: Profile, domain_id: int | None = None, duration_s: float | N
         graph.say(f"failed: {', '.join(culprits)}")
         return 1
     if any(n.exit_code not in (0, None) for n in graph.nodes):
-        bad = [f"{n.spec.name} (code {n.exit_code})" for n in graph.nodes if n.exit_code not in (0, None)]
+        bad = [f"{n.name} (code {n.exit_code})" for n in graph.nodes if n.exit_code not in (0, None)]
         graph.say(f"failed on stop: {', '.join(bad)}")
         return 1
     graph.say("stopped cleanly")

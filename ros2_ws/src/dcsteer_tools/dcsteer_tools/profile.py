@@ -7,6 +7,8 @@ A profile is YAML::
     discovery_range: LOCALHOST  # ROS_AUTOMATIC_DISCOVERY_RANGE, LOCALHOST unless said
     ready_timeout_s: 30
     environment: {NAME: value}  # for every node
+    processes:                  # optional: options of the processes that nodes share
+      chain: {gc_freeze: true}  # see dcsteer_tools.container.PROCESS_OPTIONS
     nodes:
       - name: plant             # node name, unique in its namespace
         package: dcsteer_plant
@@ -19,6 +21,8 @@ A profile is YAML::
         environment: {}
         on_exit: stop           # overrides on_node_exit for this node
         stop_last: false        # true: stopped after the others have ended (a recorder drains)
+        process: chain          # optional: nodes naming one process share it (one executor);
+                                # without it a node is a process of its own
 
 Every mistake is found by :func:`load_profile` and reported with the entry
 it is in, so a bad profile never half-starts a graph.
@@ -39,9 +43,12 @@ EXIT_POLICIES = ("stop", "continue")
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _NAMESPACE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)*/?$")
-_PROFILE_KEYS = {"description", "on_node_exit", "discovery_range", "ready_timeout_s", "environment", "nodes"}
+_PROFILE_KEYS = {"description", "on_node_exit", "discovery_range", "ready_timeout_s", "environment", "nodes",
+                 "processes"}
 _NODE_KEYS = {"name", "package", "executable", "namespace", "parameters", "remappings", "arguments",
-              "environment", "on_exit", "stop_last"}
+              "environment", "on_exit", "stop_last", "process"}
+#: Keys of a node entry that belong to an OS process, so a node that shares one cannot have them.
+_PROCESS_ONLY_KEYS = ("arguments", "environment", "stop_last")
 
 
 class ProfileError(ValueError):
@@ -63,6 +70,7 @@ class NodeSpec:
     environment: Mapping[str, str] = field(default_factory=dict)
     on_exit: str = "stop"
     stop_last: bool = False
+    process: str | None = None
 
     @property
     def full_name(self) -> str:
@@ -70,8 +78,12 @@ class NodeSpec:
         return self.namespace.rstrip("/") + "/" + self.name
 
     def command(self) -> list[str]:
-        """The command line that starts this node."""
-        cmd = [str(self.executable_path), *self.arguments, "--ros-args", "-r", f"__node:={self.name}"]
+        """The command line that starts this node as a process of its own."""
+        return [str(self.executable_path), *self.arguments, *self.ros_arguments()]
+
+    def ros_arguments(self) -> list[str]:
+        """``--ros-args`` with the node's name, namespace, parameter files and remappings."""
+        cmd = ["--ros-args", "-r", f"__node:={self.name}"]
         if self.namespace != "/":
             cmd += ["-r", f"__ns:={self.namespace.rstrip('/')}"]
         for path in self.parameter_files:
@@ -91,6 +103,15 @@ class Profile:
     discovery_range: str = "LOCALHOST"
     ready_timeout_s: float = 30.0
     environment: Mapping[str, str] = field(default_factory=dict)
+    processes: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def units(self) -> list[tuple[str, tuple[NodeSpec, ...], Mapping[str, Any]]]:
+        """The OS processes of the graph in profile order: (name, nodes, options); a node without a
+        ``process`` is a process of its own, named after it."""
+        units: dict[str, list[NodeSpec]] = {}
+        for node in self.nodes:
+            units.setdefault(node.process or node.name, []).append(node)
+        return [(name, tuple(specs), self.processes.get(name, {})) for name, specs in units.items()]
 
 
 def package_prefix(package: str) -> Path:
@@ -175,7 +196,23 @@ def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Call
     stop_last = entry.get("stop_last", False)
     if not isinstance(stop_last, bool):
         raise ProfileError(f"{where}: stop_last {stop_last!r} must be true or false")
+    process = entry.get("process")
+    if process is not None:
+        if not isinstance(process, str) or not _NAME.match(process):
+            raise ProfileError(f"{where}: process {process!r} must be one name ([A-Za-z_][A-Za-z0-9_]*): "
+                               "a node runs in one process")
+        own = [k for k in _PROCESS_ONLY_KEYS if entry.get(k)]
+        if own:
+            raise ProfileError(f"{where}: {', '.join(own)} belong(s) to a process; a node in process "
+                               f"{process!r} cannot have them")
+        from dcsteer_tools.container import CompositionError, node_class
+
+        try:
+            node_class(package, executable)
+        except CompositionError as exc:
+            raise ProfileError(f"{where}: {exc}") from None
     return NodeSpec(
+        process=process,
         stop_last=stop_last,
         name=name,
         package=package,
@@ -217,7 +254,9 @@ def parse_profile(document: Any, path: Path, prefix_of: Callable[[str], Path] = 
                 f"{path}: nodes[{index}] and nodes[{seen[node.full_name]}] are both named {node.full_name!r}"
             )
         seen[node.full_name] = index
+    processes = _processes(document.get("processes"), path, nodes)
     return Profile(
+        processes=processes,
         path=path,
         description=str(document.get("description", "")),
         nodes=tuple(nodes),
@@ -225,6 +264,27 @@ def parse_profile(document: Any, path: Path, prefix_of: Callable[[str], Path] = 
         ready_timeout_s=float(timeout),
         environment=_string_map(document.get("environment"), f"{path}: 'environment'"),
     )
+
+
+def _processes(section: Any, path: Path, nodes: list[NodeSpec]) -> dict[str, dict[str, Any]]:
+    """The ``processes`` section: options of processes that nodes name, each checked."""
+    from dcsteer_tools.container import CompositionError, check_options
+
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise ProfileError(f"{path}: 'processes' must map process names to their options")
+    named = {n.process for n in nodes if n.process}
+    checked = {}
+    for name, options in section.items():
+        if name not in named:
+            raise ProfileError(f"{path}: processes: {name!r} is the process of no node "
+                               f"(nodes name: {', '.join(sorted(named)) or 'none'})")
+        try:
+            checked[name] = check_options(options, f"{path}: processes: {name}")
+        except CompositionError as exc:
+            raise ProfileError(str(exc)) from None
+    return checked
 
 
 def installed_profiles() -> dict[str, Path]:

@@ -15,6 +15,27 @@ CONTROLLERS = ("arc2", "arc1", "pid")
 ACTUATORS = ("single_rack", "linear")
 MODES = ("lockstep", "realtime")
 PLANTS = ("sim", "can")
+#: The 1 kHz chain: the three control nodes and the node that speaks the plant's topics.
+CONTROL_NODES = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
+#: How the chain shares processes. The fail-safe supervisor and the recorder are processes of their own in
+#: every layout: the fallback must outlive the front (section 6.2), and a recorder must not slow what it records.
+LAYOUTS = {
+    "composed": "the chain (three controllers and the plant or the CAN bridge) in one process",
+    "controllers": "the three controllers in one process, the plant or the CAN bridge in its own: "
+                   "the plant outlives the front's process",
+    "isolated": "every node a process of its own",
+}
+
+
+def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> list[dict[str, Any]]:
+    """``nodes`` with the ``process`` of each chain node in ``layout``; the plant side (``plant`` or
+    ``can_bridge``) is built last in its process, after the controllers it serves."""
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r} is not one of {', '.join(LAYOUTS)}")
+    shared = {"composed": (*CONTROL_NODES, plant_side), "controllers": CONTROL_NODES, "isolated": ()}[layout]
+    process = "steering_chain" if layout == "composed" else "controllers"
+    placed = [{**n, "process": process} if n["name"] in shared else n for n in nodes]
+    return sorted(placed, key=lambda n: n["name"] == plant_side and layout == "composed")
 
 
 def scenarios() -> dict[str, dict[str, Any]]:
@@ -86,7 +107,7 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
                             "package://dcsteer_plant/config/can_truck.yaml"),
                  can_bridge_node(args.mode, args.actuator)]
     recorder, *controllers = recorder_and_controllers(args.mode, args.actuator)
-    return [recorder, *plant, *controllers]
+    return apply_layout([recorder, *plant, *controllers], args.layout, "can_bridge" if args.plant == "can" else "plant")
 
 
 def run_sim(args: argparse.Namespace) -> int:
@@ -136,7 +157,7 @@ def run_sim(args: argparse.Namespace) -> int:
         f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode}, plant {args.plant})",
     )
     print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
-          f"{args.controller}, {args.actuator}, {args.mode}; run in {run_dir}", flush=True)
+          f"{args.controller}, {args.actuator}, {args.mode}, layout {args.layout}; run in {run_dir}", flush=True)
     code, bag = launch_and_report(profile, "sim")
     if bag is None:
         return code
@@ -162,6 +183,8 @@ def add_parser(sub: Any) -> None:
     sim.add_argument("--actuator", default="single_rack", choices=ACTUATORS)
     sim.add_argument("--plant", default="sim", choices=PLANTS)
     sim.add_argument("--mode", default="lockstep", choices=MODES)
+    sim.add_argument("--layout", default="composed", choices=list(LAYOUTS),
+                     help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     sim.add_argument("--seed", type=int, default=1)
     sim.add_argument("--out", help="run directory (default: runs/<time>-<scenario>)")
     sim.set_defaults(func=run_sim)

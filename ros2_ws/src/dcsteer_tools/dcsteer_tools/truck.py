@@ -14,7 +14,7 @@ from typing import Any
 
 from dcsteer_tools.bag import message_counts
 from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
-from dcsteer_tools.sim import ACTUATORS, CONTROLLERS, can_bridge_node, recorder_and_controllers
+from dcsteer_tools.sim import ACTUATORS, CONTROLLERS, LAYOUTS, apply_layout, can_bridge_node, recorder_and_controllers
 
 #: python-can interfaces the bridge takes here: the truck's SocketCAN, or a bus served on 127.0.0.1.
 INTERFACES = ("socketcan", "remote")
@@ -29,7 +29,8 @@ def run_truck(args: argparse.Namespace) -> int:
     if run_dir is None:
         return 2
     recorder, *controllers = recorder_and_controllers("realtime", args.actuator)
-    nodes = [recorder, can_bridge_node("realtime", args.actuator), *controllers]
+    nodes = apply_layout([recorder, can_bridge_node("realtime", args.actuator), *controllers], args.layout,
+                         "can_bridge")
     overrides: dict[str, Any] = {
         "recorder": {"bag_path": str(run_dir / "bag")},
         "steering_controller": {"controller": args.controller},
@@ -64,6 +65,8 @@ def add_parser(sub: Any) -> None:
     truck.add_argument("--channel", default="can0", help="the bus: can0, or ws://127.0.0.1:PORT/ for remote")
     truck.add_argument("--controller", default="arc2", choices=CONTROLLERS)
     truck.add_argument("--actuator", default="single_rack", choices=ACTUATORS)
+    truck.add_argument("--layout", default="composed", choices=list(LAYOUTS),
+                       help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     truck.add_argument("--duration", type=float, metavar="SECONDS", help="end after this long (default: Ctrl-C)")
     truck.add_argument("--out", help="run directory (default: runs/<time>-truck)")
     truck.set_defaults(func=run_truck)
