@@ -1,4 +1,5 @@
-"""Lockstep alignment: the same steps and values whatever the arrival order."""
+"""Lockstep: the consumer's alignment (the same steps and values whatever the arrival order) and the
+producer's wait (which commands a step waits for, resends, holds)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dcsteer_common.lockstep import StepAligner, StepInput
+from dcsteer_common.lockstep import LockstepProducer, StepAligner, StepInput, StepWait
 
 STEP_NS = 1_000_000
 INPUTS = [StepInput("actuator"), StepInput("setpoint"), StepInput("vehicle", period_steps=10)]
@@ -76,3 +77,70 @@ def test_stamps_between_steps_and_bad_specs_are_refused() -> None:
         StepInput("a", 0)
     with pytest.raises(ValueError, match="distinct names"):
         StepAligner(STEP_NS, [StepInput("a"), StepInput("a")])
+
+
+# ---- the producer's side (the plant, the CAN truck)
+
+def _producer() -> LockstepProducer[str]:
+    """Valve every step, rear axle every ten; 0.5 s to answer a step, 2 s to answer step 0, resent every 0.2 s."""
+    return LockstepProducer(STEP_NS, [StepInput("valve"), StepInput("rear", 10)], command_timeout_s=0.5,
+                            startup_timeout_s=2.0, resend_s=0.2)
+
+
+def test_a_step_waits_for_the_streams_due_at_it() -> None:
+    producer = _producer()
+    producer.published(0.0)
+    assert producer.missing() == ["valve", "rear"]  # step 0: both are due
+    producer.offer("valve", 0, "v0")
+    assert not producer.complete()
+    producer.offer("rear", 0, "r0")
+    assert producer.complete()
+    assert (producer.take("valve"), producer.take("rear")) == ("v0", "r0")
+    producer.advance(0.001)
+    assert producer.missing() == ["valve"]  # step 1: the rear axle's 10 ms stream is not due
+    producer.offer("valve", STEP_NS, "v1")
+    assert producer.complete()
+
+
+def test_a_command_of_a_later_step_waits_and_an_older_one_is_dropped() -> None:
+    producer = _producer()
+    producer.published(0.0)
+    producer.offer("valve", 2 * STEP_NS, "v2")  # early (a resent step seen out of order)
+    producer.offer("valve", 0, "v0")
+    producer.offer("rear", 0, "r0")
+    assert producer.take("valve") == "v0"
+    producer.advance(0.0)
+    producer.offer("valve", 0, "late v0")  # for a step already computed: never used
+    assert not producer.complete()
+    assert producer.take("valve") is None
+    producer.advance(0.0)
+    assert producer.take("valve") == "v2"
+
+
+def test_an_off_step_stamp_is_refused_by_value() -> None:
+    with pytest.raises(ValueError, match="stamp 1500 ns is not a multiple of the step 1000000 ns"):
+        _producer().offer("valve", 1500, "v")
+
+
+def test_step_0_is_resent_until_answered_then_abandoned() -> None:
+    producer = _producer()
+    assert producer.poll(0.0) == StepWait.WAIT  # nothing published yet
+    producer.published(10.0)
+    assert producer.poll(10.1) == StepWait.WAIT
+    assert producer.poll(10.25) == StepWait.RESEND
+    producer.published(10.25)
+    assert producer.poll(10.3) == StepWait.WAIT
+    assert producer.poll(12.01) == StepWait.STARTUP_TIMEOUT
+    assert producer.elapsed_s(12.5) == pytest.approx(2.5)
+
+
+def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
+    producer = _producer()
+    producer.published(0.0)
+    producer.offer("valve", 0, "v0")
+    producer.offer("rear", 0, "r0")
+    producer.advance(1.0)
+    assert producer.poll(1.49) == StepWait.WAIT
+    assert producer.poll(1.5) == StepWait.HOLD
+    producer.offer("valve", STEP_NS, "v1")
+    assert producer.poll(5.0) == StepWait.WAIT  # complete: nothing to hold

@@ -12,6 +12,7 @@ import can
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 
 from dcsteer_common.config import share_path
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
@@ -106,11 +107,15 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     assert spin(ros_node, lambda: betas[-1] > 0.5, 10.0), betas[-5:]
     timer.cancel()
     ros_node.destroy_timer(timer)
+    # Every valve command sent is with the bridge before the watchdog is judged: a loaded bridge that took
+    # a backlog of 4 V commands after the watchdog fired would restart the stroke.
+    assert valve.wait_for_all_acked(Duration(seconds=10))
+    seen = len(reports)
     # The valve's frames stop, the charge pump's go on: the watchdog's 0 V stops the stroke short of the end,
     # where the last 4 V held would have driven it.
     ros_node.create_timer(0.001, lambda: charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0)))
-    assert spin(ros_node, lambda: any("command frames stopped (valve); safe value applied" in r for r in reports),
-                10.0), reports[-5:]
+    assert spin(ros_node, lambda: any("command frames stopped (valve); safe value applied" in r
+                                      for r in reports[seen:]), 10.0), reports[-5:]
     held = betas[-1]
     count = len(betas)
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)

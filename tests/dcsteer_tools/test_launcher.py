@@ -17,6 +17,7 @@ from dcsteer_tools.profile import ProfileError, load_profile
 
 REPO = Path(__file__).resolve().parents[2]
 RELAY = {"package": "dcsteer_tools", "executable": "topic_relay"}
+CONTROLLER = {"package": "dcsteer_control", "executable": "swash_plate_controller"}
 
 
 def _write(tmp_path: Path, document: Any, name: str = "profile.yaml") -> Path:
@@ -146,6 +147,19 @@ def test_crash_under_continue_policy_keeps_the_rest_and_names_the_culprit(tmp_pa
         ({"nodes": []}, "'nodes' must be a non-empty list"),
         ({"on_node_exit": "panic", "nodes": [{"name": "x", **RELAY}]}, "on_node_exit 'panic' must be one of"),
         ("nodes: [name: x\n  package: y", "not valid YAML"),
+        ({"nodes": [{"name": "rec", "package": "dcsteer_tools", "executable": "recorder", "process": "chain"}]},
+         "nodes[0] (rec): dcsteer_tools/recorder cannot share a process: dcsteer_tools.recorder runs a loop of its"),
+        ({"nodes": [{"name": "s", **CONTROLLER, "process": ["one", "two"]}]},
+         "nodes[0] (s): process ['one', 'two'] must be one name"),
+        ({"nodes": [{"name": "s", **CONTROLLER, "process": "chain", "environment": {"A": "1"}}]},
+         "nodes[0] (s): environment belong(s) to a process; a node in process 'chain' cannot have them"),
+        ({"processes": {"chain": {"colour": "red"}}, "nodes": [{"name": "s", **CONTROLLER, "process": "chain"}]},
+         "processes: chain: unknown option(s) colour; allowed: executor"),
+        ({"processes": {"chain": {"sched_fifo_priority": 120}},
+          "nodes": [{"name": "s", **CONTROLLER, "process": "chain"}]},
+         "processes: chain: sched_fifo_priority 120 must be a whole number in 0..99"),
+        ({"processes": {"chian": {}}, "nodes": [{"name": "s", **CONTROLLER, "process": "chain"}]},
+         "processes: 'chian' is the process of no node (nodes name: chain)"),
     ],
 )
 def test_bad_profiles_are_refused_naming_the_entry(tmp_path: Path, document: Any, message: str) -> None:
@@ -166,3 +180,111 @@ def test_bad_profile_starts_nothing_and_exits_2(tmp_path: Path) -> None:
 def test_unknown_profile_name_lists_the_installed_ones() -> None:
     with pytest.raises(ProfileError, match=r"installed: .*relay_chain"):
         load_profile("no_such_profile")
+
+
+def _controller_files(tmp_path: Path, name: str, bad: dict[str, Any] | None = None) -> list[str]:
+    """The swash-plate controller's files for a node called ``name`` (its own file is for its own name)."""
+    from dcsteer_common.config import share_path
+
+    own = yaml.safe_load(share_path("dcsteer_control", "config/swash_plate_controller.yaml").read_text())
+    files = ["package://dcsteer_common/config/graph_lockstep.yaml",
+             "package://dcsteer_common/config/limits_single_rack.yaml",
+             str(_write(tmp_path, {name: own["swash_plate_controller"]}, f"{name}-own.yaml"))]
+    if bad:
+        files.append(str(_write(tmp_path, {name: {"ros__parameters": bad}}, f"{name}.yaml")))
+    return files
+
+
+@pytest.mark.graph
+def test_nodes_sharing_a_process_are_each_in_the_graph_and_every_refusal_is_named(tmp_path: Path) -> None:
+    profile = _write(tmp_path, {"nodes": [
+        {"name": "spc_good", **CONTROLLER, "process": "chain", "parameters": _controller_files(tmp_path, "spc_good")},
+        {"name": "spc_bad", **CONTROLLER, "process": "chain",
+         "parameters": _controller_files(tmp_path, "spc_bad", {"bandwidth_rad_s": 1e9})},
+        {"name": "spc_worse", **CONTROLLER, "process": "chain",
+         "parameters": _controller_files(tmp_path, "spc_worse", {"no_such_parameter": 1.0})},
+    ]})
+    launcher = _launch(str(profile))
+    output = launcher.communicate(timeout=60)[0]
+    assert "started 3 node(s) in 1 process(es)" in output
+    assert launcher.returncode == 1, output
+    assert "[spc_bad] refused to start: parameter 'bandwidth_rad_s'" in output
+    assert "[spc_worse] refused to start: node 'spc_worse' has no parameter 'no_such_parameter'" in output
+    assert "failed: spc_bad, spc_worse" in output
+
+
+@pytest.mark.graph
+def test_a_composed_process_stops_cleanly_on_sigint_and_its_nodes_have_their_own_names(tmp_path: Path) -> None:
+    profile = _write(tmp_path, {"nodes": [
+        {"name": f"spc_{i}", **CONTROLLER, "process": "chain", "parameters": _controller_files(tmp_path, f"spc_{i}")}
+        for i in range(3)
+    ]})
+    launcher = _launch(str(profile))
+    try:
+        output = _read_until(launcher, "ready: 3 node(s) up", 30)
+        assert len(_node_pids(launcher)) == 1, output
+        launcher.send_signal(signal.SIGINT)
+        rest = launcher.communicate(timeout=15)[0]
+        assert launcher.returncode == 0, rest
+        assert all(f"node spc_{i} stopped (code 0)" in rest for i in range(3)), rest
+        assert "stopped cleanly" in rest
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, signal.SIGKILL)
+
+
+_RAISING_HOST = """
+import sys
+from rclpy.clock import Clock, ClockType
+from dcsteer_common.composition import ComposableNode
+from dcsteer_tools.container import HostedNode, _Status, host
+
+class Steady(ComposableNode):
+    def __init__(self, **options):
+        super().__init__("steady", **options)
+        self.ticks = 0
+        self.create_timer(0.01, self.tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def tick(self):
+        self.ticks += 1
+        if self.ticks == 100:
+            print("steady still ticking", flush=True)
+
+class Faulty(ComposableNode):
+    def __init__(self, **options):
+        super().__init__("faulty", **options)
+        self.create_timer(0.05, self.explode, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def explode(self):
+        raise RuntimeError("a defect in a callback")
+
+classes = {"steady": Steady, "faulty": Faulty}
+policy = sys.argv[2]
+nodes = [HostedNode(n, "test", n, ("--ros-args", "-r", f"__node:={n}"), policy) for n in ("steady", "faulty")]
+sys.exit(host(nodes, {}, _Status(__import__("pathlib").Path(sys.argv[1])), resolve=lambda _p, e: classes[e]))
+"""
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("policy", ["stop", "continue"])
+def test_a_node_that_raises_in_a_shared_process_is_named_and_its_policy_applies(tmp_path: Path, policy: str) -> None:
+    status = tmp_path / "status"
+    host = subprocess.Popen([sys.executable, "-c", _RAISING_HOST, str(status), policy], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        if policy == "stop":
+            output = host.communicate(timeout=60)[0]
+        else:
+            output = _read_until(host, "steady still ticking", 60)
+            host.send_signal(signal.SIGINT)
+            output += host.communicate(timeout=20)[0]
+    finally:
+        if host.poll() is None:
+            os.killpg(host.pid, signal.SIGKILL)
+    assert host.returncode == 1, output
+    assert "[faulty] raised in a callback:" in output and "RuntimeError: a defect in a callback" in output
+    assert "in explode" in output  # the traceback names the callback
+    events = [yaml.safe_load(line) for line in status.read_text().splitlines()]
+    assert {"node": "faulty", "event": "failed", "code": 1} in events
+    assert {"node": "steady", "event": "stopped", "code": 0} in events
+    assert ("steady still ticking" in output) == (policy == "continue")

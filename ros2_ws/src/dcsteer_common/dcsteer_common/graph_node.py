@@ -6,8 +6,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from rclpy.node import Node
-
+from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
@@ -15,7 +14,7 @@ from dcsteer_common.parameters import declare
 from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
 
 
-class GraphNode(Node):
+class GraphNode(ComposableNode):
     """A node that reads ``graph.*`` and ``limits.*`` and computes once per step."""
 
     def __init__(self, name: str, **node_options: Any) -> None:

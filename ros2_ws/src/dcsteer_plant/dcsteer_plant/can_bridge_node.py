@@ -25,8 +25,8 @@ import time
 from typing import Any
 
 import can
-from rclpy.node import Node
 
+from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.node_main import run, running, wait_unless_stopped
@@ -75,7 +75,7 @@ def check_topics(codec: CanCodec) -> None:
             )
 
 
-class CanBridgeNode(Node):
+class CanBridgeNode(ComposableNode):
     """Topics to frames and frames to topics, counting what it cannot convert."""
 
     def __init__(self, **node_options: Any) -> None:

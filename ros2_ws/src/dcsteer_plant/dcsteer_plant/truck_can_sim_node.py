@@ -57,6 +57,9 @@ RECEIVE_POLL_S = 0.1
 class TruckCanSimNode(TruckSimNode):
     """The simulated FL60 on a CAN bus of its own."""
 
+    #: The receive thread wakes the executor with a guard condition, which rclpy's EventsExecutor lacks.
+    executor_kind = "single"
+
     def connect_io(self) -> None:
         """Serve the bus and check that the database's cycle times are the graph's rates."""
         self.bus_params = declare(self, SimulatedBusParameters, "can_server.")

@@ -19,9 +19,9 @@ from typing import Any
 
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.lockstep import LockstepProducer, StepInput, StepWait
@@ -146,7 +146,7 @@ SENSOR_TOPICS: dict[str, Any] = {
 }
 
 
-class TruckSimNode(Node):
+class TruckSimNode(ComposableNode):
     """The simulated FL60 on the graph's topics."""
 
     def __init__(self, **node_options: Any) -> None:

@@ -1,8 +1,11 @@
 """``scripts/dcsteer bench graph`` and ``bench record``: the whole graph against the machine's floor.
 
-graph: runs the lockstep simulation (every node its own process, 1 kHz)
-and, in the same run, the floor of this machine, a minimal rclpy ping-pong
-between two processes (a lockstep step is four hops, two round trips).
+graph: the floor of this machine (:mod:`dcsteer_tools.bench_floor`, a ring
+of four minimal nodes as four processes, as one process through DDS, as
+one with in-process delivery, and that with a recorder-like listener), then
+the same lockstep scenario in each layout of ``sim`` (composed first, the
+default): real-time factor, CPU per step of each process (from the
+graph's readiness to its end), steps missing from the bag.
 record: the recorder's share of a core, its messages and MB per second and
 its losses at the graph's own load, from the same kind of run.
 """
@@ -22,11 +25,15 @@ from typing import Any
 
 import yaml
 
+from dcsteer_tools.bench_floor import ring_steps_per_s
 from dcsteer_tools.contract import missing_steps
-from dcsteer_tools.pingpong import measure_round_trips
+from dcsteer_tools.sim import LAYOUTS
 
 _RTF = re.compile(r"simulated ([0-9.]+) s in ([0-9.]+) s of wall time")
 _CPU = re.compile(r"(\w+): (\d+) %")
+#: The floor's layouts: (name in the results, ring layout, recorder-like listener in a second process).
+FLOORS = (("four_processes", "processes", False), ("one_process_dds", "one", False),
+          ("one_process_intra", "one_intra", False), ("one_process_intra_listener", "one_intra", True))
 
 
 def run_lockstep_sim(duration_s: float, out: Path, *options: str) -> dict[str, Any]:
@@ -43,42 +50,21 @@ def run_lockstep_sim(duration_s: float, out: Path, *options: str) -> dict[str, A
     lost = missing_steps(out / "bag", round(simulated * 1000))
     meta = yaml.safe_load((out / "bag/metadata.yaml").read_text())["rosbag2_bagfile_information"]
     bag_bytes = sum(p.stat().st_size for p in (out / "bag").glob("*.mcap"))
+    steps = round(simulated * 1000)
+    processes = json.loads((out / "processes.json").read_text())
+    cpu_per_step_us = {name: 1e6 * p["cpu_s_since_ready"] / steps for name, p in processes.items()
+                       if p["cpu_s_since_ready"] is not None}
     return {
         "simulated_s": simulated,
         "stepping_wall_s": wall,
+        "cpu_per_step_us": cpu_per_step_us,
+        "processes": {name: p["nodes"] for name, p in processes.items()},
         "lockstep_real_time_factor": simulated / wall,
         "cpu_share_of_one_core": {name: int(share) / 100 for name, share in _CPU.findall(cpu_line)},
         "recorded_messages": meta["message_count"],
         "recorded_mcap_bytes": bag_bytes,
         "recorder_lost_messages": lost,
     }
-
-
-def run_plant_realtime(duration_s: float, out: Path) -> dict[str, Any]:
-    """The plant node alone in real time at 1 kHz: its share of one core."""
-    from dcsteer_tools.launcher import Graph
-    from dcsteer_tools.profile import load_profile
-    from dcsteer_tools.run_profile import write_run_profile
-
-    profile = write_run_profile(out, [{
-        "name": "plant", "package": "dcsteer_plant", "executable": "truck_sim", "parameters": [
-            "package://dcsteer_common/config/graph_realtime.yaml",
-            "package://dcsteer_common/config/limits_single_rack.yaml",
-            "package://dcsteer_plant/config/fl60_truck.yaml",
-            "package://dcsteer_plant/config/actuator_single_rack.yaml",
-            "package://dcsteer_plant/config/simulation.yaml"]}],
-        {"plant": {"sim": {"duration_s": duration_s, "wait_for_subscribers_s": 0.0, "lockstep_inputs": ""}}},
-        "plant alone, real time")
-    with open(out / "plant.log", "w") as log:
-        graph = Graph(load_profile(str(profile)), output=log)
-        graph.start()
-        try:
-            graph.wait_ready()
-            graph.supervise(duration_s + 30.0)
-        finally:
-            graph.stop()
-    node = graph.nodes[0]
-    return {"simulated_s": duration_s, "cpu_share_of_one_core": node.cpu_s / node.wall_s if node.wall_s else None}
 
 
 def machine() -> dict[str, Any]:
@@ -91,41 +77,54 @@ def main(argv: list[str] | None = None) -> int:
     """``bench graph|record [--duration S] [--json FILE]``."""
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench graph")
     parser.add_argument("what", choices=("graph", "record"))
-    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default 20)")
+    parser.add_argument("--layouts", default=",".join(LAYOUTS), help="graph: layouts to run, comma separated")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args(argv)
+    layouts = [name.strip() for name in args.layouts.split(",") if name.strip()]
+    unknown = [name for name in layouts if name not in LAYOUTS]
+    if unknown:
+        print(f"bench graph: refused --layouts {', '.join(unknown)}: allowed {', '.join(LAYOUTS)}")
+        return 2
+    results: dict[str, Any] = {"benchmark": args.what, **machine(), "duration_s": args.duration}
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-") as tmp:
-        floor = measure_round_trips()
-        sim = run_lockstep_sim(args.duration, Path(tmp) / "run")
-        plant = run_plant_realtime(args.duration, Path(tmp) / "plant") if args.what == "graph" else {}
-    results: dict[str, Any] = {"benchmark": args.what, **machine(), "floor": floor, "graph": sim,
-                               "plant_realtime": plant}
-    if args.what == "graph":
-        print(f"{'figure':48s} {'value':>10s} {'target':>8s}")
-        print(f"{'lockstep real-time factor (1 kHz, 5 processes)':48s} {sim['lockstep_real_time_factor']:10.3f} "
-              f"{'>= 1.2':>8s}")
-        print(f"{'floor: 1 kHz lockstep from ping-pong (2 round trips)':48s} "
-              f"{floor['lockstep_floor_real_time_factor']:10.3f}")
-        print(f"{'ping-pong round trip median (us)':48s} {floor['round_trip_median_us']:10.0f}")
-        print(f"{'plant node alone, real time 1 kHz: cpu share':48s} {plant['cpu_share_of_one_core']:10.2f} "
-              f"{'<= 0.40':>8s}")
-        for name, share in sim["cpu_share_of_one_core"].items():
-            print(f"{'cpu share of one core: ' + name:48s} {share:10.2f}")
-    else:
-        rate = sim["recorded_messages"] / sim["stepping_wall_s"]
-        results["recorder"] = {
-            "messages_per_s": rate,
-            "mb_per_s": sim["recorded_mcap_bytes"] / sim["stepping_wall_s"] / 1e6,
-            "cpu_share_of_one_core": sim["cpu_share_of_one_core"].get("recorder"),
-            "lost_messages": sim["recorder_lost_messages"],
-        }
-        r = results["recorder"]
-        print(f"{'figure':40s} {'value':>10s} {'target':>10s}")
-        print(f"{'messages per second recorded':40s} {r['messages_per_s']:10.0f}")
-        print(f"{'MB per second written (compressed)':40s} {r['mb_per_s']:10.3f}")
-        print(f"{'recorder cpu share of one core':40s} {r['cpu_share_of_one_core']:10.2f} {'<= 0.30':>10s}")
-        print(f"{'lockstep steps missing from the bag':40s} {r['lost_messages']:10d} {'0':>10s}")
+        if args.what == "record":
+            sim = run_lockstep_sim(args.duration, Path(tmp) / "run")
+            rate = sim["recorded_messages"] / sim["stepping_wall_s"]
+            results["graph"] = sim
+            results["recorder"] = r = {
+                "messages_per_s": rate,
+                "mb_per_s": sim["recorded_mcap_bytes"] / sim["stepping_wall_s"] / 1e6,
+                "cpu_share_of_one_core": sim["cpu_share_of_one_core"].get("recorder"),
+                "lost_messages": sim["recorder_lost_messages"],
+            }
+            print(f"{'figure':40s} {'value':>10s} {'target':>10s}")
+            print(f"{'messages per second recorded':40s} {r['messages_per_s']:10.0f}")
+            print(f"{'MB per second written (compressed)':40s} {r['mb_per_s']:10.3f}")
+            print(f"{'recorder cpu share of one core':40s} {r['cpu_share_of_one_core']:10.2f} {'<= 0.30':>10s}")
+            print(f"{'lockstep steps missing from the bag':40s} {r['lost_messages']:10d} {'0':>10s}")
+        else:
+            results["floor_steps_per_s"] = {name: ring_steps_per_s(layout, listener)
+                                            for name, layout, listener in FLOORS}
+            results["layouts"] = {layout: run_lockstep_sim(args.duration, Path(tmp) / layout, "--layout", layout)
+                                  for layout in layouts}
+            print_graph(results)
     print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0
+
+
+def print_graph(results: dict[str, Any]) -> None:
+    """The table of ``bench graph``."""
+    print(f"{'figure':56s} {'value':>10s} {'target':>8s}")
+    for name, rate in results["floor_steps_per_s"].items():
+        print(f"{'floor: ring of four nodes, ' + name.replace('_', ' ') + ' (steps/s)':56s} {rate:10.0f}")
+    for layout, run in results["layouts"].items():
+        target = ">= 1.5" if layout == "composed" else ""
+        print(f"{layout + ': lockstep real-time factor':56s} {run['lockstep_real_time_factor']:10.3f} {target:>8s}")
+        print(f"{layout + ': lockstep steps missing from the bag':56s} {run['recorder_lost_messages']:10d} "
+              f"{'0':>8s}")
+        for name, us in run["cpu_per_step_us"].items():
+            print(f"{layout + ': CPU per step, ' + name + ' (us)':56s} {us:10.0f}")
+        print(f"{layout + ': CPU per step, all processes (us)':56s} {sum(run['cpu_per_step_us'].values()):10.0f}")

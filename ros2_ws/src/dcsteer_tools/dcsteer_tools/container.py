@@ -26,6 +26,7 @@ import json
 import os
 import sys
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -34,7 +35,10 @@ from typing import Any
 
 #: Options of a process of several nodes (the ``processes:`` section of a launch profile).
 PROCESS_OPTIONS = {
-    "executor": "events (default) or single: the executor every node of the process spins on",
+    "executor": "events or single: the executor every node of the process spins on (default: events, single "
+                "if a node needs it)",
+    "intra_process": "true (default): nodes of the process hand each other message objects, written to DDS only "
+                     "for readers outside it (dcsteer_common.composition); false: every message through DDS",
     "gc_freeze": "true: move every object made while the nodes were built out of the collector's reach "
                  "(gc.freeze), so its pauses only scan what the loop allocates",
     "cpu_affinity": "list of CPU numbers the process may run on (os.sched_setaffinity); none: any",
@@ -78,9 +82,9 @@ def check_options(options: Any, where: str) -> dict[str, Any]:
     executor = options.get("executor", "events")
     if executor not in ("events", "single"):
         raise CompositionError(f"{where}: executor {executor!r} must be events or single")
-    freeze = options.get("gc_freeze", False)
-    if not isinstance(freeze, bool):
-        raise CompositionError(f"{where}: gc_freeze {freeze!r} must be true or false")
+    for name in ("gc_freeze", "intra_process"):
+        if not isinstance(options.get(name, False), bool):
+            raise CompositionError(f"{where}: {name} {options[name]!r} must be true or false")
     cpus = options.get("cpu_affinity")
     count = os.cpu_count() or 1
     if cpus is not None and (not isinstance(cpus, list) or not cpus
@@ -143,8 +147,11 @@ def _apply_os_options(options: dict[str, Any]) -> None:
                   flush=True)
 
 
-def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> int:
+def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
+         resolve: Callable[[str, str], type] = node_class) -> int:
     """Build every node, spin them on one executor until they end or a signal comes; the exit code.
+
+    ``resolve(package, executable)`` gives a node's class (:func:`node_class`).
 
     0: every node finished or was stopped; 2: only refusals (parameters);
     1: a node failed.
@@ -153,6 +160,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> i
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
+    from dcsteer_common.composition import enable_intra_process
     from dcsteer_common.graph import GRAPH_PREFIX
     from dcsteer_common.limits import LIMITS_PREFIX
     from dcsteer_common.node_main import (
@@ -171,11 +179,14 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> i
     hosted: dict[Any, HostedNode] = {}
     worst = 0
     executor = None
+    bus = enable_intra_process() if options.get("intra_process", True) else None
 
     def retire(node: Any, event: str, code: int) -> None:
         entry = hosted.pop(node)
         if executor is not None:
             executor.remove_node(node)
+        if bus is not None:
+            bus.forget(node)
         unacknowledged = wait_for_acknowledgements(node, acknowledgement_deadline_s())
         if unacknowledged:
             print(f"[{entry.name}] not acknowledged by every reader as it ended: {', '.join(unacknowledged)}",
@@ -186,8 +197,8 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> i
     try:
         for entry in nodes:
             try:
-                node = node_class(entry.package, entry.executable)(cli_args=list(entry.ros_args),
-                                                                   use_global_arguments=False)
+                node = resolve(entry.package, entry.executable)(cli_args=list(entry.ros_args),
+                                                                use_global_arguments=False)
                 refuse_undeclared(node, (GRAPH_PREFIX, LIMITS_PREFIX))
             except ParameterError as exc:
                 print(f"[{entry.name}] refused to start: {exc}", file=sys.stderr, flush=True)
@@ -195,15 +206,21 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> i
                 worst = max(worst, 2)
                 continue
             hosted[node] = entry
-            if executor is None:
-                executor = make_executor(node, options.get("executor"))
-            else:
-                executor.add_node(node)
         if worst:
             # A graph with a node missing is not the graph asked for: every refusal is named, then it ends.
             for node in list(hosted):
                 retire(node, "stopped", 0)
             return worst
+        if hosted:
+            # A node that needs what only the single-threaded executor has (guard conditions) picks it.
+            wants = {getattr(node, "executor_kind", None) for node in hosted} - {None}
+            first, *rest = hosted
+            executor = make_executor(first, options.get("executor") or ("single" if "single" in wants else None))
+            for node in rest:
+                executor.add_node(node)
+        if bus is not None:
+            served = bus.link()
+            print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
         if options.get("gc_freeze"):
             gc.collect()
             gc.freeze()
@@ -213,7 +230,9 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status) -> i
         while hosted and not stopping and not stop_signalled() and executor is not None:
             ended: list[tuple[Any, str, int]] = []
             try:
-                executor.spin_once(timeout_sec=0.1)
+                if bus is not None and bus.queue:
+                    bus.deliver()
+                executor.spin_once(timeout_sec=0.0 if bus is not None and bus.queue else 0.1)
             except (KeyboardInterrupt, ExternalShutdownException):
                 break
             except Exception as exc:

@@ -34,8 +34,9 @@ from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
 #: machine (a fresh-clone test run killed a swash_plate_controller at the 3 s this was).
 STOP_GRACE_S = 5.0
 _CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
-#: Seconds between two CPU samples of the nodes.
-CPU_SAMPLE_S = 0.5
+#: Seconds between two CPU samples of the processes (the last one before a process ends is what it is
+#: charged with: a short period keeps that close).
+CPU_SAMPLE_S = 0.2
 #: Seconds between the end of the other nodes and the stop of the ``stop_last`` ones: more than
 #: Fast DDS's 3 s heartbeat, which reveals (and has resent) a sample lost at the very end.
 DRAIN_S = 3.5
@@ -55,6 +56,8 @@ class NodeProcess:
     started_s: float = 0.0
     cpu_s: float = 0.0  # CPU time of the process group, last sampled
     wall_s: float = 0.0
+    ready_cpu_s: float | None = None  # CPU and wall time when the graph was ready (start-up excluded)
+    ready_wall_s: float = 0.0
     failed_nodes: list[str] = field(default_factory=list)
 
     @property
@@ -262,6 +265,9 @@ class Graph:
                 ended = {s.full_name for n in self.nodes if n.exit_code is not None for s in n.specs}
                 missing = sorted(expected - present - ended)
                 if not missing:
+                    for node in self.nodes:
+                        node.sample_cpu()
+                        node.ready_cpu_s, node.ready_wall_s = node.cpu_s, node.wall_s
                     elapsed = time.monotonic() - started
                     self.say(f"ready: {len(expected)} node(s) up in {elapsed:.1f} s")
                     return elapsed
@@ -333,6 +339,15 @@ class Graph:
         rows = [f"{n.name}: {100 * n.cpu_s / n.wall_s:.0f} %" for n in self.nodes if n.wall_s > 0]
         return "cpu (share of one core): " + ", ".join(rows) if rows else "cpu: not sampled"
 
+    def process_figures(self) -> dict[str, dict[str, object]]:
+        """Per process: its nodes, exit code, and CPU and wall seconds from the graph's readiness to its
+        last sample (what the run itself cost, start-up excluded)."""
+        return {n.name: {
+            "nodes": [s.name for s in n.specs], "exit_code": n.exit_code,
+            "cpu_s_since_ready": None if n.ready_cpu_s is None else n.cpu_s - n.ready_cpu_s,
+            "wall_s_since_ready": None if n.ready_cpu_s is None else n.wall_s - n.ready_wall_s,
+        } for n in self.nodes}
+
     def failed_names(self) -> list[str]:
         """Names of the nodes that failed on their own, or whose process had to be killed."""
         names = []
@@ -346,8 +361,12 @@ def _signal_group(process: subprocess.Popen[str], signum: int) -> None:
         os.killpg(process.pid, signum)
 
 
-def launch(profile: Profile, domain_id: int | None = None, duration_s: float | None = None) -> int:
-    """Run a profile in the foreground until Ctrl-C, SIGTERM or ``duration_s``; return the exit code."""
+def launch(profile: Profile, domain_id: int | None = None, duration_s: float | None = None,
+           figures_path: Path | None = None) -> int:
+    """Run a profile in the foreground until Ctrl-C, SIGTERM or ``duration_s``; return the exit code.
+
+    ``figures_path``: write :meth:`Graph.process_figures` there as JSON.
+    """
     graph = Graph(profile, domain_id)
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
@@ -369,6 +388,8 @@ def launch(profile: Profile, domain_id: int | None = None, duration_s: float | N
     finally:
         graph.stop()
         graph.say(graph.cpu_table())
+        if figures_path is not None:
+            figures_path.write_text(json.dumps(graph.process_figures(), indent=2))
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     culprits = graph.failed_names()

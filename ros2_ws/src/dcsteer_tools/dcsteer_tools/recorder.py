@@ -6,6 +6,12 @@ writes them with :class:`dcsteer_tools.bag.BagWriter`. Log time is the
 receipt on the node's clock (with use_sim_time, the simulation's), publish
 time the sender's DDS source timestamp. Publication sequence numbers tell
 lost messages. On stop it closes the bag and prints a summary.
+
+A message of a type that carries its own time (a std_msgs/Header, or
+/clock) that is byte for byte the one before it on its topic is the same
+sample sent again (the lockstep plant repeats step 0 while the graph's
+subscriptions match): it is counted as a repeat, not written, so each step
+is in the bag once.
 """
 
 from __future__ import annotations
@@ -61,6 +67,7 @@ class TopicTally:
     """What arrived on one topic, and what its publisher's sequence numbers say was sent."""
 
     received: int = 0
+    repeats: int = 0
     first_sequence: int = 0
     last_sequence: int = 0
     several_publishers: bool = False
@@ -80,6 +87,12 @@ class TopicTally:
         if not self.first_sequence or self.several_publishers:
             return None
         return self.last_sequence - self.first_sequence + 1
+
+
+def carries_time(msg_type: Any) -> bool:
+    """True for a type whose message says when it is from: a std_msgs/Header first, or rosgraph_msgs/Clock."""
+    fields = msg_type.get_fields_and_field_types()
+    return fields.get("header") == "std_msgs/Header" or list(fields.items()) == [("clock", "builtin_interfaces/Time")]
 
 
 def qos_dicts(infos: list[Any]) -> list[dict[str, Any]]:
@@ -173,17 +186,24 @@ class Recorder(Node):
                                          str(publishers[0].topic_type_hash)))
             self._tallies[topic] = TopicTally()
             self._recorded_streams.append(
-                self.create_subscription(msg_type, topic, self._writer_for(topic), qos, raw=True)
+                self.create_subscription(msg_type, topic, self._writer_for(topic, carries_time(msg_type)), qos,
+                                         raw=True)
             )
 
-    def _writer_for(self, topic: str) -> Callable[..., None]:
+    def _writer_for(self, topic: str, timed: bool) -> Callable[..., None]:
         tally = self._tallies[topic]
+        last = [b""]  # the topic's previous message, to tell a repeat (timed types only)
         # The clock's C handle: Clock.now() would build a Python Time object for every message.
         clock = self.get_clock().handle
 
         def write(data: bytes, info: dict[str, Any] | None = None) -> None:
             if self.bag is None or self._failed:
                 return
+            if timed:
+                if data == last[0]:
+                    tally.repeats += 1
+                    return
+                last[0] = data
             log_time = clock.get_now().nanoseconds
             sequence = (info.get("publication_sequence_number") or 0) if info else 0
             publish_time = (info.get("source_timestamp") or log_time) if info else log_time
@@ -235,14 +255,16 @@ class Recorder(Node):
     def summary(self) -> str:
         """Per topic: received; with publisher_info also sent (from sequence numbers) and lost."""
         if not self.params.publisher_info:
-            lines = [f"{'topic':40s} {'received':>9s}   (sent and lost need publisher_info: true)"]
-            lines += [f"{topic:40s} {tally.received:9d}" for topic, tally in sorted(self._tallies.items())]
+            lines = [f"{'topic':40s} {'received':>9s} {'repeats':>8s}   (sent and lost need publisher_info: true)"]
+            lines += [f"{topic:40s} {tally.received:9d} {tally.repeats:8d}"
+                      for topic, tally in sorted(self._tallies.items())]
             return "\n".join(lines)
-        lines = [f"{'topic':40s} {'received':>9s} {'sent':>9s} {'lost':>6s}"]
+        lines = [f"{'topic':40s} {'received':>9s} {'repeats':>8s} {'sent':>9s} {'lost':>6s}"]
         for topic, tally in sorted(self._tallies.items()):
             sent = tally.sent()
-            lost = "?" if sent is None else str(max(0, sent - tally.received))
-            lines.append(f"{topic:40s} {tally.received:9d} {sent if sent is not None else '?':>9} {lost:>6s}")
+            lost = "?" if sent is None else str(max(0, sent - tally.received - tally.repeats))
+            lines.append(f"{topic:40s} {tally.received:9d} {tally.repeats:8d} {sent if sent is not None else '?':>9} "
+                         f"{lost:>6s}")
         return "\n".join(lines)
 
     def close_bag(self) -> None:

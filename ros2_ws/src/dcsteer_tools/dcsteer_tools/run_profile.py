@@ -71,4 +71,4 @@ def launch_run(profile_path: Path, duration_s: float | None = None) -> int:
     except ProfileError as exc:
         print(f"dcsteer: refused: {exc}")
         return 2
-    return launch(profile, duration_s=duration_s)
+    return launch(profile, duration_s=duration_s, figures_path=profile_path.parent / "processes.json")

@@ -1,0 +1,159 @@
+"""The floor of a lockstep step on this machine: a ring of four minimal nodes, plant -> a -> b -> c -> plant.
+
+Each hop is a Float64MultiArray of 11 values (reliable, depth 1000); the
+plant sends step k+1 when step k came back round. Layouts:
+
+* ``processes``: four processes (as the graph's ``isolated`` layout);
+* ``one``: four nodes on one EventsExecutor in one process, every message
+  through Fast DDS (rclpy's own composition);
+* ``one_intra``: the same with dcsteer's in-process delivery
+  (:mod:`dcsteer_common.composition`, as the ``composed`` layout).
+
+With ``listener`` a raw subscriber in a second process hears all four
+topics, as the recorder does. ``python -m dcsteer_tools.bench_floor``
+runs one layout; :func:`ring_steps_per_s` runs one and returns its rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from typing import Any
+
+HOPS = ("ring0", "ring1", "ring2", "ring3")
+#: Steps timed (after the first), and the wall time a run may take at most.
+STEPS = 5000
+RUN_TIMEOUT_S = 120.0
+
+
+def _nodes(steps: int, intra: bool) -> tuple[Any, list[Any]]:
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    from dcsteer_common.composition import ComposableNode, enable_intra_process
+
+    bus = enable_intra_process() if intra else None
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+
+    class Relay(ComposableNode):
+        def __init__(self, index: int) -> None:
+            super().__init__(f"ring_relay{index}")
+            publisher = self.create_publisher(Float64MultiArray, HOPS[index + 1], qos)
+            self.create_subscription(Float64MultiArray, HOPS[index], publisher.publish, qos)
+
+    class Plant(ComposableNode):
+        def __init__(self) -> None:
+            super().__init__("ring_plant")
+            self.publisher = self.create_publisher(Float64MultiArray, HOPS[0], qos)
+            self.create_subscription(Float64MultiArray, HOPS[3], self.back, qos)
+            self.step, self.started_s, self.elapsed_s = 0, 0.0, 0.0
+
+        def send(self) -> None:
+            self.publisher.publish(Float64MultiArray(data=[float(self.step)] + [0.0] * 10))
+
+        def back(self, msg: Any) -> None:
+            if msg.data[0] != self.step:
+                return
+            self.step += 1
+            if self.step == 1:
+                self.started_s = time.perf_counter()
+            if self.step > steps:
+                self.elapsed_s = time.perf_counter() - self.started_s
+                return
+            self.send()
+
+    return bus, [Plant(), Relay(0), Relay(1), Relay(2)]
+
+
+def _run(role: str, steps: int, seconds: float) -> None:
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init()
+    executor = EventsExecutor()
+    if role == "listener":
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64MultiArray
+
+        node = Node("ring_listener")
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        for topic in HOPS:
+            node.create_subscription(Float64MultiArray, topic, lambda _data: None, qos, raw=True)
+        executor.add_node(node)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        return
+    if role.startswith("relay"):
+        _bus, nodes = _nodes(steps, False)
+        relay = nodes[1 + int(role[5:])]
+        executor.add_node(relay)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        return
+    bus, nodes = _nodes(steps, role == "one_intra")
+    plant = nodes[0]
+    hosted = nodes if role in ("one", "one_intra") else [plant]
+    for node in hosted:
+        executor.add_node(node)
+    if bus is not None:
+        bus.link()
+    # Until the ring is matched all the way round, step 0 is said again.
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    next_send = 0.0
+    while not plant.elapsed_s and time.monotonic() < deadline:
+        if plant.step == 0 and time.monotonic() >= next_send:
+            plant.send()
+            next_send = time.monotonic() + 0.3
+        if bus is not None and bus.queue:
+            bus.deliver()
+        executor.spin_once(timeout_sec=0.0 if bus is not None and bus.queue else 0.1)
+    if not plant.elapsed_s:
+        raise SystemExit(f"the ring did not complete {steps} steps in {RUN_TIMEOUT_S:g} s (at step {plant.step})")
+    print(f"steps_per_s {steps / plant.elapsed_s:.1f}", flush=True)
+
+
+def ring_steps_per_s(layout: str, listener: bool, steps: int = STEPS) -> float:
+    """Steps per second of the ring in ``layout`` (``processes``, ``one``, ``one_intra``), in fresh processes
+    on a ROS domain of their own."""
+    from dcsteer_common.domain import reserve_domain_id
+
+    reservation = reserve_domain_id()
+    env = {**os.environ, "ROS_DOMAIN_ID": str(reservation.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    command = [sys.executable, "-m", "dcsteer_tools.bench_floor"]
+    helpers = []
+    try:
+        roles = (["relay0", "relay1", "relay2"] if layout == "processes" else []) + (["listener"] if listener else [])
+        helpers = [subprocess.Popen([*command, role, "--seconds", str(RUN_TIMEOUT_S)], env=env) for role in roles]
+        plant_role = "plant" if layout == "processes" else layout
+        result = subprocess.run([*command, plant_role, "--steps", str(steps)], env=env, capture_output=True,
+                                text=True, timeout=RUN_TIMEOUT_S + 30, check=False)
+        if result.returncode != 0:
+            raise RuntimeError(f"ring {layout}: {result.stderr[-2000:]}")
+        return float(result.stdout.split("steps_per_s", 1)[1].split()[0])
+    finally:
+        for helper in helpers:
+            helper.terminate()
+        for helper in helpers:
+            helper.wait(timeout=20)
+        reservation.release()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """One role of a ring run: plant, one, one_intra, relay0..2, listener."""
+    parser = argparse.ArgumentParser(prog="python -m dcsteer_tools.bench_floor")
+    parser.add_argument("role", choices=("plant", "one", "one_intra", "relay0", "relay1", "relay2", "listener"))
+    parser.add_argument("--steps", type=int, default=STEPS)
+    parser.add_argument("--seconds", type=float, default=RUN_TIMEOUT_S, help="how long a helper runs")
+    args = parser.parse_args(argv)
+    _run(args.role, args.steps, args.seconds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
