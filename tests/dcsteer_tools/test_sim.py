@@ -13,7 +13,7 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
-from dcsteer_tools.contract import missing_steps
+from dcsteer_tools.contract import last_answered_step, missing_steps
 
 pytestmark = pytest.mark.graph
 
@@ -32,23 +32,39 @@ def _sim(out: Path, *options: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def _contract_bytes(bag: Path) -> dict[str, list[bytes]]:
+#: Topics whose messages tell the wall-clock life of the processes (start-up, logging), not the steps.
+WALL_CLOCK_TOPICS = ("/diagnostics", "/rosout", "/parameter_events")
+
+
+def _stream_bytes(bag: Path) -> dict[str, list[bytes]]:
+    """Every recorded message's bytes by topic, in order, but those of WALL_CLOCK_TOPICS."""
     data: dict[str, list[bytes]] = defaultdict(list)
     with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages():
-            if connection.topic in CONTRACT_TOPICS:
+            if connection.topic not in WALL_CLOCK_TOPICS:
                 data[connection.topic].append(bytes(raw))
     return data
 
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
+    """Two runs with the same seed in the default layout (the 1 kHz chain in one process)."""
     base = tmp_path_factory.mktemp("sim")
     first = _sim(base / "a", "--duration", "1.5", "--seed", "3")
     assert first.returncode == 0, first.stdout + first.stderr
     second = _sim(base / "b", "--duration", "1.5", "--seed", "3")
     assert second.returncode == 0, second.stdout + second.stderr
     return base / "a", base / "b", first.stdout
+
+
+@pytest.fixture(scope="module")
+def isolated_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same run with every node a process of its own."""
+    run = tmp_path_factory.mktemp("isolated") / "run"
+    result = _sim(run, "--duration", "1.5", "--seed", "3", "--layout", "isolated")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert len(yaml.safe_load((run / "profile.yaml").read_text())["nodes"]) == 6
+    return run
 
 
 def test_sim_records_every_step_of_every_stream(two_runs: tuple[Path, Path, str]) -> None:
@@ -58,9 +74,10 @@ def test_sim_records_every_step_of_every_stream(two_runs: tuple[Path, Path, str]
     steps = 1500
     for topic in ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/setpoint",
                   "/steering/controller_state", "/pump/swash_plate_command", "/pump/valve_command"):
-        # Step 0 may be said more than once while the graph matches; every step is there at least once.
-        assert counts[topic] >= steps + 1, (topic, counts[topic])
-    assert counts["/vehicle/state"] >= steps // 10 + 1
+        # Step 0 may be said more than once while the graph matches; each step is in the bag once.
+        assert counts[topic] == steps + 1, (topic, counts[topic])
+    assert counts["/vehicle/state"] == steps // 10 + 1
+    assert counts["/clock"] == steps + 1
     assert "stopped cleanly" in output
     assert missing_steps(run / "bag", steps) == 0
 
@@ -78,11 +95,19 @@ def test_sim_writes_a_report_with_the_headline_figures(two_runs: tuple[Path, Pat
 
 def test_same_seed_gives_identical_streams(two_runs: tuple[Path, Path, str]) -> None:
     first, second, _ = two_runs
-    a, b = _contract_bytes(first / "bag"), _contract_bytes(second / "bag")
-    assert set(a) == set(CONTRACT_TOPICS)
-    for topic in CONTRACT_TOPICS:
-        # Resends of step 0 are the same bytes; compare the distinct messages in order.
-        assert list(dict.fromkeys(a[topic])) == list(dict.fromkeys(b[topic])), topic
+    a, b = _stream_bytes(first / "bag"), _stream_bytes(second / "bag")
+    assert set(CONTRACT_TOPICS) <= set(a)
+    assert set(a) == set(b)
+    for topic in a:
+        assert a[topic] == b[topic], topic
+
+
+def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tuple[Path, Path, str],
+                                                                   isolated_run: Path) -> None:
+    composed, isolated = _stream_bytes(two_runs[0] / "bag"), _stream_bytes(isolated_run / "bag")
+    assert set(composed) == set(isolated)
+    for topic in composed:
+        assert composed[topic] == isolated[topic], topic
 
 
 @pytest.mark.parametrize(
@@ -113,8 +138,10 @@ def _comparison_rows(output: str) -> dict[str, list[str]]:
     return {line.split()[0]: line.split()[1:] for line in output.splitlines() if line.startswith("/")}
 
 
-def test_replay_through_the_same_controllers_is_bit_for_bit(two_runs: tuple[Path, Path, str], tmp_path: Path) -> None:
-    run, _, _ = two_runs
+@pytest.mark.parametrize("layout", ["composed", "isolated"])
+def test_replay_through_the_same_controllers_is_bit_for_bit(two_runs: tuple[Path, Path, str], isolated_run: Path,
+                                                            tmp_path: Path, layout: str) -> None:
+    run = two_runs[0] if layout == "composed" else isolated_run
     result = _replay(run / "bag", tmp_path / "replay", "--through", "handwheel_feedback", "steering_controller",
                      "swash_plate_controller")
     assert result.returncode == 0, result.stdout + result.stderr
@@ -165,10 +192,54 @@ def test_ctrl_c_stops_the_graph_and_keeps_a_whole_bag(tmp_path: Path) -> None:
             os.killpg(sim.pid, signal.SIGKILL)
     assert "SIGINT received; stopping the graph" in output
     bag = tmp_path / "run" / "bag"
+    last = last_answered_step(bag)
+    assert last is not None and last > 100, output
+    assert f"steps of the lockstep streams missing from the bag: 0 (steps 0..{last})" in output
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == meta["message_count"] > 1000
     assert (tmp_path / "run" / "report" / "metrics.json").is_file()
+
+
+def test_where_the_plant_outlives_the_front_a_killed_front_leaves_the_rest_running(tmp_path: Path) -> None:
+    import os
+    import signal
+    import time
+
+    sim = subprocess.Popen(
+        [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "60", "--layout", "controllers",
+         "--out", str(tmp_path / "run")],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+    )
+    seen = []
+    try:
+        assert sim.stdout is not None
+        for line in sim.stdout:
+            seen.append(line)
+            if "[plant]: simulated" in line:
+                break
+        children = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid", str(sim.pid)], capture_output=True,
+                                  text=True, check=False).stdout.splitlines()
+        processes = {("controllers" if "container" in args else args.split()[1].rsplit("/", 1)[-1]): int(pid)
+                     for pid, args in (line.split(None, 1) for line in children)}
+        assert set(processes) == {"controllers", "truck_sim", "recorder", "failsafe_supervisor"}, children
+        os.killpg(processes["controllers"], signal.SIGKILL)
+        for line in sim.stdout:
+            seen.append(line)
+            if "node swash_plate_controller ended with its process controllers" in line:
+                break
+        time.sleep(2.0)
+        for name in ("truck_sim", "recorder", "failsafe_supervisor"):
+            assert sim.poll() is None and Path(f"/proc/{processes[name]}").exists(), (name, "".join(seen))
+        sim.send_signal(signal.SIGINT)
+        output = "".join(seen) + sim.communicate(timeout=60)[0]
+    finally:
+        if sim.poll() is None:
+            os.killpg(sim.pid, signal.SIGKILL)
+    for node in ("handwheel_feedback", "steering_controller", "swash_plate_controller"):
+        assert f"node {node} ended with its process controllers (code -9); the rest keeps running" in output
+    assert "failed: handwheel_feedback, steering_controller, swash_plate_controller" in output
+    assert (tmp_path / "run" / "bag" / "metadata.yaml").is_file()
 
 
 def test_linear_cylinder_follows_a_step_on_the_graph(tmp_path: Path) -> None:

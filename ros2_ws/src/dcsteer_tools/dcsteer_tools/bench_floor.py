@@ -68,6 +68,18 @@ def _nodes(steps: int, intra: bool) -> tuple[Any, list[Any]]:
     return bus, [Plant(), Relay(0), Relay(1), Relay(2)]
 
 
+def _spin_for(executor: Any, seconds: float) -> None:
+    """A helper's life: spin until ``seconds`` passed or the bench ends it (SIGTERM)."""
+    from rclpy.executors import ExternalShutdownException
+
+    deadline = time.monotonic() + seconds
+    try:
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return
+
+
 def _run(role: str, steps: int, seconds: float) -> None:
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -84,17 +96,13 @@ def _run(role: str, steps: int, seconds: float) -> None:
         for topic in HOPS:
             node.create_subscription(Float64MultiArray, topic, lambda _data: None, qos, raw=True)
         executor.add_node(node)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+        _spin_for(executor, seconds)
         return
     if role.startswith("relay"):
         _bus, nodes = _nodes(steps, False)
         relay = nodes[1 + int(role[5:])]
         executor.add_node(relay)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+        _spin_for(executor, seconds)
         return
     bus, nodes = _nodes(steps, role == "one_intra")
     plant = nodes[0]

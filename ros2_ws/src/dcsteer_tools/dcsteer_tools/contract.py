@@ -76,3 +76,13 @@ def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_s
     expected = {t: set(range(steps + 1)) for t in EVERY_STEP}
     expected.update({t: set(range(0, steps + 1, slow_period_steps)) for t in EVERY_TENTH_STEP})
     return sum(len(expected[t] - stamps[t]) for t in stamps)
+
+
+def last_answered_step(bag: Path, step_ns: int = 1_000_000) -> int | None:
+    """The last step whose valve command (the end of the 1 kHz chain) is in the bag; None if there is none."""
+    last = None
+    with open(mcap_file(bag), "rb") as stream:
+        for _, _, message in make_reader(stream).iter_messages(topics=["/pump/valve_command"]):
+            step = header_stamp_ns(message.data) // step_ns
+            last = step if last is None else max(last, step)
+    return last

@@ -8,7 +8,7 @@ from typing import Any
 import yaml
 
 from dcsteer_common.config import share_path
-from dcsteer_tools.contract import missing_steps
+from dcsteer_tools.contract import last_answered_step, missing_steps
 from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
@@ -34,7 +34,9 @@ def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> l
         raise ValueError(f"layout {layout!r} is not one of {', '.join(LAYOUTS)}")
     shared = {"composed": (*CONTROL_NODES, plant_side), "controllers": CONTROL_NODES, "isolated": ()}[layout]
     process = "steering_chain" if layout == "composed" else "controllers"
-    placed = [{**n, "process": process} if n["name"] in shared else n for n in nodes]
+    # Where the plant outlives the front, a lost front leaves the rest running (section 6.2's fallback).
+    on_exit = {"on_exit": "continue"} if layout == "controllers" else {}
+    placed = [{**n, "process": process, **on_exit} if n["name"] in shared else n for n in nodes]
     return sorted(placed, key=lambda n: n["name"] == plant_side and layout == "composed")
 
 
@@ -162,10 +164,11 @@ def run_sim(args: argparse.Namespace) -> int:
     if bag is None:
         return code
     if args.mode == "lockstep":
-        steps = round(sim["duration_s"] * 1000)
+        # A run stopped early (Ctrl-C) is checked up to the last step the graph answered.
+        steps = min(round(sim["duration_s"] * 1000), last_answered_step(bag) or 0)
         missing = missing_steps(bag, steps) if code == 0 else None
         print(f"dcsteer sim: steps of the lockstep streams missing from the bag: "
-              f"{missing if missing is not None else 'not checked (the run did not end by itself)'}")
+              f"{f'{missing} (steps 0..{steps})' if missing is not None else 'not checked (the run failed)'}")
     print(f"dcsteer sim: bag {bag}\ndcsteer sim: report {run_dir / 'report'}")
     return code
 
