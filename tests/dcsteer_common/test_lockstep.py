@@ -144,3 +144,13 @@ def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
     assert producer.poll(1.5) == StepWait.HOLD
     producer.offer("valve", STEP_NS, "v1")
     assert producer.poll(5.0) == StepWait.WAIT  # complete: nothing to hold
+
+
+def test_timing_samples_give_nearest_rank_percentiles() -> None:
+    from dcsteer_common.latency import TimingSamples
+
+    samples = TimingSamples()
+    assert samples.summary() == {"count": 0, "p50_us": None, "p99_us": None, "max_us": None}
+    for us in range(1, 201):  # 1..200 us, shuffled
+        samples.add(((us * 37) % 200 + 1) * 1000)
+    assert samples.summary() == {"count": 200, "p50_us": 100.0, "p99_us": 198.0, "max_us": 200.0}

@@ -58,6 +58,10 @@ def parse_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_RosYamlLoader)
 
 
+#: Parameters that rclpy gives every node: a parameter file may set them for the node, never for its core.
+NODE_PARAMETERS = frozenset({"use_sim_time"})
+
+
 class ParameterError(ValueError):
     """A parameter is missing, of the wrong type or outside its range."""
 
@@ -160,7 +164,7 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
     misspelt parameter would otherwise silently keep its old meaning.
     """
     known = {name for name, _ in field_specs(cls, prefix)}
-    unknown = sorted(k for k in values if k.startswith(prefix) and k not in known)
+    unknown = sorted(k for k in values if k.startswith(prefix) and k not in known and k not in NODE_PARAMETERS)
     if unknown:
         raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for {cls.__name__}")
     return _build(cls, values, prefix)

@@ -20,6 +20,7 @@ fails is reported and reopened.
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from typing import Any
@@ -29,6 +30,7 @@ import can
 from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
+from dcsteer_common.latency import TimingSamples
 from dcsteer_common.node_main import run, running, wait_unless_stopped
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
@@ -59,6 +61,8 @@ from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, SENSOR_TOPICS, SUBSCRI
 #: The message type of every topic the bus carries: the simulated truck's, which the bridge stands in for.
 TOPIC_TYPES: dict[str, Any] = {**SENSOR_TOPICS, **{s.topic: s.msg_type for s in COMMAND_STREAMS}}
 
+#: The valve's frame: the end of the 1 kHz chain, whose latency from the sensors the bridge measures.
+VALVE_FRAME = "ValveCommand"
 #: How long the receive thread blocks on the bus before it looks whether the node is stopping.
 RECEIVE_POLL_S = 0.1
 
@@ -95,6 +99,7 @@ class CanBridgeNode(ComposableNode):
             g.topic: self.create_publisher(TOPIC_TYPES[g.topic], g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
         }
         self._last_sent_s: dict[str, float] = {}
+        self.valve_latency = TimingSamples()
         # A frame is due once its cycle time, less half a control step of arrival jitter, has passed;
         # in lockstep the simulated truck waits for every step's commands, so each one goes out.
         jitter_s = 0.5 * self.timing.control_period_s
@@ -127,6 +132,9 @@ class CanBridgeNode(ComposableNode):
 
         def send(msg: Any) -> None:
             now = time.monotonic()
+            if frame_name == VALVE_FRAME and not self.lockstep:
+                # Stamped with the receipt of the sensor frames it answers, on the same wall clock.
+                self.valve_latency.add(time.time_ns() - stamp_ns(msg))
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
                 return
             try:
@@ -257,7 +265,10 @@ class CanBridgeNode(ComposableNode):
             self.diagnostics.set_value("frames sent", self.frames_sent)
 
     def destroy_node(self) -> None:
-        """Stop receiving and close the bus before the node goes."""
+        """Stop receiving and close the bus before the node goes; log the real-time figures."""
+        if not self.lockstep:
+            figures = {"sensor_to_valve": self.valve_latency.summary()}
+            self.get_logger().info(f"real-time figures {json.dumps(figures)}")
         self._stop_receiving.set()
         self._receiver.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         close_bus(self.bus)

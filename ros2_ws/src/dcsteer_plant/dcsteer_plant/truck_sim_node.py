@@ -12,6 +12,7 @@ time a wall timer steps it with the latest commands.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -24,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
+from dcsteer_common.latency import TimingSamples
 from dcsteer_common.lockstep import LockstepProducer, StepInput, StepWait
 from dcsteer_common.node_main import end_node, run
 from dcsteer_common.parameters import declare
@@ -57,6 +59,8 @@ STARTUP_RESEND_S = 0.2
 PROGRESS_PERIOD_S = 2.0
 #: Wall time given to the last subscriptions to match once every output has one.
 SUBSCRIPTION_SETTLE_S = 0.3
+#: Real time: steps a late tick makes up at most; a longer stall is dropped (counted as real time lost).
+MAX_CATCH_UP_STEPS = 10
 #: Wall time between two looks of the lockstep watch (resend, lost command): far below its 0.2 s and 0.5 s.
 TICK_S = 0.01
 
@@ -192,6 +196,9 @@ class TruckSimNode(ComposableNode):
         self.total_steps = round(self.sim.duration_s / self.timing.control_period_s)
         self._latest: dict[str, Any] = {}
         self.overruns = 0
+        # Real time: a valve command's arrival after the sensors it answers, and each step's lateness.
+        self.valve_latency = TimingSamples()
+        self.step_lateness = TimingSamples()
         self._rejected_seen = 0
         self._measurement: tuple[int, Measurements] | None = None
 
@@ -340,6 +347,8 @@ class TruckSimNode(ComposableNode):
     def offer_command(self, stream: CommandStream, stamp: int, msg: Any) -> None:
         """A command of ``stream`` stamped ``stamp``: kept for its step; lockstep steps on once all are in."""
         self._latest[stream.name] = msg
+        if stream.name == "valve" and self.timing.mode == "realtime" and stamp:
+            self.valve_latency.add(time.time_ns() - stamp)  # stamped with the sensors' wall time it answers
         if stream.name not in self.producer.waited:
             return
         try:
@@ -412,20 +421,40 @@ class TruckSimNode(ComposableNode):
         end_node(self)
 
     def _realtime_step(self) -> None:
-        """One step on the wall clock with the latest commands; an overrun is a step begun a period late."""
+        """The steps due on the wall clock, with the latest commands.
+
+        Step k is due ``k`` periods after the start; a step begun more than a
+        period after it was due is an overrun. A tick the timer skipped is
+        made up in the next one (the truck keeps the wall clock's time), up to
+        MAX_CATCH_UP_STEPS; beyond that the backlog is dropped and counted as
+        real time lost.
+        """
         period = self.timing.control_period_s
-        late_s = time.monotonic() - (self._realtime_start_s + self.step * period)
-        if late_s > period:
-            self.overruns += 1
-            self.diagnostics.set_value("overruns", self.overruns)
-            if late_s > 10 * period:
-                self.diagnostics.count("overrun: real time lost", level=WARN)
-                self._realtime_start_s = time.monotonic() - self.step * period
-        self.advance(self.commands_for(self.step))
-        self.publish_step(self.get_clock().now().nanoseconds)
+        now = time.monotonic()
+        due = int((now - self._realtime_start_s) / period) + 1
+        if due - self.step > MAX_CATCH_UP_STEPS:
+            self.diagnostics.count("overrun: real time lost", level=WARN)
+            self.overruns += due - self.step - 1
+            self._realtime_start_s = now - self.step * period
+            due = self.step + 1
+        while self.step < min(due, self.total_steps):
+            late_s = time.monotonic() - (self._realtime_start_s + self.step * period)
+            self.step_lateness.add(max(0, int(late_s * 1e9)))
+            if late_s > period:
+                self.overruns += 1
+            self.advance(self.commands_for(self.step))
+            self.publish_step(self.get_clock().now().nanoseconds)
+        self.diagnostics.set_value("overruns", self.overruns)
         if self.step >= self.total_steps:
             self.destroy_timer(self._ticker)
+            self.report_realtime()
             end_node(self)
+
+    def report_realtime(self) -> None:
+        """Log the real-time figures of the run (the bench reads them): overruns, lateness, valve latency."""
+        figures = {"steps": self.step, "overruns": self.overruns, "step_lateness": self.step_lateness.summary(),
+                   "sensor_to_valve": self.valve_latency.summary()}
+        self.get_logger().info(f"real-time figures {json.dumps(figures)}")
 
 
 #: The class a process that hosts several nodes builds (dcsteer_tools.container).

@@ -27,6 +27,9 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+#: libyaml's emitter where PyYAML was built with it (it is in the wheels), else the pure-Python one.
+_SafeDumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
 ROSBAG2_VERSION = 9
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
@@ -181,7 +184,8 @@ class BagWriter:
 
     def write_metadata(self) -> None:
         """Write metadata.yaml atomically (a crash leaves the old or the new one)."""
-        text = yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, sort_keys=False)
+        # libyaml's emitter: the pure-Python one took 6 % of the recorder's main thread at a 0.5 s flush.
+        text = yaml.dump({"rosbag2_bagfile_information": self.metadata()}, Dumper=_SafeDumper, sort_keys=False)
         temporary = self.directory / "metadata.yaml.tmp"
         try:
             temporary.write_text(text)

@@ -90,6 +90,10 @@ def _bench(args: argparse.Namespace) -> int:
         from dcsteer_tools.bench_can import main as bench_can
 
         return bench_can(rest)
+    if args.what == "realtime":
+        from dcsteer_tools.bench_realtime import main as bench_realtime
+
+        return bench_realtime(rest)
     from dcsteer_tools.bench_graph import main as bench_graph
 
     return bench_graph([args.what, *rest])
@@ -121,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    launch = sub.add_parser("launch", help="start the nodes of a launch profile as separate processes")
+    launch = sub.add_parser("launch", help="start the nodes of a launch profile (a process each, or sharing the "
+                                           "process they name)")
     launch.add_argument("profile", help="a profile YAML file, or the name of an installed profile")
     launch.add_argument("--domain-id", type=int, choices=range(0, 233), metavar="0..232",
                         help="ROS_DOMAIN_ID for the graph (default: a free one, reserved for this run)")
@@ -156,8 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.set_defaults(func=_report)
 
     bench = sub.add_parser(
-        "bench", help="benchmarks: plant, tracking, failsafe, graph, record, can (print a table, write JSON)")
-    bench.add_argument("what", choices=("plant", "tracking", "failsafe", "graph", "record", "can"))
+        "bench", help="benchmarks: plant, tracking, failsafe, graph, realtime, record, can (print a table, write JSON)")
+    bench.add_argument("what", choices=("plant", "tracking", "failsafe", "graph", "realtime", "record", "can"))
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of the benchmark (see its --help)")
     bench.set_defaults(func=_bench)

@@ -1,0 +1,131 @@
+"""``scripts/dcsteer bench realtime``: the graph in real time at 1 kHz, recorded, against the same run in lockstep.
+
+A figure eight at 10 m/s (60 s by default) in the default layout, on the
+simulated plant and behind the CAN bridge (``--plant can``), each with the
+recorder on:
+
+* overruns: steps the plant's 1 kHz timer began more than one period late
+  (the plant's own figures; behind the bridge, the simulated truck's);
+* step lateness p99: how late the timer began a step (the loop's jitter);
+* held on stale inputs: steps on which a controller held its output because
+  an input was older than ``limits.input_timeout_s`` (from /diagnostics);
+* sensor to valve: a valve command's arrival at the plant (or, behind the
+  bridge, its sending by the bridge) after the stamp of the sensors it
+  answers, p50, p99, max;
+* CPU of each process, share of one core from the graph's readiness;
+* true tracking error, rms and max, against the same scenario in lockstep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from dcsteer_tools.bench_graph import machine
+
+_FIGURES = re.compile(r"\[(\w+)\]: real-time figures (\{.*\})")
+#: Nodes whose held outputs count.
+CONTROLLERS = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
+#: Targets of a run in real time.
+TARGETS: dict[str, Any] = {"overrun_share": 0.001, "held_on_stale_inputs": 0,
+                           "sensor_to_valve_p99_us": {"sim": 1000, "can": 2000}, "tracking_error_rms_ratio": 1.2}
+
+
+def _sim(out: Path, *options: str) -> str:
+    result = subprocess.run([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--scenario", "figure8",
+                             "--speed", "10", "--seed", "1", "--out", str(out), *options],
+                            capture_output=True, text=True, check=False)
+    output = result.stdout + result.stderr
+    if result.returncode != 0:
+        raise RuntimeError(f"sim {' '.join(options)} failed with code {result.returncode}:\n{output[-3000:]}")
+    return output
+
+
+def held_steps(bag: Path) -> dict[str, int]:
+    """The last ``held steps`` each controller reported on /diagnostics (0 if it never held)."""
+    from rosbags.highlevel import AnyReader
+
+    held = dict.fromkeys(CONTROLLERS, 0)
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for connection, _, raw in reader.messages(connections=connections):
+            for status in reader.deserialize(raw, connection.msgtype).status:
+                if status.hardware_id in held:
+                    for value in status.values:
+                        if value.key == "held steps":
+                            held[status.hardware_id] = int(value.value)
+    return held
+
+
+def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
+    """One real-time run and its figures."""
+    output = _sim(out, "--mode", "realtime", "--duration", str(duration_s), "--plant", plant)
+    figures = {node: json.loads(text) for node, text in _FIGURES.findall(output)}
+    loop = figures["plant"]
+    latency = figures["can_bridge" if plant == "can" else "plant"]["sensor_to_valve"]
+    processes = json.loads((out / "processes.json").read_text())
+    metrics = json.loads((out / "report/metrics.json").read_text())
+    held = held_steps(out / "bag")
+    return {
+        "steps": loop["steps"],
+        "overruns": loop["overruns"],
+        "overrun_share": loop["overruns"] / max(1, loop["steps"]),
+        "step_lateness_p99_us": loop["step_lateness"]["p99_us"],
+        "held_on_stale_inputs": sum(held.values()),
+        "held_by_controller": held,
+        "sensor_to_valve_us": latency,
+        "cpu_share_of_one_core": {name: p["cpu_s_since_ready"] / p["wall_s_since_ready"]
+                                  for name, p in processes.items() if p["wall_s_since_ready"]},
+        "true_tracking_error_rms_m": metrics["true_tracking_error_rms_m"],
+        "true_tracking_error_max_m": metrics["true_tracking_error_max_m"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``bench realtime [--duration S] [--plant sim|can|both] [--json FILE]``."""
+    parser = argparse.ArgumentParser(prog="scripts/dcsteer bench realtime")
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of each run (default 60)")
+    parser.add_argument("--plant", choices=("sim", "can", "both"), default="both")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args(argv)
+    plants = ("sim", "can") if args.plant == "both" else (args.plant,)
+    results: dict[str, Any] = {"benchmark": "realtime", **machine(), "duration_s": args.duration,
+                               "scenario": "figure8 at 10 m/s", "targets": TARGETS}
+    with tempfile.TemporaryDirectory(prefix="dcsteer-bench-rt-") as tmp:
+        _sim(Path(tmp) / "lockstep", "--duration", str(args.duration))
+        lockstep = json.loads((Path(tmp) / "lockstep/report/metrics.json").read_text())
+        results["lockstep"] = {k: lockstep[k] for k in ("true_tracking_error_rms_m", "true_tracking_error_max_m")}
+        results["realtime"] = {plant: realtime_run(args.duration, Path(tmp) / plant, plant) for plant in plants}
+    print(f"{'figure':58s} {'value':>10s} {'target':>9s}")
+    rms_lockstep = results["lockstep"]["true_tracking_error_rms_m"]
+    print(f"{'lockstep: true tracking error rms / max (mm)':58s} "
+          f"{rms_lockstep * 1e3:5.2f}/{results['lockstep']['true_tracking_error_max_m'] * 1e3:4.2f}")
+    for plant, run in results["realtime"].items():
+        run["tracking_error_rms_ratio"] = run["true_tracking_error_rms_m"] / rms_lockstep
+        latency = run["sensor_to_valve_us"]
+        rows = [
+            ("overruns (share of steps)", f"{run['overrun_share']:.4f}", f"<= {TARGETS['overrun_share']}"),
+            ("step lateness p99 (us)", f"{run['step_lateness_p99_us']:.0f}", ""),
+            ("steps held on stale inputs", f"{run['held_on_stale_inputs']}", "0"),
+            ("sensor to valve p50 / p99 / max (us)",
+             f"{latency['p50_us']:.0f}/{latency['p99_us']:.0f}/{latency['max_us']:.0f}",
+             f"p99 <= {TARGETS['sensor_to_valve_p99_us'][plant]}"),
+            ("true tracking error rms / max (mm)",
+             f"{run['true_tracking_error_rms_m'] * 1e3:5.2f}/{run['true_tracking_error_max_m'] * 1e3:4.2f}", ""),
+            ("true tracking error rms, real time / lockstep", f"{run['tracking_error_rms_ratio']:.2f}",
+             f"<= {TARGETS['tracking_error_rms_ratio']}"),
+            *((f"CPU share of one core, {name}", f"{share:.2f}", "") for name, share in
+              run["cpu_share_of_one_core"].items()),
+        ]
+        for name, value, target in rows:
+            print(f"{'plant ' + plant + ': ' + name:58s} {value:>10s} {target:>9s}")
+    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
