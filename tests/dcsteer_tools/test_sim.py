@@ -285,6 +285,23 @@ def test_the_graph_behind_the_can_bridge_drives_the_truck_as_on_the_simulated_pl
         assert np.max(np.abs(x_can[i_can] - x_sim[i_sim])) < tolerance_m, name
 
 
+def test_the_composed_chain_runs_in_real_time_with_commands_flowing_both_ways(tmp_path: Path) -> None:
+    """Real time at 1 kHz on the wall clock: sensors reach the controllers, their commands reach the plant.
+
+    Flow, not speed, is checked (a loaded machine overruns; bench realtime has the figures).
+    """
+    result = _sim(tmp_path / "run", "--mode", "realtime", "--duration", "2")
+    assert result.returncode == 0, result.stdout[-3000:]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in yaml.safe_load(
+        (tmp_path / "run/bag/metadata.yaml").read_text())["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    for topic in ("/actuator/state", "/steering/setpoint", "/pump/swash_plate_command", "/pump/valve_command"):
+        assert counts[topic] > 100, counts
+    figures = json.loads(result.stdout.split("[plant]: real-time figures ", 1)[1].splitlines()[0])
+    assert figures["steps"] == 2000
+    assert figures["sensor_to_valve"]["count"] > 100  # the plant received the chain's answers
+    assert figures["sensor_to_valve"]["p50_us"] > 0
+
+
 def test_sim_on_the_can_bus_runs_in_real_time_too(tmp_path: Path) -> None:
     result = _sim(tmp_path / "run", "--plant", "can", "--mode", "realtime", "--duration", "2")
     assert result.returncode == 0, result.stdout[-3000:]

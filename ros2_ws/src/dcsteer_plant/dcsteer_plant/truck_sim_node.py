@@ -195,7 +195,8 @@ class TruckSimNode(ComposableNode):
         self.step = 0
         self.total_steps = round(self.sim.duration_s / self.timing.control_period_s)
         self._latest: dict[str, Any] = {}
-        self.overruns = 0
+        self.overruns = 0  # real time: steps begun more than a period late
+        self.dropped_steps = 0  # real time: steps of a stall too long to make up, never computed
         # Real time: a valve command's arrival after the sensors it answers, and each step's lateness.
         self.valve_latency = TimingSamples()
         self.step_lateness = TimingSamples()
@@ -434,7 +435,7 @@ class TruckSimNode(ComposableNode):
         due = int((now - self._realtime_start_s) / period) + 1
         if due - self.step > MAX_CATCH_UP_STEPS:
             self.diagnostics.count("overrun: real time lost", level=WARN)
-            self.overruns += due - self.step - 1
+            self.dropped_steps += due - self.step - 1
             self._realtime_start_s = now - self.step * period
             due = self.step + 1
         while self.step < min(due, self.total_steps):
@@ -444,15 +445,17 @@ class TruckSimNode(ComposableNode):
                 self.overruns += 1
             self.advance(self.commands_for(self.step))
             self.publish_step(self.get_clock().now().nanoseconds)
-        self.diagnostics.set_value("overruns", self.overruns)
+        self.diagnostics.set_value("overruns", self.overruns + self.dropped_steps)
         if self.step >= self.total_steps:
             self.destroy_timer(self._ticker)
             self.report_realtime()
             end_node(self)
 
     def report_realtime(self) -> None:
-        """Log the real-time figures of the run (the bench reads them): overruns, lateness, valve latency."""
-        figures = {"steps": self.step, "overruns": self.overruns, "step_lateness": self.step_lateness.summary(),
+        """Log the real-time figures of the run (the bench reads them): overruns (late steps and dropped
+        ones), lateness, valve latency."""
+        figures = {"steps": self.step, "dropped_steps": self.dropped_steps,
+                   "overruns": self.overruns + self.dropped_steps, "step_lateness": self.step_lateness.summary(),
                    "sensor_to_valve": self.valve_latency.summary()}
         self.get_logger().info(f"real-time figures {json.dumps(figures)}")
 

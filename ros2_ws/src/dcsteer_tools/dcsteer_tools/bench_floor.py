@@ -25,11 +25,12 @@ from typing import Any
 
 HOPS = ("ring0", "ring1", "ring2", "ring3")
 #: Steps timed (after the first), and the wall time a run may take at most.
-STEPS = 5000
+STEPS = 10000
 RUN_TIMEOUT_S = 120.0
 
 
-def _nodes(steps: int, intra: bool) -> tuple[Any, list[Any]]:
+def _nodes(steps: int, intra: bool, which: tuple[int, ...] = (0, 1, 2, 3)) -> tuple[Any, list[Any]]:
+    """The ring's nodes ``which`` (0: the plant, 1..3: the relays), and the bus when ``intra``."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
@@ -41,8 +42,8 @@ def _nodes(steps: int, intra: bool) -> tuple[Any, list[Any]]:
     class Relay(ComposableNode):
         def __init__(self, index: int) -> None:
             super().__init__(f"ring_relay{index}")
-            publisher = self.create_publisher(Float64MultiArray, HOPS[index + 1], qos)
-            self.create_subscription(Float64MultiArray, HOPS[index], publisher.publish, qos)
+            self.publisher = self.create_publisher(Float64MultiArray, HOPS[index + 1], qos)
+            self.create_subscription(Float64MultiArray, HOPS[index], self.publisher.publish, qos)
 
     class Plant(ComposableNode):
         def __init__(self) -> None:
@@ -65,7 +66,7 @@ def _nodes(steps: int, intra: bool) -> tuple[Any, list[Any]]:
                 return
             self.send()
 
-    return bus, [Plant(), Relay(0), Relay(1), Relay(2)]
+    return bus, [Plant() if index == 0 else Relay(index - 1) for index in which]
 
 
 def _spin_for(executor: Any, seconds: float) -> None:
@@ -80,7 +81,12 @@ def _spin_for(executor: Any, seconds: float) -> None:
         return
 
 
-def _run(role: str, steps: int, seconds: float) -> None:
+def _dds_readers(publisher: Any) -> int:
+    """Readers a ring publisher reaches through DDS (an in-process publisher's own, not its local ones)."""
+    return int(getattr(publisher, "_publisher", publisher).get_subscription_count())
+
+
+def _run(role: str, steps: int, seconds: float, listener: bool = False) -> None:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -99,20 +105,23 @@ def _run(role: str, steps: int, seconds: float) -> None:
         _spin_for(executor, seconds)
         return
     if role.startswith("relay"):
-        _bus, nodes = _nodes(steps, False)
-        relay = nodes[1 + int(role[5:])]
+        _bus, (relay,) = _nodes(steps, False, (1 + int(role[5:]),))
         executor.add_node(relay)
         _spin_for(executor, seconds)
         return
-    bus, nodes = _nodes(steps, role == "one_intra")
+    bus, nodes = _nodes(steps, role == "one_intra", (0, 1, 2, 3) if role in ("one", "one_intra") else (0,))
     plant = nodes[0]
-    hosted = nodes if role in ("one", "one_intra") else [plant]
-    for node in hosted:
+    for node in nodes:
         executor.add_node(node)
     if bus is not None:
         bus.link()
-    # Until the ring is matched all the way round, step 0 is said again.
     deadline = time.monotonic() + RUN_TIMEOUT_S
+    if listener:
+        # Every hop reaches the listener before the clock starts (a ring of 10,000 steps can end in 0.1 s).
+        wanted = 1 if bus is not None else 2  # the listener, and the next relay's DDS reader unless in-process
+        while any(_dds_readers(n.publisher) < wanted for n in nodes) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    # Until the ring is matched all the way round, step 0 is said again.
     next_send = 0.0
     while not plant.elapsed_s and time.monotonic() < deadline:
         if plant.step == 0 and time.monotonic() >= next_send:
@@ -139,7 +148,8 @@ def ring_steps_per_s(layout: str, listener: bool, steps: int = STEPS) -> float:
         roles = (["relay0", "relay1", "relay2"] if layout == "processes" else []) + (["listener"] if listener else [])
         helpers = [subprocess.Popen([*command, role, "--seconds", str(RUN_TIMEOUT_S)], env=env) for role in roles]
         plant_role = "plant" if layout == "processes" else layout
-        result = subprocess.run([*command, plant_role, "--steps", str(steps)], env=env, capture_output=True,
+        result = subprocess.run([*command, plant_role, "--steps", str(steps), *(["--listener"] if listener else [])],
+                                env=env, capture_output=True,
                                 text=True, timeout=RUN_TIMEOUT_S + 30, check=False)
         if result.returncode != 0:
             raise RuntimeError(f"ring {layout}: {result.stderr[-2000:]}")
@@ -158,8 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("role", choices=("plant", "one", "one_intra", "relay0", "relay1", "relay2", "listener"))
     parser.add_argument("--steps", type=int, default=STEPS)
     parser.add_argument("--seconds", type=float, default=RUN_TIMEOUT_S, help="how long a helper runs")
+    parser.add_argument("--listener", action="store_true", help="wait until a listener hears every hop")
     args = parser.parse_args(argv)
-    _run(args.role, args.steps, args.seconds)
+    _run(args.role, args.steps, args.seconds, args.listener)
     return 0
 
 

@@ -4,7 +4,8 @@ A figure eight at 10 m/s (60 s by default) in the default layout, on the
 simulated plant and behind the CAN bridge (``--plant can``), each with the
 recorder on:
 
-* overruns: steps the plant's 1 kHz timer began more than one period late
+* overruns: steps the plant's 1 kHz timer began more than one period late,
+  and steps of a stall too long to make up, as a share of the steps due
   (the plant's own figures; behind the bridge, the simulated truck's);
 * step lateness p99: how late the timer began a step (the loop's jitter);
 * held on stale inputs: steps on which a controller held its output because
@@ -75,7 +76,8 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
     return {
         "steps": loop["steps"],
         "overruns": loop["overruns"],
-        "overrun_share": loop["overruns"] / max(1, loop["steps"]),
+        "dropped_steps": loop["dropped_steps"],
+        "overrun_share": loop["overruns"] / max(1, loop["steps"] + loop["dropped_steps"]),
         "step_lateness_p99_us": loop["step_lateness"]["p99_us"],
         "held_on_stale_inputs": sum(held.values()),
         "held_by_controller": held,
