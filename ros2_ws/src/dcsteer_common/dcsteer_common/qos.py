@@ -3,10 +3,11 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: Reliable delivery holds only within the writer's history: a sample lost in transport is
-#: resent from it. 1000 samples are 1 s at 1 kHz, room to repair what a busy recorder missed
-#: (measured: depth 100 lost 2 of 20,000 messages at the graph's full rate, depth 1000 none).
+#: resent from it. 10,000 samples are 10 s at 1 kHz, room for a recorder stalled by a loaded
+#: machine (measured: depth 100 lost 2 of 20,000 messages at the graph's full rate; depth 1000
+#: lost 482 steps, in bursts of about 50, of a 120 s composed run beside the test suite).
 #: Control loops read the newest sample of the step they wait for, so depth adds no delay.
-STREAM_DEPTH = 1000
+STREAM_DEPTH = 10000
 
 #: Sensor streams (actuator, pump, vehicle, handwheel): reliable, keep last STREAM_DEPTH.
 SENSOR_QOS = QoSProfile(

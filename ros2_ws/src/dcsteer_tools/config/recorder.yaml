@@ -8,8 +8,9 @@ recorder:
     compression: zstd
     # Late joiners are picked up within 0.2 s; their first messages before that are not seen.
     discovery_period_s: 0.2
-    # 2 s of a 1 kHz stream: a busy machine can stall the recorder that long without loss.
-    queue_depth: 2000
+    # 10 s of a 1 kHz stream, as deep as the writers' history (dcsteer_common/qos.py): a busy
+    # machine can stall the recorder that long without loss.
+    queue_depth: 10000
     # false: the EventsExecutor, ~15 us a message, publish time = receipt, no loss count from
     # sequence numbers; true: ~95 us a message (drops beyond ~5k messages/s on this machine).
     publisher_info: false
