@@ -116,6 +116,9 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     ros_node.create_timer(0.001, lambda: charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0)))
     assert spin(ros_node, lambda: any("command frames stopped (valve); safe value applied" in r
                                       for r in reports[seen:]), 10.0), reports[-5:]
+    # At rest once the bridge's last 4 V commands are through (200 samples within 1 %), then held there.
+    assert spin(ros_node, lambda: len(betas) > 200 and max(betas[-200:]) - min(betas[-200:]) < 0.01, 20.0), \
+        betas[-5:]
     held = betas[-1]
     count = len(betas)
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
-from dcsteer_tools.contract import last_answered_step, missing_steps
+from dcsteer_tools.contract import last_sensor_step, missing_steps
 
 pytestmark = pytest.mark.graph
 
@@ -192,9 +192,9 @@ def test_ctrl_c_stops_the_graph_and_keeps_a_whole_bag(tmp_path: Path) -> None:
             os.killpg(sim.pid, signal.SIGKILL)
     assert "SIGINT received; stopping the graph" in output
     bag = tmp_path / "run" / "bag"
-    last = last_answered_step(bag)
+    last = last_sensor_step(bag)
     assert last is not None and last > 100, output
-    assert f"steps of the lockstep streams missing from the bag: 0 (steps 0..{last})" in output
+    assert f"steps of the lockstep streams missing from the bag: 0 (steps 0..{last - 1})" in output
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == meta["message_count"] > 1000

@@ -19,9 +19,11 @@ COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: Status (fail-safe mode): the last value reaches late joiners.
+#: Status (fail-safe mode): the last value reaches late joiners (a reader that wants only it keeps depth 1);
+#: the writer keeps STREAM_DEPTH so a recorder stalled past the next status still gets this one
+#: (depth 1 lost one 10 Hz status of a run beside the test suite).
 STATUS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 #: /diagnostics, as diagnostic_aggregator expects it.

@@ -78,11 +78,15 @@ def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_s
     return sum(len(expected[t] - stamps[t]) for t in stamps)
 
 
-def last_answered_step(bag: Path, step_ns: int = 1_000_000) -> int | None:
-    """The last step whose valve command (the end of the 1 kHz chain) is in the bag; None if there is none."""
+def last_sensor_step(bag: Path, step_ns: int = 1_000_000) -> int | None:
+    """The last step of the plant's sensors in the bag (None if there are none).
+
+    The plant publishes the sensors of step k + 1 only once every command of
+    step k is in, so in a whole bag the streams of every step before it are complete.
+    """
     last = None
     with open(mcap_file(bag), "rb") as stream:
-        for _, _, message in make_reader(stream).iter_messages(topics=["/pump/valve_command"]):
+        for _, _, message in make_reader(stream).iter_messages(topics=["/actuator/state"]):
             step = header_stamp_ns(message.data) // step_ns
             last = step if last is None else max(last, step)
     return last

@@ -30,6 +30,8 @@ from dcsteer_common.step_inputs import to_time_msg
 from dcsteer_tools.bag import header_stamp_ns, read_messages
 from dcsteer_tools.message_types import message_class
 
+#: Wall time between resends of the first step while its answer has not come (as the plant's).
+STARTUP_RESEND_S = 0.2
 
 @dataclass(frozen=True)
 class LockstepPlayerParams:
@@ -90,6 +92,12 @@ class LockstepPlayer(Node):
 
         return receive
 
+    def _feed(self, stamp: int) -> None:
+        """/clock and the recorded inputs of the step stamped ``stamp``."""
+        self.clock_pub.publish(Clock(clock=to_time_msg(stamp)))
+        for topic, data in self.steps[stamp]:
+            self.publishers_by_topic[topic].publish(data)
+
     def play(self) -> int:
         """Feed every step; return the number of steps answered in full."""
         executor = make_executor(self, "single")
@@ -100,19 +108,26 @@ class LockstepPlayer(Node):
         while time.monotonic() < settled and running(self):
             executor.spin_once(timeout_sec=0.01)
         answered = 0
-        for stamp in sorted(self.steps):
+        stamps = sorted(self.steps)
+        for stamp in stamps:
             if not running(self):
                 break
-            self.clock_pub.publish(Clock(clock=to_time_msg(stamp)))
-            for topic, data in self.steps[stamp]:
-                self.publishers_by_topic[topic].publish(data)
-            timeout = time.monotonic() + self.params.answer_timeout_s
+            self._feed(stamp)
+            started = time.monotonic()
+            # The first step is said again until answered, as the plant does: a subscription may still match.
+            first = stamp == stamps[0]
+            timeout = started + (self.params.startup_timeout_s if first else self.params.answer_timeout_s)
+            next_resend = started + STARTUP_RESEND_S
             while not all(stamp in got for t, got in self.answers.items() if stamp in self.expected[t]):
                 if not running(self):
                     break
-                if time.monotonic() > timeout:
+                now = time.monotonic()
+                if now > timeout:
                     self.diagnostics.count("step not answered in time", level=WARN)
                     break
+                if first and now >= next_resend:
+                    self._feed(stamp)
+                    next_resend = now + STARTUP_RESEND_S
                 executor.spin_once(timeout_sec=0.001)
             else:
                 answered += 1

@@ -8,7 +8,7 @@ from typing import Any
 import yaml
 
 from dcsteer_common.config import share_path
-from dcsteer_tools.contract import last_answered_step, missing_steps
+from dcsteer_tools.contract import last_sensor_step, missing_steps
 from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
@@ -164,8 +164,9 @@ def run_sim(args: argparse.Namespace) -> int:
     if bag is None:
         return code
     if args.mode == "lockstep":
-        # A run stopped early (Ctrl-C) is checked up to the last step the graph answered.
-        steps = min(round(sim["duration_s"] * 1000), last_answered_step(bag) or 0)
+        # A run stopped early (Ctrl-C) is checked up to the last step the plant moved past.
+        total, last = round(sim["duration_s"] * 1000), last_sensor_step(bag) or 0
+        steps = total if last >= total else max(0, last - 1)
         missing = missing_steps(bag, steps) if code == 0 else None
         print(f"dcsteer sim: steps of the lockstep streams missing from the bag: "
               f"{f'{missing} (steps 0..{steps})' if missing is not None else 'not checked (the run failed)'}")
