@@ -47,3 +47,29 @@ def test_age_beyond_period_counts_each_stream_from_its_own_period(inputs: StepIn
 def test_a_missing_input_is_infinitely_old(inputs: StepInputs) -> None:
     messages = {"actuator": _stamped(ActuatorState(), 0.0), "vehicle": None}
     assert inputs.age_beyond_period_s(NOW_NS, messages) == float("inf")
+
+
+def test_lockstep_a_repeat_of_the_last_step_asks_for_its_answer_again_without_computing_it(ros_node: Any) -> None:
+    """A lost answer to step 0 (a subscription still matching) must not stall the graph: a repeat says it again."""
+    steps: list[int] = []
+    repeats: list[str] = []
+    streams = [InputStream("actuator", ActuatorState, "actuator/state", SENSOR_QOS),
+               InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, period_steps=10)]
+    inputs = StepInputs(ros_node, streams, lambda stamp, _values: steps.append(stamp), mode="lockstep",
+                        step_ns=STEP_NS, max_age_s=0.005, diagnostics=Diagnostics(ros_node),
+                        on_repeat=lambda: repeats.append("again"))
+    receive = {name: callback for name, callback in zip(("actuator", "vehicle"),
+                                                         (s.callback for s in inputs._subscriptions), strict=True)}
+
+    def at(msg: Any, step: int) -> Any:
+        msg.header.stamp = to_time_msg(step * STEP_NS)
+        return msg
+
+    receive["vehicle"](at(VehicleState(), 0))
+    receive["actuator"](at(ActuatorState(), 0))
+    assert steps == [0] and repeats == []
+    receive["vehicle"](at(VehicleState(), 0))  # the plant says step 0 again
+    receive["actuator"](at(ActuatorState(), 0))
+    assert steps == [0] and repeats == ["again"]  # answered again, not computed again
+    receive["actuator"](at(ActuatorState(), 1))
+    assert steps == [0, 1_000_000] and repeats == ["again"]

@@ -14,10 +14,34 @@ from dcsteer_common.parameters import declare
 from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
 
 
+class _StepOutput:
+    """A publisher whose messages of the step being computed are kept, to be said again on a repeat."""
+
+    def __init__(self, publisher: Any, node: GraphNode) -> None:
+        self._publisher = publisher
+        self._node = node
+
+    def publish(self, msg: Any) -> None:
+        if self._node.computing:
+            self._node.step_outputs.append((self._publisher, msg))
+        self._publisher.publish(msg)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._publisher, name)
+
+
 class GraphNode(ComposableNode):
-    """A node that reads ``graph.*`` and ``limits.*`` and computes once per step."""
+    """A node that reads ``graph.*`` and ``limits.*`` and computes once per step.
+
+    In lockstep a repeat of the last step (the plant's, or the player's,
+    while subscriptions match) makes it say that step's outputs again, so an
+    answer lost on a subscription that was not yet matched cannot stall the
+    graph.
+    """
 
     def __init__(self, name: str, **node_options: Any) -> None:
+        self.step_outputs: list[tuple[Any, Any]] = []  # what the last step published, and where
+        self.computing = False  # True while a step is computed
         super().__init__(name, **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
@@ -25,12 +49,31 @@ class GraphNode(ComposableNode):
         self.diagnostics.set_value("mode", self.timing.mode)
         self._inputs: StepInputs | None = None
 
+    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:
+        """A publisher whose messages of a step are kept for a repeat (:class:`_StepOutput`)."""
+        return _StepOutput(super().create_publisher(msg_type, topic, qos_profile, **kwargs), self)
+
     def subscribe_steps(self, streams: list[InputStream], on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
         """Call ``on_step(stamp_ns, messages)`` once per step (see StepInputs)."""
+
+        def step(stamp: int, messages: Mapping[str, Any]) -> None:
+            self.step_outputs.clear()
+            self.computing = True
+            try:
+                on_step(stamp, messages)
+            finally:
+                self.computing = False
+
         self._inputs = StepInputs(
-            self, streams, on_step, mode=self.timing.mode, step_ns=self.timing.step_ns,
-            max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics,
+            self, streams, step, mode=self.timing.mode, step_ns=self.timing.step_ns,
+            max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics, on_repeat=self._say_again,
         )
+
+    def _say_again(self) -> None:
+        """Publish the last step's outputs again."""
+        self.diagnostics.count("last step said again (a repeat came)", level=0)
+        for publisher, msg in list(self.step_outputs):
+            publisher.publish(msg)
 
     def input_age_s(self, messages: Mapping[str, Any]) -> float:
         """Age of the oldest input beyond its own period (StepInputs.age_beyond_period_s); 0 in lockstep,

@@ -55,11 +55,13 @@ class StepInputs:
         step_ns: int,
         max_age_s: float,
         diagnostics: Diagnostics,
+        on_repeat: Callable[[], None] | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
         self._node = node
         self._on_step = on_step
+        self._on_repeat = on_repeat
         self._mode = mode
         # A slow stream is missing only once its own period has passed too.
         self._max_age_s = max_age_s
@@ -76,6 +78,11 @@ class StepInputs:
         def receive(msg: Any) -> None:
             stamp = stamp_ns(msg)
             if self._mode == "lockstep":
+                # The last step said again on the trigger stream: an answer of ours may have been lost on a
+                # subscription still matching; say it again (it is not computed twice).
+                if name == self._trigger and self._on_repeat is not None and self.aligner.last_step is not None \
+                        and stamp == self.aligner.last_step * self.aligner.step_ns:
+                    self._on_repeat()
                 try:
                     self.aligner.offer(name, stamp, msg)
                 except ValueError as exc:
