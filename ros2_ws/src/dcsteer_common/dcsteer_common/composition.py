@@ -64,12 +64,16 @@ class IntraProcessPublisher:
         """Queue ``msg`` for the process's subscribers; write it to DDS for readers outside it."""
         for subscriber in self.local:
             self._bus.queue.append((subscriber, msg))
-        if not self.local or self._publisher.get_subscription_count() > 0:
+        if not self.local or self.external_subscription_count() > 0:
             self._publisher.publish(msg)
 
     def get_subscription_count(self) -> int:
         """Subscribers in the process and matched readers outside it."""
-        return int(self._publisher.get_subscription_count()) + len(self.local)
+        return self.external_subscription_count() + len(self.local)
+
+    def external_subscription_count(self) -> int:
+        """Matched DDS readers (outside the process, or not served in it)."""
+        return int(self._publisher.get_subscription_count())
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._publisher, name)

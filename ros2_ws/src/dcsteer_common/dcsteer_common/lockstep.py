@@ -139,6 +139,7 @@ class LockstepProducer(Generic[T]):
         self.resend_s = resend_s
         self._buffers: dict[str, dict[int, T]] = {w.name: {} for w in waited}
         self.step = 0
+        self._due_now = self.due(0)  # the streams due at the current step, asked for at every command
         self._started_s: float | None = None
         self._step_since_s = 0.0
         self._last_send_s = 0.0
@@ -169,7 +170,7 @@ class LockstepProducer(Generic[T]):
 
     def missing(self) -> list[str]:
         """The due streams whose command of the current step has not come."""
-        return [n for n in self.due(self.step) if self.step not in self._buffers[n]]
+        return [n for n in self._due_now if self.step not in self._buffers[n]]
 
     def complete(self) -> bool:
         """True when every stream due at the current step has its command of the step."""
@@ -186,6 +187,7 @@ class LockstepProducer(Generic[T]):
     def advance(self, now_s: float) -> None:
         """The current step was computed: on to the next."""
         self.step += 1
+        self._due_now = self.due(self.step)
         self._step_since_s = now_s
 
     def poll(self, now_s: float) -> str:

@@ -83,7 +83,11 @@ def _spin_for(executor: Any, seconds: float) -> None:
 
 def _dds_readers(publisher: Any) -> int:
     """Readers a ring publisher reaches through DDS (an in-process publisher's own, not its local ones)."""
-    return int(getattr(publisher, "_publisher", publisher).get_subscription_count())
+    from dcsteer_common.composition import IntraProcessPublisher
+
+    if isinstance(publisher, IntraProcessPublisher):
+        return publisher.external_subscription_count()
+    return int(publisher.get_subscription_count())
 
 
 def _run(role: str, steps: int, seconds: float, listener: bool = False) -> None:
