@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Any
 
 import pytest
 
 from dcsteer_common import composition
-from dcsteer_common.composition import ComposableNode, IntraProcessBus, IntraProcessPublisher, _Subscriber
+from dcsteer_common.composition import (
+    REROUTE_EVERY,
+    TAP_MAX_MESSAGES,
+    ComposableNode,
+    IntraProcessBus,
+    IntraProcessPublisher,
+    RecordingTap,
+    _Subscriber,
+    split_tapped,
+)
 
 
 class _FakePublisher:
@@ -24,12 +34,30 @@ class _FakePublisher:
         self.written.append(msg)
 
 
+@dataclass
+class _Endpoint:
+    node_name: str
+    node_namespace: str = "/"
+
+
 class _FakeNode:
+    """A node as the bus sees it; ``readers`` is what the graph says reads each topic."""
+
     def __init__(self) -> None:
         self.destroyed: list[Any] = []
+        self.readers: dict[str, list[_Endpoint]] = {}
+        self.published: list[Any] = []
 
     def destroy_subscription(self, subscription: Any) -> None:
         self.destroyed.append(subscription)
+
+    def get_subscriptions_info_by_topic(self, topic: str) -> list[_Endpoint]:
+        return self.readers.get(topic, [])
+
+    def create_publisher(self, _msg_type: Any, topic: str, _qos: Any) -> _FakePublisher:
+        publisher = _FakePublisher(topic)
+        publisher.written = self.published
+        return publisher
 
 
 def _wire(bus: IntraProcessBus, topic: str, callback: Any, external_readers: int = 0,
@@ -152,3 +180,106 @@ def test_nodes_of_a_process_with_a_bus_hand_over_objects_and_keep_their_names(_c
     assert got == [msg] and got[0] is msg  # the publisher's object itself
     for node in (alone, talker, listener):
         node.destroy_node()
+
+
+def _tapped_bus(readers_of_a: list[str], matched: int | None = None, latched: bool = False) -> tuple[
+        IntraProcessBus, IntraProcessPublisher, _FakePublisher, _FakeNode]:
+    """A process with a tap that the node ``recorder`` reads, and a publisher of /a (no subscriber in the
+    process) whose readers are the nodes ``readers_of_a`` (``matched`` of them matched, default all)."""
+    from std_msgs.msg import Float64
+
+    bus = IntraProcessBus()
+    tap_node = _FakeNode()
+    bus.tap = RecordingTap(tap_node, "/_recording_tap/test")  # type: ignore[arg-type]
+    tap_node.readers["/_recording_tap/test"] = [_Endpoint("recorder")]
+    bus.tap.publisher.external_readers = 1
+    node = _FakeNode()
+    node.readers["/a"] = [_Endpoint(name) for name in readers_of_a]
+    real = _FakePublisher("/a", len(readers_of_a) if matched is None else matched)
+    publisher = IntraProcessPublisher(bus, node, real, Float64, latched)  # type: ignore[arg-type]
+    return bus, publisher, real, tap_node
+
+
+def test_what_only_a_recorder_reads_goes_through_the_tap_in_one_write_per_pass() -> None:
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    bus, publisher, real, tap_node = _tapped_bus(["recorder"])
+    for value in (1.0, 2.0, 3.0):
+        publisher.publish(Float64(data=value))
+    assert real.written == [] and tap_node.published == []  # gathered, not yet sent
+    bus.deliver()
+    assert len(tap_node.published) == 1
+    assert split_tapped(tap_node.published[0]) == [("/a", serialize_message(Float64(data=v))) for v in (1.0, 2.0, 3.0)]
+    bus.deliver()
+    assert len(tap_node.published) == 1  # nothing gathered: nothing sent
+
+
+def test_a_topic_that_another_node_reads_goes_to_dds_and_not_through_the_tap() -> None:
+    from std_msgs.msg import Float64
+
+    bus, publisher, real, tap_node = _tapped_bus(["recorder", "failsafe_supervisor"])
+    publisher.publish(Float64(data=1.0))
+    bus.deliver()
+    assert [m.data for m in real.written] == [1.0]  # the recorder hears this DDS write too: once
+    assert tap_node.published == []
+
+
+@pytest.mark.parametrize(("readers", "matched", "latched", "why"), [
+    (["recorder"], 2, False, "a matched reader the graph cannot name yet"),
+    (["recorder"], 1, True, "a latched topic keeps its history for late readers"),
+    (["logger"], 1, False, "a reader that does not listen to the tap"),
+])
+def test_when_in_doubt_a_message_goes_to_dds(readers: list[str], matched: int, latched: bool, why: str) -> None:
+    from std_msgs.msg import Float64
+
+    bus, publisher, real, tap_node = _tapped_bus(readers, matched, latched)
+    publisher.publish(Float64(data=1.0))
+    bus.deliver()
+    assert len(real.written) == 1 and tap_node.published == [], why
+
+
+def test_a_tap_whose_reader_is_not_matched_yet_is_not_used() -> None:
+    from std_msgs.msg import Float64
+
+    bus, publisher, real, tap_node = _tapped_bus(["recorder"])
+    assert bus.tap is not None
+    bus.tap.publisher.external_readers = 0  # the graph names the recorder, DDS has not matched it
+    publisher.publish(Float64(data=1.0))
+    bus.deliver()
+    assert len(real.written) == 1 and tap_node.published == []
+
+
+def test_the_route_follows_the_readers_as_they_come_and_go() -> None:
+    from std_msgs.msg import Float64
+
+    bus, publisher, real, tap_node = _tapped_bus(["recorder"])
+    publisher.publish(Float64(data=1.0))
+    bus.deliver()
+    publisher.node.readers["/a"].append(_Endpoint("failsafe_supervisor"))  # type: ignore[attr-defined]
+    real.external_readers = 2
+    publisher.publish(Float64(data=2.0))  # the count changed: looked at again at once
+    bus.deliver()
+    assert [m.data for m in real.written] == [2.0] and len(tap_node.published) == 1
+    # Same count, other readers (the supervisor gone, a second recorder come): seen within REROUTE_EVERY.
+    publisher.node.readers["/a"] = [_Endpoint("recorder"), _Endpoint("recorder_b")]  # type: ignore[attr-defined]
+    tap_node.readers["/_recording_tap/test"].append(_Endpoint("recorder_b"))
+    assert bus.tap is not None
+    bus.tap.publisher.external_readers = 2
+    for value in range(REROUTE_EVERY):
+        publisher.publish(Float64(data=float(value)))
+    bus.deliver()
+    to_dds = len(real.written) - 1
+    assert 0 < to_dds < REROUTE_EVERY
+    assert len(tap_node.published[-1].topics) == REROUTE_EVERY - to_dds  # each message went one way only
+
+
+def test_a_long_pass_is_sent_in_bounded_tap_messages() -> None:
+    from std_msgs.msg import Float64
+
+    bus, publisher, _real, tap_node = _tapped_bus(["recorder"])
+    assert TAP_MAX_MESSAGES + 3 < REROUTE_EVERY
+    for value in range(TAP_MAX_MESSAGES + 3):
+        publisher.publish(Float64(data=float(value)))
+    bus.deliver()
+    assert [len(m.topics) for m in tap_node.published] == [TAP_MAX_MESSAGES, 3]

@@ -18,7 +18,13 @@ removes its DDS reader. A publication then:
   :meth:`IntraProcessBus.deliver` between executor callbacks, in the
   order of publication, so no callback runs inside another);
 * is written to DDS only if a reader outside the process (the recorder, the
-  supervisor) is matched, so what the bag records is unchanged.
+  supervisor) is matched, so what the bag records is unchanged;
+* when every such reader is a recorder that listens to the process's
+  :class:`RecordingTap`, it is serialized into the tap instead, which sends
+  what a pass of :meth:`IntraProcessBus.deliver` gathered in one write. A
+  message goes one way or the other, so a recorder gets it once either way
+  (rosbag2's recorder composed into the process would save the copy
+  altogether, but the recorder must not share the loop it records).
 
 Subscribers share the published object and must not change it (as
 rclcpp's intra-process subscribers get a const message). A subscription
@@ -30,12 +36,28 @@ which in this graph is a wiring error (two plants). Raw subscriptions
 
 from __future__ import annotations
 
+from array import array
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dcsteer_common.cdr import CdrSerializer
+
+#: The type of a recording tap's messages (a recorder knows a tap by it).
+TAP_TYPE_NAME = "dcsteer_msgs/msg/SerializedMessages"
+#: Topics of recording taps: hidden (a leading underscore), one per process.
+TAP_TOPIC_PREFIX = "/_recording_tap/"
+#: A tap's stream: every pass of a 1 kHz chain, kept until the recorder has it (as the streams it carries).
+TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+#: Messages in one tap message at most (a pass of delivery that runs many steps sends several).
+TAP_MAX_MESSAGES = 256
+#: Publications between two looks at who reads a topic (a reader's node name may come after its match).
+REROUTE_EVERY = 1000
 
 
 @dataclass
@@ -53,19 +75,45 @@ class IntraProcessPublisher:
     outside the process is matched. Everything else is the rclpy publisher's (``topic_name``,
     ``get_subscription_count``, ``wait_for_all_acked``, ...)."""
 
-    def __init__(self, bus: IntraProcessBus, node: Node, publisher: Any, msg_type: Any) -> None:
+    def __init__(self, bus: IntraProcessBus, node: Node, publisher: Any, msg_type: Any,
+                 latched: bool = False) -> None:
         self._bus = bus
         self.node = node
         self._publisher = publisher
         self.msg_type = msg_type
         self.local: list[_Subscriber] = []
+        self._latched = latched  # a late reader needs the DDS history: never through the tap
+        self._routed_readers = -1
+        self._publications = 0
+        self._via_tap = False
 
     def publish(self, msg: Any) -> None:
-        """Queue ``msg`` for the process's subscribers; write it to DDS for readers outside it."""
+        """Queue ``msg`` for the process's subscribers; send it to the readers outside it (DDS or the tap)."""
         for subscriber in self.local:
             self._bus.queue.append((subscriber, msg))
-        if not self.local or self.external_subscription_count() > 0:
+        readers = self.external_subscription_count()
+        if self.local and readers == 0:
+            return
+        tap = self._bus.tap
+        if tap is not None and readers and self._only_recorders_read(tap, readers):
+            tap.add(self.topic_name, msg)
+        else:
             self._publisher.publish(msg)
+
+    def _only_recorders_read(self, tap: RecordingTap, readers: int) -> bool:
+        """True when each of the ``readers`` matched readers is a node that listens to ``tap``.
+
+        Looked at again when the number of readers changes and every REROUTE_EVERY publications; a
+        reader the graph cannot name yet counts as another reader (DDS), so nothing is lost meanwhile.
+        """
+        self._publications += 1
+        if readers != self._routed_readers or self._publications % REROUTE_EVERY == 0:
+            self._routed_readers = readers
+            infos = self.node.get_subscriptions_info_by_topic(self.topic_name)
+            recorders = tap.readers()
+            self._via_tap = (not self._latched and len(infos) == readers
+                             and all((i.node_namespace, i.node_name) in recorders for i in infos))
+        return self._via_tap
 
     def get_subscription_count(self) -> int:
         """Subscribers in the process and matched readers outside it."""
@@ -79,6 +127,55 @@ class IntraProcessPublisher:
         return getattr(self._publisher, name)
 
 
+class RecordingTap:
+    """What the process sends only to recorders, gathered and sent as one SerializedMessages.
+
+    ``node`` is the tap's own node (a plain rclpy Node, so its publisher is not tapped itself).
+    """
+
+    def __init__(self, node: Node, topic: str) -> None:
+        from dcsteer_msgs.msg import SerializedMessages
+
+        self.node = node
+        self._message = SerializedMessages
+        self.publisher = node.create_publisher(SerializedMessages, topic, TAP_QOS)
+        self._serializer = CdrSerializer()
+        self._topics: list[str] = []
+        self._ends = array("I")
+        self._data = bytearray()
+        self.sent_messages = 0
+
+    def readers(self) -> set[tuple[str, str]]:
+        """(namespace, name) of the nodes that read the tap, once every one of them is matched."""
+        infos = self.node.get_subscriptions_info_by_topic(self.publisher.topic_name)
+        if len(infos) != self.publisher.get_subscription_count():
+            return set()
+        return {(i.node_namespace, i.node_name) for i in infos}
+
+    def add(self, topic: str, msg: Any) -> None:
+        """``msg`` of ``topic``, serialized (padding zeroed, as a DDS write pads), for the next write."""
+        self._topics.append(topic)
+        self._data += self._serializer.serialize(msg)
+        self._ends.append(len(self._data))
+        if len(self._topics) >= TAP_MAX_MESSAGES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send what was gathered, if anything, in one write."""
+        if not self._topics:
+            return
+        self.publisher.publish(self._message(topics=self._topics, ends=self._ends, data=array("B", self._data)))
+        self.sent_messages += len(self._topics)
+        self._topics, self._ends, self._data = [], array("I"), bytearray()
+
+
+def split_tapped(msg: Any) -> list[tuple[str, bytes]]:
+    """(topic, serialized message) of each message a SerializedMessages carries."""
+    data = bytes(msg.data)
+    starts = [0, *msg.ends[:-1]]
+    return [(topic, data[start:end]) for topic, start, end in zip(msg.topics, starts, msg.ends, strict=True)]
+
+
 class IntraProcessBus:
     """The publishers and subscriptions of the nodes of one process, and the messages on their way."""
 
@@ -86,6 +183,7 @@ class IntraProcessBus:
         self.publishers: list[IntraProcessPublisher] = []
         self.subscribers: list[_Subscriber] = []
         self.queue: deque[tuple[_Subscriber, Any]] = deque()
+        self.tap: RecordingTap | None = None
 
     def link(self) -> list[str]:
         """Serve each subscription from the process's publishers of its topic; the topics served."""
@@ -111,11 +209,14 @@ class IntraProcessBus:
         self.queue = deque(item for item in self.queue if item[0].node is not node)
 
     def deliver(self) -> None:
-        """Run the callback of every queued message, oldest first, and of those they publish."""
+        """Run the callback of every queued message, oldest first, and of those they publish; then send
+        what the tap gathered."""
         queue = self.queue
         while queue:
             subscriber, msg = queue.popleft()
             subscriber.callback(msg)
+        if self.tap is not None:
+            self.tap.flush()
 
 
 class _ThisProcess:
@@ -139,7 +240,8 @@ class ComposableNode(Node):
         bus = _ThisProcess.bus
         if bus is None:
             return publisher
-        wrapped = IntraProcessPublisher(bus, self, publisher, msg_type)
+        latched = publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        wrapped = IntraProcessPublisher(bus, self, publisher, msg_type, latched)
         bus.publishers.append(wrapped)
         return wrapped
 

@@ -4,8 +4,10 @@ graph: the floor of this machine (:mod:`dcsteer_tools.bench_floor`, a ring
 of four minimal nodes as four processes, as one process through DDS, as
 one with in-process delivery, and that with a recorder-like listener), then
 the same lockstep scenario in each layout of ``sim`` (composed first, the
-default): real-time factor, CPU per step of each process (from the
-graph's readiness to its end), steps missing from the bag.
+default), and in the composed layout with one process option changed
+(without the recording tap; with gc.freeze): real-time factor, CPU per
+step of each process (from the graph's readiness to its end), steps
+missing from the bag.
 record: the recorder's share of a core, its messages and MB per second and
 its losses at the graph's own load, from the same kind of run.
 """
@@ -34,6 +36,14 @@ _CPU = re.compile(r"(\w+): (\d+) %")
 #: The floor's layouts: (name in the results, ring layout, recorder-like listener in a second process).
 FLOORS = (("four_processes", "processes", False), ("one_process_dds", "one", False),
           ("one_process_intra", "one_intra", False), ("one_process_intra_listener", "one_intra", True))
+
+
+#: The graph's runs: each layout of sim, then the composed one with a process option changed.
+RUNS: dict[str, tuple[str, ...]] = {
+    **{layout: ("--layout", layout) for layout in LAYOUTS},
+    "composed_without_tap": ("--layout", "composed", "--process-option", "recording_tap=false"),
+    "composed_gc_freeze": ("--layout", "composed", "--process-option", "gc_freeze=true"),
+}
 
 
 def run_lockstep_sim(duration_s: float, out: Path, *options: str) -> dict[str, Any]:
@@ -78,13 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench graph")
     parser.add_argument("what", choices=("graph", "record"))
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default 20)")
-    parser.add_argument("--layouts", default=",".join(LAYOUTS), help="graph: layouts to run, comma separated")
+    parser.add_argument("--runs", default=",".join(RUNS), help=f"graph: runs, comma separated, of {', '.join(RUNS)}")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args(argv)
-    layouts = [name.strip() for name in args.layouts.split(",") if name.strip()]
-    unknown = [name for name in layouts if name not in LAYOUTS]
+    runs = [name.strip() for name in args.runs.split(",") if name.strip()]
+    unknown = [name for name in runs if name not in RUNS]
     if unknown:
-        print(f"bench graph: refused --layouts {', '.join(unknown)}: allowed {', '.join(LAYOUTS)}")
+        print(f"bench graph: refused --runs {', '.join(unknown)}: allowed {', '.join(RUNS)}")
         return 2
     results: dict[str, Any] = {"benchmark": args.what, **machine(), "duration_s": args.duration}
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-") as tmp:
@@ -106,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             results["floor_steps_per_s"] = {name: ring_steps_per_s(layout, listener)
                                             for name, layout, listener in FLOORS}
-            results["layouts"] = {layout: run_lockstep_sim(args.duration, Path(tmp) / layout, "--layout", layout)
-                                  for layout in layouts}
+            results["layouts"] = {name: run_lockstep_sim(args.duration, Path(tmp) / name, *RUNS[name])
+                                  for name in runs}
             print_graph(results)
     print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
     if args.json:

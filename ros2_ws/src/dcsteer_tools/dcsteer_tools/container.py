@@ -39,6 +39,9 @@ PROCESS_OPTIONS = {
                 "if a node needs it)",
     "intra_process": "true (default): nodes of the process hand each other message objects, written to DDS only "
                      "for readers outside it (dcsteer_common.composition); false: every message through DDS",
+    "recording_tap": "true (default, with intra_process): what only recorders read goes to them serialized, in "
+                     "one write per pass of in-process delivery, on /_recording_tap/PROCESS; false: one DDS "
+                     "write per message",
     "gc_freeze": "true: move every object made while the nodes were built out of the collector's reach "
                  "(gc.freeze), so its pauses only scan what the loop allocates",
     "cpu_affinity": "list of CPU numbers the process may run on (os.sched_setaffinity); none: any",
@@ -82,7 +85,7 @@ def check_options(options: Any, where: str) -> dict[str, Any]:
     executor = options.get("executor", "events")
     if executor not in ("events", "single"):
         raise CompositionError(f"{where}: executor {executor!r} must be events or single")
-    for name in ("gc_freeze", "intra_process"):
+    for name in ("gc_freeze", "intra_process", "recording_tap"):
         if not isinstance(options.get(name, False), bool):
             raise CompositionError(f"{where}: {name} {options[name]!r} must be true or false")
     cpus = options.get("cpu_affinity")
@@ -147,11 +150,23 @@ def _apply_os_options(options: dict[str, Any]) -> None:
                   flush=True)
 
 
+def _close_tap(tap: Any) -> None:
+    """The last of the process: the tap's own messages acknowledged (as a node's), then its node gone."""
+    from dcsteer_common.node_main import acknowledgement_deadline_s, wait_for_acknowledgements
+
+    tap.flush()
+    if wait_for_acknowledgements(tap.node, acknowledgement_deadline_s()):
+        print(f"[container] recording tap not acknowledged by every recorder: {tap.sent_messages} messages "
+              "sent through it", flush=True)
+    tap.node.destroy_node()
+
+
 def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
-         resolve: Callable[[str, str], type] = node_class) -> int:
+         resolve: Callable[[str, str], type] = node_class, process: str = "container") -> int:
     """Build every node, spin them on one executor until they end or a signal comes; the exit code.
 
-    ``resolve(package, executable)`` gives a node's class (:func:`node_class`).
+    ``resolve(package, executable)`` gives a node's class (:func:`node_class`); ``process`` names the
+    recording tap's node and topic.
 
     0: every node finished or was stopped; 2: only refusals (parameters);
     1: a node failed.
@@ -160,7 +175,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from dcsteer_common.composition import enable_intra_process
+    from dcsteer_common.composition import TAP_TOPIC_PREFIX, RecordingTap, enable_intra_process
     from dcsteer_common.graph import GRAPH_PREFIX
     from dcsteer_common.limits import LIMITS_PREFIX
     from dcsteer_common.node_main import (
@@ -187,6 +202,8 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
             executor.remove_node(node)
         if bus is not None:
             bus.forget(node)
+            if bus.tap is not None:
+                bus.tap.flush()
         unacknowledged = wait_for_acknowledgements(node, acknowledgement_deadline_s())
         if unacknowledged:
             print(f"[{entry.name}] not acknowledged by every reader as it ended: {', '.join(unacknowledged)}",
@@ -221,6 +238,8 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         if bus is not None:
             served = bus.link()
             print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
+            if options.get("recording_tap", True):
+                bus.tap = RecordingTap(rclpy.create_node(f"_recording_tap_{process}"), TAP_TOPIC_PREFIX + process)
         if options.get("gc_freeze"):
             gc.collect()
             gc.freeze()
@@ -230,7 +249,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         while hosted and not stopping and not stop_signalled() and executor is not None:
             ended: list[tuple[Any, str, int]] = []
             try:
-                if bus is not None and bus.queue:
+                if bus is not None:
                     bus.deliver()
                 executor.spin_once(timeout_sec=0.0 if bus is not None and bus.queue else 0.1)
             except (KeyboardInterrupt, ExternalShutdownException):
@@ -249,6 +268,8 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     finally:
         for node in list(hosted):
             retire(node, "stopped", 0)
+        if bus is not None and bus.tap is not None:
+            _close_tap(bus.tap)
         rclpy.try_shutdown()
     return worst
 
@@ -267,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     except CompositionError as exc:
         print(f"[container] refused: {exc}", file=sys.stderr, flush=True)
         return 2
-    return host(nodes, options, _Status(args.status))
+    return host(nodes, options, _Status(args.status), process=spec.get("process", "container"))
 
 
 if __name__ == "__main__":

@@ -7,6 +7,12 @@ receipt on the node's clock (with use_sim_time, the simulation's), publish
 time the sender's DDS source timestamp. Publication sequence numbers tell
 lost messages. On stop it closes the bag and prints a summary.
 
+A process of several nodes sends what only recorders read through its
+recording tap (:class:`dcsteer_common.composition.RecordingTap`): the
+recorder takes each tap it discovers and writes the messages it carries to
+their own topics, as if each had come on its own. A tap's topic is not
+recorded itself.
+
 A message of a type that carries its own time (a std_msgs/Header, or
 /clock) that is byte for byte the one before it on its topic is the same
 sample sent again (the lockstep plant repeats step 0 while the graph's
@@ -31,6 +37,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dcsteer_common.composition import TAP_TYPE_NAME, split_tapped
 from dcsteer_common.diagnostics import ERROR, Diagnostics
 from dcsteer_common.node_main import make_executor, run, running
 from dcsteer_common.parameters import declare
@@ -127,7 +134,10 @@ class Recorder(Node):
         self._exclude = re.compile(self.params.exclude_regex) if self.params.exclude_regex else None
         self._diagnostics = Diagnostics(self)
         self._tallies: dict[str, TopicTally] = {}
+        self._writers: dict[str, Callable[[bytes], None]] = {}
         self._recorded_streams: list[Any] = []
+        self._taps: dict[str, Any] = {}
+        self.tapped_messages = 0
         self._failed = False
         #: Set when recording has to end (disk space); record() stops as for SIGINT, with exit_code.
         self.stop_requested = threading.Event()
@@ -162,7 +172,10 @@ class Recorder(Node):
         if self.bag is None or self._failed:
             return
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._tallies or not self._wanted(topic) or len(types) != 1:
+            if types == [TAP_TYPE_NAME] and topic not in self._taps:
+                self._listen_to_tap(topic)
+                continue
+            if topic in self._tallies or topic in self._taps or not self._wanted(topic) or len(types) != 1:
                 continue
             publishers = [p for p in self.get_publishers_info_by_topic(topic) if p.node_name != self.get_name()]
             if not publishers:
@@ -185,10 +198,25 @@ class Recorder(Node):
             self.bag.add_topic(TopicInfo(topic, type_name, definition, qos_dicts(publishers),
                                          str(publishers[0].topic_type_hash)))
             self._tallies[topic] = TopicTally()
-            self._recorded_streams.append(
-                self.create_subscription(msg_type, topic, self._writer_for(topic, carries_time(msg_type)), qos,
-                                         raw=True)
-            )
+            writer = self._writer_for(topic, carries_time(msg_type))
+            self._writers[topic] = writer
+            self._recorded_streams.append(self.create_subscription(msg_type, topic, writer, qos, raw=True))
+
+    def _listen_to_tap(self, topic: str) -> None:
+        """Take a process's recording tap: its messages are written to their topics."""
+        from dcsteer_msgs.msg import SerializedMessages
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params.queue_depth,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        self._taps[topic] = self.create_subscription(SerializedMessages, topic, self._write_tapped, qos)
+
+    def _write_tapped(self, msg: Any) -> None:
+        """Each message a tap carries, to its topic (a topic recorded here only: taps serve every recorder)."""
+        for topic, data in split_tapped(msg):
+            writer = self._writers.get(topic)
+            if writer is not None:
+                writer(data)
+                self.tapped_messages += 1
 
     def _writer_for(self, topic: str, timed: bool) -> Callable[..., None]:
         tally = self._tallies[topic]
@@ -251,6 +279,7 @@ class Recorder(Node):
             return
         self._diagnostics.set_value("messages", self.bag.message_count)
         self._diagnostics.set_value("topics", len(self.bag.topics))
+        self._diagnostics.set_value("messages through recording taps", self.tapped_messages)
 
     def summary(self) -> str:
         """Per topic: received; with publisher_info also sent (from sequence numbers) and lost."""
@@ -275,7 +304,8 @@ class Recorder(Node):
             self.bag.close()
         except BagError as exc:
             print(f"[recorder] error: {exc}", file=sys.stderr, flush=True)
-        print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages\n{self.summary()}",
+        taps = f" ({self.tapped_messages} through recording taps)" if self._taps else ""
+        print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages{taps}\n{self.summary()}",
               flush=True)
         self.bag = None
 

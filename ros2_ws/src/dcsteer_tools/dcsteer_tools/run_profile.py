@@ -13,12 +13,13 @@ from dcsteer_tools.profile import ProfileError, load_profile
 
 
 def write_run_profile(run_dir: Path, nodes: list[dict[str, Any]], run_parameters: dict[str, dict[str, Any]],
-                      description: str, on_node_exit: str = "stop") -> Path:
+                      description: str, *, on_node_exit: str = "stop",
+                      processes: dict[str, dict[str, Any]] | None = None) -> Path:
     """Write ``run_dir/run_parameters.yaml`` and ``run_dir/profile.yaml``; return the profile's path.
 
     ``run_parameters`` maps node names to parameters that this run sets
     (bag paths, scenario, seed); each node's parameter list gets the file
-    last, so it overrides the installed defaults.
+    last, so it overrides the installed defaults. ``processes`` is the profile's ``processes:`` section.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
     parameters_file = run_dir / "run_parameters.yaml"
@@ -32,9 +33,10 @@ def write_run_profile(run_dir: Path, nodes: list[dict[str, Any]], run_parameters
             entry["parameters"] = [*node.get("parameters", []), str(parameters_file)]
         entries.append(entry)
     profile = run_dir / "profile.yaml"
-    profile.write_text(yaml.safe_dump(
-        {"description": description, "on_node_exit": on_node_exit, "nodes": entries}, sort_keys=False
-    ))
+    document: dict[str, Any] = {"description": description, "on_node_exit": on_node_exit, "nodes": entries}
+    if processes:
+        document["processes"] = processes
+    profile.write_text(yaml.safe_dump(document, sort_keys=False))
     return profile
 
 

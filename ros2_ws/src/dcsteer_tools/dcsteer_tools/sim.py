@@ -27,13 +27,37 @@ LAYOUTS = {
 }
 
 
+#: The process of several nodes in each layout that has one.
+SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
+
+
+def process_options(layout: str, options: list[str]) -> dict[str, dict[str, Any]]:
+    """The profile's ``processes:`` section for ``--process-option NAME=VALUE`` (each value read as YAML),
+    for the shared process of ``layout``; CompositionError names what is wrong."""
+    from dcsteer_tools.container import CompositionError, check_options
+
+    if not options:
+        return {}
+    if layout not in SHARED_PROCESS:
+        raise CompositionError(f"--process-option needs a layout with a shared process "
+                               f"({', '.join(SHARED_PROCESS)}), not {layout}")
+    values = {}
+    for option in options:
+        name, sep, value = option.partition("=")
+        if not sep or not name:
+            raise CompositionError(f"--process-option {option!r} must be NAME=VALUE")
+        values[name] = yaml.safe_load(value)
+    process = SHARED_PROCESS[layout]
+    return {process: check_options(values, f"--process-option (process {process})")}
+
+
 def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> list[dict[str, Any]]:
     """``nodes`` with the ``process`` of each chain node in ``layout``; the plant side (``plant`` or
     ``can_bridge``) is built last in its process, after the controllers it serves."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout {layout!r} is not one of {', '.join(LAYOUTS)}")
     shared = {"composed": (*CONTROL_NODES, plant_side), "controllers": CONTROL_NODES, "isolated": ()}[layout]
-    process = "steering_chain" if layout == "composed" else "controllers"
+    process = SHARED_PROCESS.get(layout)
     # Where the plant outlives the front, a lost front leaves the rest running (section 6.2's fallback).
     on_exit = {"on_exit": "continue"} if layout == "controllers" else {}
     placed = [{**n, "process": process, **on_exit} if n["name"] in shared else n for n in nodes]
@@ -126,6 +150,11 @@ def run_sim(args: argparse.Namespace) -> int:
         if value is not None and not low <= value <= high:
             print(f"dcsteer sim: refused {name} {value:g}: allowed {low:g}..{high:g}")
             return 2
+    try:
+        processes = process_options(args.layout, args.process_option)
+    except ValueError as exc:
+        print(f"dcsteer sim: refused {exc}")
+        return 2
     presets = scenarios()
     preset = presets[args.scenario]
     run_dir = run_directory(args.out, args.scenario, "sim")
@@ -157,6 +186,7 @@ def run_sim(args: argparse.Namespace) -> int:
         sim_nodes(args),
         overrides,
         f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode}, plant {args.plant})",
+        processes=processes,
     )
     print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
           f"{args.controller}, {args.actuator}, {args.mode}, layout {args.layout}; run in {run_dir}", flush=True)
@@ -174,6 +204,15 @@ def run_sim(args: argparse.Namespace) -> int:
     return code
 
 
+def add_process_option(parser: argparse.ArgumentParser) -> None:
+    """``--process-option NAME=VALUE``, repeatable (``sim`` and ``truck``)."""
+    from dcsteer_tools.container import PROCESS_OPTIONS
+
+    parser.add_argument("--process-option", action="append", default=[], metavar="NAME=VALUE",
+                        help="an option of the layout's shared process (repeatable): "
+                             + "; ".join(f"{k}: {v}" for k, v in PROCESS_OPTIONS.items()))
+
+
 def add_parser(sub: Any) -> None:
     """The ``sim`` subcommand's options."""
     sim = sub.add_parser("sim", help="run the whole graph on the simulated truck, record it, report on it")
@@ -189,6 +228,7 @@ def add_parser(sub: Any) -> None:
     sim.add_argument("--mode", default="lockstep", choices=MODES)
     sim.add_argument("--layout", default="composed", choices=list(LAYOUTS),
                      help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
+    add_process_option(sim)
     sim.add_argument("--seed", type=int, default=1)
     sim.add_argument("--out", help="run directory (default: runs/<time>-<scenario>)")
     sim.set_defaults(func=run_sim)

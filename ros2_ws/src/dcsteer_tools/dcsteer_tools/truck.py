@@ -14,7 +14,16 @@ from typing import Any
 
 from dcsteer_tools.bag import message_counts
 from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
-from dcsteer_tools.sim import ACTUATORS, CONTROLLERS, LAYOUTS, apply_layout, can_bridge_node, recorder_and_controllers
+from dcsteer_tools.sim import (
+    ACTUATORS,
+    CONTROLLERS,
+    LAYOUTS,
+    add_process_option,
+    apply_layout,
+    can_bridge_node,
+    process_options,
+    recorder_and_controllers,
+)
 
 #: python-can interfaces the bridge takes here: the truck's SocketCAN, or a bus served on 127.0.0.1.
 INTERFACES = ("socketcan", "remote")
@@ -24,6 +33,11 @@ def run_truck(args: argparse.Namespace) -> int:
     """Start the graph on the truck's bus; record it; report on it."""
     if args.duration is not None and not 0.001 <= args.duration <= 36000.0:
         print(f"dcsteer truck: refused --duration {args.duration:g}: allowed 0.001..36000")
+        return 2
+    try:
+        processes = process_options(args.layout, args.process_option)
+    except ValueError as exc:
+        print(f"dcsteer truck: refused {exc}")
         return 2
     run_dir = run_directory(args.out, "truck", "truck")
     if run_dir is None:
@@ -37,7 +51,8 @@ def run_truck(args: argparse.Namespace) -> int:
         "can_bridge": {"can": {"interface": args.interface, "channel": args.channel}},
     }
     profile = write_run_profile(run_dir, nodes, overrides,
-                                f"dcsteer truck ({args.controller}, {args.actuator}, {args.interface} {args.channel})")
+                                f"dcsteer truck ({args.controller}, {args.actuator}, {args.interface} {args.channel})",
+                                processes=processes)
     print(f"dcsteer truck: {args.controller}, {args.actuator}, CAN {args.interface} {args.channel}; "
           f"run in {run_dir}; Ctrl-C ends it", flush=True)
     code, bag = launch_and_report(profile, "truck", args.duration)
@@ -67,6 +82,7 @@ def add_parser(sub: Any) -> None:
     truck.add_argument("--actuator", default="single_rack", choices=ACTUATORS)
     truck.add_argument("--layout", default="composed", choices=list(LAYOUTS),
                        help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
+    add_process_option(truck)
     truck.add_argument("--duration", type=float, metavar="SECONDS", help="end after this long (default: Ctrl-C)")
     truck.add_argument("--out", help="run directory (default: runs/<time>-truck)")
     truck.set_defaults(func=run_truck)
