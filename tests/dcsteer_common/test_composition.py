@@ -11,11 +11,11 @@ import pytest
 from dcsteer_common import composition
 from dcsteer_common.composition import (
     REROUTE_EVERY,
-    TAP_MAX_MESSAGES,
+    TAP_BATCH_MESSAGES,
     ComposableNode,
     IntraProcessBus,
     IntraProcessPublisher,
-    RecordingTap,
+    ProcessTap,
     _Subscriber,
     split_tapped,
 )
@@ -190,8 +190,8 @@ def _tapped_bus(readers_of_a: list[str], matched: int | None = None, latched: bo
 
     bus = IntraProcessBus()
     tap_node = _FakeNode()
-    bus.tap = RecordingTap(tap_node, "/_recording_tap/test")  # type: ignore[arg-type]
-    tap_node.readers["/_recording_tap/test"] = [_Endpoint("recorder")]
+    bus.tap = ProcessTap(tap_node, "/_process_tap/test")  # type: ignore[arg-type]
+    tap_node.readers["/_process_tap/test"] = [_Endpoint("recorder")]
     bus.tap.publisher.external_readers = 1
     node = _FakeNode()
     node.readers["/a"] = [_Endpoint(name) for name in readers_of_a]
@@ -263,7 +263,7 @@ def test_the_route_follows_the_readers_as_they_come_and_go() -> None:
     assert [m.data for m in real.written] == [2.0] and len(tap_node.published) == 1
     # Same count, other readers (the supervisor gone, a second recorder come): seen within REROUTE_EVERY.
     publisher.node.readers["/a"] = [_Endpoint("recorder"), _Endpoint("recorder_b")]  # type: ignore[attr-defined]
-    tap_node.readers["/_recording_tap/test"].append(_Endpoint("recorder_b"))
+    tap_node.readers["/_process_tap/test"].append(_Endpoint("recorder_b"))
     assert bus.tap is not None
     bus.tap.publisher.external_readers = 2
     for value in range(REROUTE_EVERY):
@@ -278,8 +278,75 @@ def test_a_long_pass_is_sent_in_bounded_tap_messages() -> None:
     from std_msgs.msg import Float64
 
     bus, publisher, _real, tap_node = _tapped_bus(["recorder"])
-    assert TAP_MAX_MESSAGES + 3 < REROUTE_EVERY
-    for value in range(TAP_MAX_MESSAGES + 3):
+    assert TAP_BATCH_MESSAGES + 3 < REROUTE_EVERY
+    for value in range(TAP_BATCH_MESSAGES + 3):
         publisher.publish(Float64(data=float(value)))
     bus.deliver()
-    assert [len(m.topics) for m in tap_node.published] == [TAP_MAX_MESSAGES, 3]
+    assert [len(m.topics) for m in tap_node.published] == [TAP_BATCH_MESSAGES, 3]
+
+
+class _FakeDiagnostics:
+    def __init__(self) -> None:
+        self.counted: list[tuple[str, str | None]] = []
+
+    def count(self, key: str, message: str | None = None) -> None:
+        self.counted.append((key, message))
+
+
+class _ReadingNode(_FakeNode):
+    def __init__(self) -> None:
+        super().__init__()
+        self.diagnostics = _FakeDiagnostics()
+
+    def create_timer(self, *_args: Any, **_kwargs: Any) -> None:
+        return None
+
+
+def test_a_tap_reader_hands_its_node_the_messages_of_its_topics_and_skips_what_is_malformed() -> None:
+    from array import array
+
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    from dcsteer_common.composition import TapReader
+    from dcsteer_msgs.msg import SerializedMessages
+
+    node = _ReadingNode()
+    reader = TapReader(node)  # type: ignore[arg-type]
+    got: list[Any] = []
+    raw: list[bytes] = []
+    reader.add("/a", Float64, got.append, raw=False)
+    reader.add("/b", Float64, raw.append, raw=True)
+    one, two = serialize_message(Float64(data=1.0)), serialize_message(Float64(data=2.0))
+    data = one + two + b"\x00\x01"
+    reader.receive(SerializedMessages(topics=["/a", "/b", "/c", "/a"], ends=array("I", [12, 24, 24, 26]),
+                                      data=array("B", data)))
+    assert [m.data for m in got] == [1.0]  # the last /a is 2 bytes of nothing: counted, skipped
+    assert raw == [two]  # /c is nobody's here
+    assert [key for key, _ in node.diagnostics.counted] == ["malformed process tap message"]
+    reader.receive(SerializedMessages(topics=["/a", "/a"], ends=array("I", [12]), data=array("B", one)))
+    assert "2 topics, ends [12]" in (node.diagnostics.counted[-1][1] or "")
+    assert [m.data for m in got] == [1.0]
+
+
+def test_publishers_of_several_threads_share_a_tap_without_mixing_its_messages() -> None:
+    import threading
+
+    from std_msgs.msg import Float64
+
+    bus, publisher, _real, tap_node = _tapped_bus(["recorder"])
+
+    def publish_many(base: float) -> None:
+        for value in range(500):
+            publisher.publish(Float64(data=base + value))
+
+    threads = [threading.Thread(target=publish_many, args=(base,)) for base in (0.0, 1000.0)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    bus.deliver()
+    from rclpy.serialization import deserialize_message
+
+    values = sorted(deserialize_message(data, Float64).data for m in tap_node.published for _, data in split_tapped(m))
+    assert values == sorted([float(v) for v in range(500)] + [1000.0 + v for v in range(500)])

@@ -107,7 +107,7 @@ def test_same_seed_gives_identical_streams(two_runs: tuple[Path, Path, str]) -> 
 def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tuple[Path, Path, str],
                                                                    isolated_run: Path) -> None:
     composed, isolated = _stream_bytes(two_runs[0] / "bag"), _stream_bytes(isolated_run / "bag")
-    tapped = re.search(r"messages \((\d+) through recording taps\)", two_runs[2])
+    tapped = re.search(r"messages \((\d+) through process taps\)", two_runs[2])
     assert tapped is not None and int(tapped.group(1)) > 10_000  # what only the recorder reads came the tap's way
     assert set(composed) == set(isolated)
     for topic in composed:
@@ -121,7 +121,7 @@ def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tupl
         (("--fault", "sensor_stuck:nose@1"), "target 'nose'"),
         (("--fault", "pump_loss"), "has no time"),
         (("--speed", "50"), "refused --speed 50: allowed 0..35"),
-        (("--process-option", "recording_tap=maybe"), "recording_tap 'maybe' must be true or false"),
+        (("--process-option", "process_tap=maybe"), "process_tap 'maybe' must be true or false"),
         (("--process-option", "gc_freez=true"), "unknown option(s) gc_freez"),
         (("--layout", "isolated", "--process-option", "gc_freeze=true"), "needs a layout with a shared process"),
     ],
@@ -137,7 +137,7 @@ def test_bad_options_are_refused_before_anything_starts(tmp_path: Path, options:
 def test_process_options_go_to_the_layouts_shared_process_read_as_yaml() -> None:
     assert process_options("composed", ["gc_freeze=true", "cpu_affinity=[0]"]) == {
         "steering_chain": {"gc_freeze": True, "cpu_affinity": [0]}}
-    assert process_options("controllers", ["recording_tap=false"]) == {"controllers": {"recording_tap": False}}
+    assert process_options("controllers", ["process_tap=false"]) == {"controllers": {"process_tap": False}}
     assert process_options("isolated", []) == {}
 
 

@@ -19,12 +19,14 @@ removes its DDS reader. A publication then:
   order of publication, so no callback runs inside another);
 * is written to DDS only if a reader outside the process (the recorder, the
   supervisor) is matched, so what the bag records is unchanged;
-* when every such reader is a recorder that listens to the process's
-  :class:`RecordingTap`, it is serialized into the tap instead, which sends
-  what a pass of :meth:`IntraProcessBus.deliver` gathered in one write. A
-  message goes one way or the other, so a recorder gets it once either way
-  (rosbag2's recorder composed into the process would save the copy
-  altogether, but the recorder must not share the loop it records).
+* when every such reader is a node that reads the process's
+  :class:`ProcessTap` (the recorder; a ComposableNode of another process,
+  through its :class:`TapReader`), it is serialized into the tap instead,
+  which sends what a pass of :meth:`IntraProcessBus.deliver` gathered in
+  one write. A message goes one way or the other, so a reader gets it once
+  either way (rosbag2's recorder composed into the process would save the
+  copy altogether, but neither the recorder nor the supervisor may share
+  the loop they watch).
 
 Subscribers share the published object and must not change it (as
 rclcpp's intra-process subscribers get a const message). A subscription
@@ -36,28 +38,34 @@ which in this graph is a wiring error (two plants). Raw subscriptions
 
 from __future__ import annotations
 
+import threading
 from array import array
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 
 from dcsteer_common.cdr import CdrSerializer
 
-#: The type of a recording tap's messages (a recorder knows a tap by it).
+#: The type of a process tap's messages (a reader knows a tap by it).
 TAP_TYPE_NAME = "dcsteer_msgs/msg/SerializedMessages"
-#: Topics of recording taps: hidden (a leading underscore), one per process.
-TAP_TOPIC_PREFIX = "/_recording_tap/"
-#: A tap's stream: every pass of a 1 kHz chain, kept until the recorder has it (as the streams it carries).
+#: Topics of process taps: hidden (a leading underscore), one per process.
+TAP_TOPIC_PREFIX = "/_process_tap/"
+#: A tap's stream: every pass of a 1 kHz chain, kept until its readers have it (as the streams it carries).
 TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
-#: Messages in one tap message at most (a pass of delivery that runs many steps sends several).
-TAP_MAX_MESSAGES = 256
+#: Messages in one tap message at most: about one step of the chain, so that readers work on step k while
+#: the chain computes k + 1 (a lockstep pass of delivery runs up to ten steps before it waits for the supervisor).
+TAP_BATCH_MESSAGES = 16
 #: Publications between two looks at who reads a topic (a reader's node name may come after its match).
 REROUTE_EVERY = 1000
+#: How often a node looks for the taps of other processes, s (steady clock; until then it hears DDS).
+TAP_DISCOVERY_PERIOD_S = 0.2
 
 
 @dataclass
@@ -95,12 +103,12 @@ class IntraProcessPublisher:
         if self.local and readers == 0:
             return
         tap = self._bus.tap
-        if tap is not None and readers and self._only_recorders_read(tap, readers):
+        if tap is not None and readers and self._only_tap_readers_read(tap, readers):
             tap.add(self.topic_name, msg)
         else:
             self._publisher.publish(msg)
 
-    def _only_recorders_read(self, tap: RecordingTap, readers: int) -> bool:
+    def _only_tap_readers_read(self, tap: ProcessTap, readers: int) -> bool:
         """True when each of the ``readers`` matched readers is a node that listens to ``tap``.
 
         Looked at again when the number of readers changes and every REROUTE_EVERY publications; a
@@ -110,9 +118,9 @@ class IntraProcessPublisher:
         if readers != self._routed_readers or self._publications % REROUTE_EVERY == 0:
             self._routed_readers = readers
             infos = self.node.get_subscriptions_info_by_topic(self.topic_name)
-            recorders = tap.readers()
+            tap_readers = tap.readers()
             self._via_tap = (not self._latched and len(infos) == readers
-                             and all((i.node_namespace, i.node_name) in recorders for i in infos))
+                             and all((i.node_namespace, i.node_name) in tap_readers for i in infos))
         return self._via_tap
 
     def get_subscription_count(self) -> int:
@@ -127,8 +135,8 @@ class IntraProcessPublisher:
         return getattr(self._publisher, name)
 
 
-class RecordingTap:
-    """What the process sends only to recorders, gathered and sent as one SerializedMessages.
+class ProcessTap:
+    """What the process sends only to nodes that read its tap, gathered and sent as one SerializedMessages.
 
     ``node`` is the tap's own node (a plain rclpy Node, so its publisher is not tapped itself).
     """
@@ -140,6 +148,7 @@ class RecordingTap:
         self._message = SerializedMessages
         self.publisher = node.create_publisher(SerializedMessages, topic, TAP_QOS)
         self._serializer = CdrSerializer()
+        self._lock = threading.Lock()  # a node may publish from a thread of its own (the CAN bridge's receiver)
         self._topics: list[str] = []
         self._ends = array("I")
         self._data = bytearray()
@@ -154,14 +163,19 @@ class RecordingTap:
 
     def add(self, topic: str, msg: Any) -> None:
         """``msg`` of ``topic``, serialized (padding zeroed, as a DDS write pads), for the next write."""
-        self._topics.append(topic)
-        self._data += self._serializer.serialize(msg)
-        self._ends.append(len(self._data))
-        if len(self._topics) >= TAP_MAX_MESSAGES:
-            self.flush()
+        with self._lock:
+            self._data += self._serializer.serialize(msg)
+            self._topics.append(topic)
+            self._ends.append(len(self._data))
+            if len(self._topics) >= TAP_BATCH_MESSAGES:
+                self._send()
 
     def flush(self) -> None:
         """Send what was gathered, if anything, in one write."""
+        with self._lock:
+            self._send()
+
+    def _send(self) -> None:
         if not self._topics:
             return
         self.publisher.publish(self._message(topics=self._topics, ends=self._ends, data=array("B", self._data)))
@@ -170,9 +184,14 @@ class RecordingTap:
 
 
 def split_tapped(msg: Any) -> list[tuple[str, bytes]]:
-    """(topic, serialized message) of each message a SerializedMessages carries."""
+    """(topic, serialized message) of each message a SerializedMessages carries; ValueError when its
+    topics and ends do not describe its data."""
     data = bytes(msg.data)
-    starts = [0, *msg.ends[:-1]]
+    ends = list(msg.ends)
+    if len(ends) != len(msg.topics) or ends != sorted(ends) or (ends and ends[-1] != len(data)):
+        raise ValueError(f"a tap message with {len(msg.topics)} topics, ends {ends[:20]} and {len(data)} bytes "
+                         f"of data: need one end a topic, rising, the last at {len(data)}")
+    starts = [0, *ends[:-1]]
     return [(topic, data[start:end]) for topic, start, end in zip(msg.topics, starts, msg.ends, strict=True)]
 
 
@@ -183,7 +202,7 @@ class IntraProcessBus:
         self.publishers: list[IntraProcessPublisher] = []
         self.subscribers: list[_Subscriber] = []
         self.queue: deque[tuple[_Subscriber, Any]] = deque()
-        self.tap: RecordingTap | None = None
+        self.tap: ProcessTap | None = None
 
     def link(self) -> list[str]:
         """Serve each subscription from the process's publishers of its topic; the topics served."""
@@ -231,8 +250,68 @@ def enable_intra_process() -> IntraProcessBus:
     return _ThisProcess.bus
 
 
+class TapReader:
+    """A node's share of the other processes' taps: what they carry for the node's subscriptions, handed to
+    those subscriptions' callbacks.
+
+    The node's DDS subscriptions stay: they are what asks for a topic, and they get what a tap's process
+    writes to DDS instead (a message comes one way only: :meth:`IntraProcessPublisher.publish`).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.callbacks: dict[str, list[tuple[Any, Callable[[Any], None], bool]]] = {}
+        self.taps: dict[str, Any] = {}
+        node.create_timer(TAP_DISCOVERY_PERIOD_S, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def add(self, topic: str, msg_type: Any, callback: Callable[[Any], None], raw: bool) -> None:
+        """A subscription of the node: its messages in a tap go to ``callback`` (bytes when ``raw``)."""
+        self.callbacks.setdefault(topic, []).append((msg_type, callback, raw))
+
+    def discover(self) -> None:
+        """Read every tap of another process that has appeared."""
+        from dcsteer_msgs.msg import SerializedMessages
+
+        bus = _ThisProcess.bus
+        own = bus.tap.publisher.topic_name if bus is not None and bus.tap is not None else None
+        for topic, types in self.node.get_topic_names_and_types():
+            if types == [TAP_TYPE_NAME] and topic != own and topic not in self.taps:
+                self.taps[topic] = Node.create_subscription(self.node, SerializedMessages, topic, self.receive,
+                                                            TAP_QOS)
+
+    def receive(self, msg: Any) -> None:
+        """Each message of a tap that a subscription of the node reads, to its callback, in order; a malformed
+        one is counted on the node's /diagnostics (or logged) and skipped."""
+        try:
+            messages = split_tapped(msg)
+        except ValueError as exc:
+            self._malformed(str(exc))
+            return
+        for topic, data in messages:
+            for msg_type, callback, raw in self.callbacks.get(topic, ()):
+                if raw:
+                    callback(data)
+                    continue
+                try:
+                    decoded = deserialize_message(data, msg_type)
+                except Exception as exc:  # rclpy says RuntimeError or others for bytes that are no such message
+                    self._malformed(f"{len(data)} bytes on {topic} are no {msg_type.__name__}: {exc}")
+                    continue
+                callback(decoded)
+
+    def _malformed(self, message: str) -> None:
+        diagnostics = getattr(self.node, "diagnostics", None)
+        if diagnostics is not None:
+            diagnostics.count("malformed process tap message", message=message)
+        else:
+            self.node.get_logger().warning(f"malformed process tap message: {message}")
+
+
 class ComposableNode(Node):
-    """An rclpy Node whose publishers and subscriptions join the process's IntraProcessBus, if it has one."""
+    """An rclpy Node whose publishers and subscriptions join the process's IntraProcessBus, if it has one,
+    and whose subscriptions hear the taps of other processes (:class:`TapReader`)."""
+
+    _tap_reader: TapReader | None = None
 
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:
         """rclpy's create_publisher; in a process with a bus, an IntraProcessPublisher around it."""
@@ -247,9 +326,14 @@ class ComposableNode(Node):
 
     def create_subscription(self, msg_type: Any, topic: str, callback: Callable[..., Any], qos_profile: Any,
                             **kwargs: Any) -> Any:
-        """rclpy's create_subscription; in a process with a bus, also registered with it."""
+        """rclpy's create_subscription, also heard from other processes' taps; in a process with a bus,
+        also registered with it."""
         subscription = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        raw = bool(kwargs.get("raw", False))
+        if self._tap_reader is None:
+            self._tap_reader = TapReader(self)
+        self._tap_reader.add(subscription.topic_name, msg_type, callback, raw)
         bus = _ThisProcess.bus
-        if bus is not None and not kwargs.get("raw", False):
+        if bus is not None and not raw:
             bus.subscribers.append(_Subscriber(self, subscription, msg_type, callback, subscription.topic_name))
         return subscription

@@ -5,7 +5,7 @@ of four minimal nodes as four processes, as one process through DDS, as
 one with in-process delivery, and that with a recorder-like listener), then
 the same lockstep scenario in each layout of ``sim`` (composed first, the
 default), and in the composed layout with one process option changed
-(without the recording tap; with gc.freeze): real-time factor, CPU per
+(without the process tap; with gc.freeze): real-time factor, CPU per
 step of each process (from the graph's readiness to its end), steps
 missing from the bag.
 record: the recorder's share of a core, its messages and MB per second and
@@ -41,7 +41,7 @@ FLOORS = (("four_processes", "processes", False), ("one_process_dds", "one", Fal
 #: The graph's runs: each layout of sim, then the composed one with a process option changed.
 RUNS: dict[str, tuple[str, ...]] = {
     **{layout: ("--layout", layout) for layout in LAYOUTS},
-    "composed_without_tap": ("--layout", "composed", "--process-option", "recording_tap=false"),
+    "composed_without_tap": ("--layout", "composed", "--process-option", "process_tap=false"),
     "composed_gc_freeze": ("--layout", "composed", "--process-option", "gc_freeze=true"),
 }
 

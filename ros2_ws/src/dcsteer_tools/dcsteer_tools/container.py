@@ -39,9 +39,10 @@ PROCESS_OPTIONS = {
                 "if a node needs it)",
     "intra_process": "true (default): nodes of the process hand each other message objects, written to DDS only "
                      "for readers outside it (dcsteer_common.composition); false: every message through DDS",
-    "recording_tap": "true (default, with intra_process): what only recorders read goes to them serialized, in "
-                     "one write per pass of in-process delivery, on /_recording_tap/PROCESS; false: one DDS "
-                     "write per message",
+    "process_tap": "true (default, with intra_process): what is read outside the process only by nodes that read "
+                   "its tap (the recorder, dcsteer nodes) goes to them serialized, in one write per pass of "
+                   "in-process delivery, on /_process_tap/PROCESS; false: one DDS "
+                   "write per message",
     "gc_freeze": "true: move every object made while the nodes were built out of the collector's reach "
                  "(gc.freeze), so its pauses only scan what the loop allocates",
     "cpu_affinity": "list of CPU numbers the process may run on (os.sched_setaffinity); none: any",
@@ -85,7 +86,7 @@ def check_options(options: Any, where: str) -> dict[str, Any]:
     executor = options.get("executor", "events")
     if executor not in ("events", "single"):
         raise CompositionError(f"{where}: executor {executor!r} must be events or single")
-    for name in ("gc_freeze", "intra_process", "recording_tap"):
+    for name in ("gc_freeze", "intra_process", "process_tap"):
         if not isinstance(options.get(name, False), bool):
             raise CompositionError(f"{where}: {name} {options[name]!r} must be true or false")
     cpus = options.get("cpu_affinity")
@@ -156,7 +157,7 @@ def _close_tap(tap: Any) -> None:
 
     tap.flush()
     if wait_for_acknowledgements(tap.node, acknowledgement_deadline_s()):
-        print(f"[container] recording tap not acknowledged by every recorder: {tap.sent_messages} messages "
+        print(f"[container] process tap not acknowledged by every reader: {tap.sent_messages} messages "
               "sent through it", flush=True)
     tap.node.destroy_node()
 
@@ -166,7 +167,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     """Build every node, spin them on one executor until they end or a signal comes; the exit code.
 
     ``resolve(package, executable)`` gives a node's class (:func:`node_class`); ``process`` names the
-    recording tap's node and topic.
+    process tap's node and topic.
 
     0: every node finished or was stopped; 2: only refusals (parameters);
     1: a node failed.
@@ -175,7 +176,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from dcsteer_common.composition import TAP_TOPIC_PREFIX, RecordingTap, enable_intra_process
+    from dcsteer_common.composition import TAP_TOPIC_PREFIX, ProcessTap, enable_intra_process
     from dcsteer_common.graph import GRAPH_PREFIX
     from dcsteer_common.limits import LIMITS_PREFIX
     from dcsteer_common.node_main import (
@@ -238,8 +239,8 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         if bus is not None:
             served = bus.link()
             print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
-            if options.get("recording_tap", True):
-                bus.tap = RecordingTap(rclpy.create_node(f"_recording_tap_{process}"), TAP_TOPIC_PREFIX + process)
+            if options.get("process_tap", True):
+                bus.tap = ProcessTap(rclpy.create_node(f"_process_tap_{process}"), TAP_TOPIC_PREFIX + process)
         if options.get("gc_freeze"):
             gc.collect()
             gc.freeze()

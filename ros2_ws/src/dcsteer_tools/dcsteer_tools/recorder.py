@@ -8,7 +8,7 @@ time the sender's DDS source timestamp. Publication sequence numbers tell
 lost messages. On stop it closes the bag and prints a summary.
 
 A process of several nodes sends what only recorders read through its
-recording tap (:class:`dcsteer_common.composition.RecordingTap`): the
+process tap (:class:`dcsteer_common.composition.ProcessTap`): the
 recorder takes each tap it discovers and writes the messages it carries to
 their own topics, as if each had come on its own. A tap's topic is not
 recorded itself.
@@ -203,7 +203,7 @@ class Recorder(Node):
             self._recorded_streams.append(self.create_subscription(msg_type, topic, writer, qos, raw=True))
 
     def _listen_to_tap(self, topic: str) -> None:
-        """Take a process's recording tap: its messages are written to their topics."""
+        """Take a process's process tap: its messages are written to their topics."""
         from dcsteer_msgs.msg import SerializedMessages
 
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params.queue_depth,
@@ -212,7 +212,12 @@ class Recorder(Node):
 
     def _write_tapped(self, msg: Any) -> None:
         """Each message a tap carries, to its topic (a topic recorded here only: taps serve every recorder)."""
-        for topic, data in split_tapped(msg):
+        try:
+            messages = split_tapped(msg)
+        except ValueError as exc:
+            self._diagnostics.count("malformed process tap message", message=str(exc))
+            return
+        for topic, data in messages:
             writer = self._writers.get(topic)
             if writer is not None:
                 writer(data)
@@ -279,7 +284,7 @@ class Recorder(Node):
             return
         self._diagnostics.set_value("messages", self.bag.message_count)
         self._diagnostics.set_value("topics", len(self.bag.topics))
-        self._diagnostics.set_value("messages through recording taps", self.tapped_messages)
+        self._diagnostics.set_value("messages through process taps", self.tapped_messages)
 
     def summary(self) -> str:
         """Per topic: received; with publisher_info also sent (from sequence numbers) and lost."""
@@ -304,7 +309,7 @@ class Recorder(Node):
             self.bag.close()
         except BagError as exc:
             print(f"[recorder] error: {exc}", file=sys.stderr, flush=True)
-        taps = f" ({self.tapped_messages} through recording taps)" if self._taps else ""
+        taps = f" ({self.tapped_messages} through process taps)" if self._taps else ""
         print(f"[recorder] bag {self.bag.directory}: {self.bag.message_count} messages{taps}\n{self.summary()}",
               flush=True)
         self.bag = None
