@@ -329,24 +329,41 @@ def test_a_tap_reader_hands_its_node_the_messages_of_its_topics_and_skips_what_i
     assert [m.data for m in got] == [1.0]
 
 
-def test_publishers_of_several_threads_share_a_tap_without_mixing_its_messages() -> None:
+def test_a_publication_from_another_thread_than_the_hosts_goes_to_dds() -> None:
     import threading
 
     from std_msgs.msg import Float64
 
-    bus, publisher, _real, tap_node = _tapped_bus(["recorder"])
-
-    def publish_many(base: float) -> None:
-        for value in range(500):
-            publisher.publish(Float64(data=base + value))
-
-    threads = [threading.Thread(target=publish_many, args=(base,)) for base in (0.0, 1000.0)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    bus, publisher, real, tap_node = _tapped_bus(["recorder"])
+    thread = threading.Thread(target=lambda: publisher.publish(Float64(data=1.0)))
+    thread.start()
+    thread.join()
+    publisher.publish(Float64(data=2.0))
     bus.deliver()
-    from rclpy.serialization import deserialize_message
+    assert [m.data for m in real.written] == [1.0]
+    assert [len(m.topics) for m in tap_node.published] == [1]
 
-    values = sorted(deserialize_message(data, Float64).data for m in tap_node.published for _, data in split_tapped(m))
-    assert values == sorted([float(v) for v in range(500)] + [1000.0 + v for v in range(500)])
+
+def test_a_message_queued_from_another_thread_wakes_the_host_once_until_it_delivers() -> None:
+    import threading
+
+    bus = IntraProcessBus()
+    got: list[float] = []
+    publisher, _real, _node = _wire(bus, "/a", got.append)
+    bus.link()
+    wakes: list[int] = []
+    bus.wake = lambda: wakes.append(1)
+    publisher.publish(0.5)  # the host's own thread: it delivers after this callback anyway
+    assert wakes == []
+    thread = threading.Thread(target=lambda: [publisher.publish(v) for v in (1.0, 2.0)])
+    thread.start()
+    thread.join()
+    assert wakes == [1]
+    bus.deliver()
+    assert got == [0.5, 1.0, 2.0]
+    threading.Thread(target=lambda: publisher.publish(3.0)).start()
+    for _ in range(1000):
+        if len(wakes) == 2:
+            break
+        threading.Event().wait(0.01)
+    assert wakes == [1, 1]

@@ -17,13 +17,16 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+# Every call keeps the GIL (PYFUNCTYPE, PyDLL): each call is a few microseconds, and a call that released it
+# would hand the GIL to another thread of the process (the CAN bridge's receiver) and wait to get it back.
 _api = ctypes.pythonapi
 _api.PyCapsule_GetPointer.restype = ctypes.c_void_p
 _api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
-_CREATE = ctypes.CFUNCTYPE(ctypes.c_void_p)
-# Keeps the GIL and raises the Python error that a failed conversion sets.
-_CONVERT = ctypes.PYFUNCTYPE(ctypes.c_bool, ctypes.py_object, ctypes.c_void_p)
-_DESTROY = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
+_CREATE = ctypes.PYFUNCTYPE(ctypes.c_void_p)
+_CONVERT = ctypes.PYFUNCTYPE(ctypes.c_bool, ctypes.py_object, ctypes.c_void_p)  # raises what a failure sets
+_DESTROY = ctypes.PYFUNCTYPE(None, ctypes.c_void_p)
+_memset = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t)(
+    ctypes.cast(ctypes.memset, ctypes.c_void_p).value or 0)
 
 
 class _Allocator(ctypes.Structure):
@@ -64,12 +67,12 @@ class CdrSerializer:
     """
 
     def __init__(self, capacity_bytes: int = 1 << 16) -> None:
-        self._rcutils = ctypes.CDLL("librcutils.so")
+        self._rcutils = ctypes.PyDLL("librcutils.so")
         self._rcutils.rcutils_get_default_allocator.restype = _Allocator
         self._rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_SerializedMessage), ctypes.c_size_t,
                                                            ctypes.POINTER(_Allocator)]
         rmw_name = os.environ.get("RMW_IMPLEMENTATION") or "rmw_fastrtps_cpp"
-        self._rmw = ctypes.CDLL(f"lib{rmw_name}.so")
+        self._rmw = ctypes.PyDLL(f"lib{rmw_name}.so")
         self._rmw.rmw_serialize.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(_SerializedMessage)]
         self._rcutils.rcutils_uint8_array_resize.argtypes = [ctypes.POINTER(_SerializedMessage), ctypes.c_size_t]
         self._message = _SerializedMessage()
@@ -77,7 +80,7 @@ class CdrSerializer:
         if self._rcutils.rcutils_uint8_array_init(ctypes.byref(self._message), capacity_bytes,
                                                   ctypes.byref(allocator)) != 0:
             raise MemoryError(f"no buffer of {capacity_bytes} bytes for serializing")
-        ctypes.memset(self._message.buffer, 0, capacity_bytes)
+        _memset(self._message.buffer, 0, capacity_bytes)
         self._capacity = capacity_bytes
         self._types: dict[type, _TypeFunctions] = {}
 
@@ -86,7 +89,7 @@ class CdrSerializer:
         self._message.buffer_capacity = self._message.buffer_length
         if self._rcutils.rcutils_uint8_array_resize(ctypes.byref(self._message), capacity_bytes) != 0:
             raise MemoryError(f"no buffer of {capacity_bytes} bytes for serializing")
-        ctypes.memset(self._message.buffer, 0, capacity_bytes)
+        _memset(self._message.buffer, 0, capacity_bytes)
         self._capacity = capacity_bytes
 
     def _functions(self, msg_type: type) -> _TypeFunctions:
@@ -123,7 +126,7 @@ class CdrSerializer:
             length = out.buffer_length
             # A DDS payload ends padded with zeros to a multiple of 4 bytes (CDR's encapsulation); so does this.
             data = ctypes.string_at(out.buffer, length) + bytes(-length % 4)
-            ctypes.memset(out.buffer, 0, length)
+            _memset(out.buffer, 0, length)
             return data
         finally:
             functions.destroy(ros_message)

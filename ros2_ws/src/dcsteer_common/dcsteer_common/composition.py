@@ -97,13 +97,19 @@ class IntraProcessPublisher:
 
     def publish(self, msg: Any) -> None:
         """Queue ``msg`` for the process's subscribers; send it to the readers outside it (DDS or the tap)."""
+        bus = self._bus
         for subscriber in self.local:
-            self._bus.queue.append((subscriber, msg))
+            bus.queue.append((subscriber, msg))
+        on_host = threading.get_ident() == bus.host_thread_id
+        if self.local and not on_host:
+            bus.wake_host()
         readers = self.external_subscription_count()
         if self.local and readers == 0:
             return
-        tap = self._bus.tap
-        if tap is not None and readers and self._only_tap_readers_read(tap, readers):
+        tap = bus.tap
+        # Another thread (the CAN bridge's receiver) writes to DDS, which runs without the GIL; serializing
+        # into the tap would hold it against the host's thread.
+        if tap is not None and readers and on_host and self._only_tap_readers_read(tap, readers):
             tap.add(self.topic_name, msg)
         else:
             self._publisher.publish(msg)
@@ -147,8 +153,7 @@ class ProcessTap:
         self.node = node
         self._message = SerializedMessages
         self.publisher = node.create_publisher(SerializedMessages, topic, TAP_QOS)
-        self._serializer = CdrSerializer()
-        self._lock = threading.Lock()  # a node may publish from a thread of its own (the CAN bridge's receiver)
+        self._serializer = CdrSerializer()  # used on the host's thread only
         self._topics: list[str] = []
         self._ends = array("I")
         self._data = bytearray()
@@ -163,19 +168,14 @@ class ProcessTap:
 
     def add(self, topic: str, msg: Any) -> None:
         """``msg`` of ``topic``, serialized (padding zeroed, as a DDS write pads), for the next write."""
-        with self._lock:
-            self._data += self._serializer.serialize(msg)
-            self._topics.append(topic)
-            self._ends.append(len(self._data))
-            if len(self._topics) >= TAP_BATCH_MESSAGES:
-                self._send()
+        self._data += self._serializer.serialize(msg)
+        self._topics.append(topic)
+        self._ends.append(len(self._data))
+        if len(self._topics) >= TAP_BATCH_MESSAGES:
+            self.flush()
 
     def flush(self) -> None:
         """Send what was gathered, if anything, in one write."""
-        with self._lock:
-            self._send()
-
-    def _send(self) -> None:
         if not self._topics:
             return
         self.publisher.publish(self._message(topics=self._topics, ends=self._ends, data=array("B", self._data)))
@@ -203,6 +203,18 @@ class IntraProcessBus:
         self.subscribers: list[_Subscriber] = []
         self.queue: deque[tuple[_Subscriber, Any]] = deque()
         self.tap: ProcessTap | None = None
+        #: The host's thread, which spins the executor and delivers; built on it.
+        self.host_thread_id = threading.get_ident()
+        #: Wakes the host's executor (set by the host): a message queued from another thread is delivered
+        #: at once, not when the executor next has something of its own to do.
+        self.wake: Callable[[], None] | None = None
+        self._wake_pending = False
+
+    def wake_host(self) -> None:
+        """From another thread: have the host deliver what was queued (one wake until it has)."""
+        if self.wake is not None and not self._wake_pending:
+            self._wake_pending = True
+            self.wake()
 
     def link(self) -> list[str]:
         """Serve each subscription from the process's publishers of its topic; the topics served."""
@@ -230,6 +242,7 @@ class IntraProcessBus:
     def deliver(self) -> None:
         """Run the callback of every queued message, oldest first, and of those they publish; then send
         what the tap gathered."""
+        self._wake_pending = False
         queue = self.queue
         while queue:
             subscriber, msg = queue.popleft()
@@ -248,6 +261,11 @@ def enable_intra_process() -> IntraProcessBus:
     """Give the nodes built from now on in this process one IntraProcessBus (a host of several nodes)."""
     _ThisProcess.bus = IntraProcessBus()
     return _ThisProcess.bus
+
+
+def _participant(gid: Any) -> bytes:
+    """The DDS participant (so, the process) of an endpoint: the GUID prefix of its gid."""
+    return bytes(gid[:12])
 
 
 class TapReader:
@@ -269,13 +287,20 @@ class TapReader:
         self.callbacks.setdefault(topic, []).append((msg_type, callback, raw))
 
     def discover(self) -> None:
-        """Read every tap of another process that has appeared."""
+        """Read each tap of another process that publishes a topic the node subscribes to."""
         from dcsteer_msgs.msg import SerializedMessages
 
         bus = _ThisProcess.bus
         own = bus.tap.publisher.topic_name if bus is not None and bus.tap is not None else None
-        for topic, types in self.node.get_topic_names_and_types():
-            if types == [TAP_TYPE_NAME] and topic != own and topic not in self.taps:
+        taps = [topic for topic, types in self.node.get_topic_names_and_types()
+                if types == [TAP_TYPE_NAME] and topic != own and topic not in self.taps]
+        if not taps:
+            return
+        # A process's endpoints share its DDS participant, the first 12 bytes of their GUIDs.
+        sources = {_participant(p.endpoint_gid) for topic in self.callbacks
+                   for p in self.node.get_publishers_info_by_topic(topic)}
+        for topic in taps:
+            if any(_participant(p.endpoint_gid) in sources for p in self.node.get_publishers_info_by_topic(topic)):
                 self.taps[topic] = Node.create_subscription(self.node, SerializedMessages, topic, self.receive,
                                                             TAP_QOS)
 

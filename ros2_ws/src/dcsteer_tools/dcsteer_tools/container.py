@@ -151,6 +151,10 @@ def _apply_os_options(options: dict[str, Any]) -> None:
                   flush=True)
 
 
+def _nothing() -> None:
+    """The task that wakes the host's executor."""
+
+
 def _close_tap(tap: Any) -> None:
     """The last of the process: the tap's own messages acknowledged (as a node's), then its node gone."""
     from dcsteer_common.node_main import acknowledgement_deadline_s, wait_for_acknowledgements
@@ -236,6 +240,9 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
             executor = make_executor(first, options.get("executor") or ("single" if "single" in wants else None))
             for node in rest:
                 executor.add_node(node)
+            if bus is not None:
+                wake = executor.create_task  # thread-safe, and wakes a spin_once of either executor
+                bus.wake = lambda: wake(_nothing)
         if bus is not None:
             served = bus.link()
             print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
