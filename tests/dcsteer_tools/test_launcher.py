@@ -105,9 +105,9 @@ def test_node_refusing_its_parameter_is_reported_by_name(
     ]})
     launcher = _launch(str(profile))
     output = launcher.communicate(timeout=60)[0]
-    assert launcher.returncode == 1
-    assert "node bad_relay exited with code" in output
-    assert "failed: bad_relay" in output
+    assert launcher.returncode == 2  # a refusal, not a crash (1)
+    assert "node bad_relay exited with code 2" in output
+    assert "refused: bad_relay" in output
     assert all(text in output for text in said), output
 
 
@@ -207,10 +207,10 @@ def test_nodes_sharing_a_process_are_each_in_the_graph_and_every_refusal_is_name
     launcher = _launch(str(profile))
     output = launcher.communicate(timeout=60)[0]
     assert "started 3 node(s) in 1 process(es)" in output
-    assert launcher.returncode == 1, output
+    assert launcher.returncode == 2, output
     assert "[spc_bad] refused to start: parameter 'bandwidth_rad_s'" in output
     assert "[spc_worse] refused to start: node 'spc_worse' has no parameter 'no_such_parameter'" in output
-    assert "failed: spc_bad, spc_worse" in output
+    assert "refused: spc_bad, spc_worse" in output
 
 
 @pytest.mark.graph

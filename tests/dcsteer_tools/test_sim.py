@@ -139,6 +139,10 @@ def test_process_options_go_to_the_layouts_shared_process_read_as_yaml() -> None
         "steering_chain": {"gc_freeze": True, "cpu_affinity": [0]}}
     assert process_options("controllers", ["process_tap=false"]) == {"controllers": {"process_tap": False}}
     assert process_options("isolated", []) == {}
+    # Real time: without the tap unless asked for (a composed CAN bridge answers sooner without it).
+    assert process_options("composed", [], realtime=True) == {"steering_chain": {"process_tap": False}}
+    assert process_options("composed", ["process_tap=true"], realtime=True) == {"steering_chain": {"process_tap": True}}
+    assert process_options("isolated", [], realtime=True) == {}
 
 
 def _replay(bag: Path, out: Path, *options: str) -> subprocess.CompletedProcess[str]:

@@ -22,6 +22,7 @@ from weakref import WeakKeyDictionary
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -30,7 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 from dcsteer_common.graph import GRAPH_PREFIX
 from dcsteer_common.limits import LIMITS_PREFIX
 from dcsteer_common.parameters import refuse_undeclared
-from dcsteer_common.spec import ParameterError
+from dcsteer_common.spec import REFUSED_EXIT_CODE, ParameterError
 
 N = TypeVar("N", bound=Node)
 
@@ -43,6 +44,10 @@ ACKNOWLEDGE_WAIT_S = 5.0
 #: The same after SIGINT or SIGTERM, counted from the signal: well inside the 5 s the launcher gives a
 #: stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
 STOPPED_ACKNOWLEDGE_WAIT_S = 2.0
+
+#: What a node raises when its parameters are wrong: ours (the range and unit in the message), and rclpy's
+#: for a value outside a descriptor's range or of the wrong type. The node is refused, not crashed.
+REFUSALS = (ParameterError, ParameterException)
 
 
 class _StopSignal:
@@ -156,7 +161,7 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
     (:func:`wait_for_acknowledgements`; 5 s in all when it ended on its own,
     until 2 s after the signal when it was stopped).
 
-    A ParameterError while the node is built, or a parameter file value the
+    A refused parameter while the node is built (REFUSALS), or a parameter file value the
     node has no parameter for, ends the process with code 2 and the message
     on stderr, so that a launcher shows what was refused.
     Returns the process exit code.
@@ -171,9 +176,9 @@ def run(node_factory: Callable[[], N], args: list[str] | None = None,
             spin(node, executor_kind or getattr(node, "executor_kind", None))
         else:
             body(node)
-    except ParameterError as exc:
+    except REFUSALS as exc:
         print(f"[{getattr(node_factory, '__name__', 'node')}] refused to start: {exc}", file=sys.stderr, flush=True)
-        return 2
+        return REFUSED_EXIT_CODE
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

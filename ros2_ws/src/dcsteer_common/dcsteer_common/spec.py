@@ -62,6 +62,11 @@ def parse_yaml(text: str) -> Any:
 NODE_PARAMETERS = frozenset({"use_sim_time"})
 
 
+#: The exit code of a node that refused its parameters (it never ran), and of a launch whose only failures
+#: were such refusals; a crash is 1.
+REFUSED_EXIT_CODE = 2
+
+
 class ParameterError(ValueError):
     """A parameter is missing, of the wrong type or outside its range."""
 

@@ -184,6 +184,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     from dcsteer_common.graph import GRAPH_PREFIX
     from dcsteer_common.limits import LIMITS_PREFIX
     from dcsteer_common.node_main import (
+        REFUSALS,
         acknowledgement_deadline_s,
         exit_code,
         install_stop_signal,
@@ -192,7 +193,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         wait_for_acknowledgements,
     )
     from dcsteer_common.parameters import refuse_undeclared
-    from dcsteer_common.spec import ParameterError
+    from dcsteer_common.spec import REFUSED_EXIT_CODE
 
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     install_stop_signal()
@@ -222,10 +223,10 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
                 node = resolve(entry.package, entry.executable)(cli_args=list(entry.ros_args),
                                                                 use_global_arguments=False)
                 refuse_undeclared(node, (GRAPH_PREFIX, LIMITS_PREFIX))
-            except ParameterError as exc:
+            except REFUSALS as exc:
                 print(f"[{entry.name}] refused to start: {exc}", file=sys.stderr, flush=True)
-                status.write(entry.name, "refused", 2)
-                worst = max(worst, 2)
+                status.write(entry.name, "refused", REFUSED_EXIT_CODE)
+                worst = max(worst, REFUSED_EXIT_CODE)
                 continue
             hosted[node] = entry
         if worst:

@@ -27,6 +27,7 @@ from types import FrameType
 from typing import IO, TextIO
 
 from dcsteer_common.domain import DomainReservation, reserve_domain_id
+from dcsteer_common.spec import REFUSED_EXIT_CODE
 from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
 
 #: Seconds a node has to end after SIGINT before it is killed: its 2 s of waiting for acknowledgements
@@ -59,6 +60,7 @@ class NodeProcess:
     ready_cpu_s: float | None = None  # CPU and wall time when the graph was ready (start-up excluded)
     ready_wall_s: float = 0.0
     failed_nodes: list[str] = field(default_factory=list)
+    refused_nodes: list[str] = field(default_factory=list)  # of failed_nodes, those that refused their parameters
 
     @property
     def spec(self) -> NodeSpec:
@@ -218,13 +220,18 @@ class Graph:
             for spec in unit.specs:
                 if spec.process is None:
                     failed, what = unit.failed, (f"exited with code {unit.exit_code}" if unit.failed else "finished")
+                    refused = unit.exit_code == REFUSED_EXIT_CODE
                 elif spec.name in events:
                     event, code = events[spec.name]
                     failed, what = event in ("failed", "refused"), f"{event} (code {code}) in process {unit.name}"
+                    refused = event == "refused"
                 else:
                     failed, what = unit.failed, f"ended with its process {unit.name} (code {unit.exit_code})"
+                    refused = False
                 if failed:
                     unit.failed_nodes.append(spec.name)
+                    if refused:
+                        unit.refused_nodes.append(spec.name)
                 if spec.on_exit == "stop":
                     self.say(f"node {spec.name} {what}; stopping the graph")
                     must_stop = True
@@ -348,6 +355,10 @@ class Graph:
             "wall_s_since_ready": None if n.ready_cpu_s is None else n.wall_s - n.ready_wall_s,
         } for n in self.nodes}
 
+    def refused_names(self) -> list[str]:
+        """Names of the nodes that refused their parameters (and so never ran)."""
+        return [name for unit in self.nodes if not unit.killed for name in unit.refused_nodes]
+
     def failed_names(self) -> list[str]:
         """Names of the nodes that failed on their own, or whose process had to be killed."""
         names = []
@@ -396,6 +407,9 @@ def launch(profile: Profile, domain_id: int | None = None, duration_s: float | N
     if startup_error and not culprits:
         graph.say(f"failed: {startup_error}")
         return 1
+    if culprits and set(culprits) <= set(graph.refused_names()):
+        graph.say(f"refused: {', '.join(culprits)} (their parameters; each said why above)")
+        return REFUSED_EXIT_CODE
     if culprits:
         graph.say(f"failed: {', '.join(culprits)}")
         return 1

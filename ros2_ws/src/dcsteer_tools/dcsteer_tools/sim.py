@@ -31,17 +31,25 @@ LAYOUTS = {
 SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
 
 
-def process_options(layout: str, options: list[str]) -> dict[str, dict[str, Any]]:
+#: Process options of the shared process in real time, unless --process-option says otherwise: without the
+#: process tap, because a composed CAN bridge then answered its sensors sooner (sensor to valve median
+#: 14-35 ms in three 20 s runs, against 47 ms-2.9 s in five with the tap: the tap serializes holding the GIL
+#: that the bridge's receive thread needs); on the simulated plant it made little difference.
+REALTIME_PROCESS_OPTIONS = {"process_tap": False}
+
+
+def process_options(layout: str, options: list[str], realtime: bool = False) -> dict[str, dict[str, Any]]:
     """The profile's ``processes:`` section for ``--process-option NAME=VALUE`` (each value read as YAML),
-    for the shared process of ``layout``; CompositionError names what is wrong."""
+    for the shared process of ``layout`` (in ``realtime``, over REALTIME_PROCESS_OPTIONS); CompositionError
+    names what is wrong."""
     from dcsteer_tools.container import CompositionError, check_options
 
     if not options:
-        return {}
+        return {SHARED_PROCESS[layout]: dict(REALTIME_PROCESS_OPTIONS)} if realtime and layout in SHARED_PROCESS else {}
     if layout not in SHARED_PROCESS:
         raise CompositionError(f"--process-option needs a layout with a shared process "
                                f"({', '.join(SHARED_PROCESS)}), not {layout}")
-    values = {}
+    values: dict[str, Any] = dict(REALTIME_PROCESS_OPTIONS) if realtime else {}
     for option in options:
         name, sep, value = option.partition("=")
         if not sep or not name:
@@ -151,7 +159,7 @@ def run_sim(args: argparse.Namespace) -> int:
             print(f"dcsteer sim: refused {name} {value:g}: allowed {low:g}..{high:g}")
             return 2
     try:
-        processes = process_options(args.layout, args.process_option)
+        processes = process_options(args.layout, args.process_option, realtime=args.mode == "realtime")
     except ValueError as exc:
         print(f"dcsteer sim: refused {exc}")
         return 2

@@ -35,7 +35,7 @@ def run_truck(args: argparse.Namespace) -> int:
         print(f"dcsteer truck: refused --duration {args.duration:g}: allowed 0.001..36000")
         return 2
     try:
-        processes = process_options(args.layout, args.process_option)
+        processes = process_options(args.layout, args.process_option, realtime=True)
     except ValueError as exc:
         print(f"dcsteer truck: refused {exc}")
         return 2
