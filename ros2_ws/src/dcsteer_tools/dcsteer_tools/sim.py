@@ -34,7 +34,8 @@ SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
 #: Process options of the shared process in real time, unless --process-option says otherwise: without the
 #: process tap, because a composed CAN bridge then answered its sensors sooner (sensor to valve median
 #: 14-35 ms in three 20 s runs, against 47 ms-2.9 s in five with the tap: the tap serializes holding the GIL
-#: that the bridge's receive thread needs); on the simulated plant it made little difference.
+#: that the bridge's receive thread needs); on the simulated plant it made little difference. Both are far
+#: from real time on two cores, and one 60 s run each tracked the other way (docs/composition.md).
 REALTIME_PROCESS_OPTIONS = {"process_tap": False}
 
 
