@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -12,6 +13,10 @@ from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.parameters import declare
 from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
+
+#: Lockstep: the longest a node holds its first answer for each of its outputs to have a reader; then it
+#: answers, and says which had none (a graph without a recorder).
+FIRST_ANSWER_HOLD_MAX_S = 10.0
 
 
 class _StepOutput:
@@ -24,6 +29,8 @@ class _StepOutput:
     def publish(self, msg: Any) -> None:
         if self._node.computing:
             self._node.step_outputs.append((self._publisher, msg))
+            if self._node.holding_first_answer:
+                return  # kept, and said once every output is read (GraphNode._release_first_answer)
         self._publisher.publish(msg)
 
     def __getattr__(self, name: str) -> Any:
@@ -36,22 +43,47 @@ class GraphNode(ComposableNode):
     In lockstep a repeat of the last step (the plant's, or the player's,
     while subscriptions match) makes it say that step's outputs again, so an
     answer lost on a subscription that was not yet matched cannot stall the
-    graph.
+    graph. Its first answer waits (on those repeats) until each of its
+    outputs has a reader, at most FIRST_ANSWER_HOLD_MAX_S: the plant holds
+    step 0 for the readers of its own outputs only, and a topic that only the
+    recorder reads (the supervisor's status) tells that the recorder, which
+    discovers topics periodically, has found this node's.
     """
 
     def __init__(self, name: str, **node_options: Any) -> None:
         self.step_outputs: list[tuple[Any, Any]] = []  # what the last step published, and where
         self.computing = False  # True while a step is computed
+        self.holding_first_answer = False
+        self._outputs: list[_StepOutput] | None = None  # the node's own; not /parameter_events, /diagnostics
         super().__init__(name, **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         self.diagnostics = Diagnostics(self)
         self.diagnostics.set_value("mode", self.timing.mode)
         self._inputs: StepInputs | None = None
+        self._outputs = []
+        self.holding_first_answer = self.timing.mode == "lockstep"
+        self._hold_since_s: float | None = None
 
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:
         """A publisher whose messages of a step are kept for a repeat (:class:`_StepOutput`)."""
-        return _StepOutput(super().create_publisher(msg_type, topic, qos_profile, **kwargs), self)
+        output = _StepOutput(super().create_publisher(msg_type, topic, qos_profile, **kwargs), self)
+        if self._outputs is not None:
+            self._outputs.append(output)
+        return output
+
+    def _release_first_answer(self) -> None:
+        """Say the held first answer once each output has a reader (or the hold has lasted its longest)."""
+        now = time.monotonic()
+        self._hold_since_s = now if self._hold_since_s is None else self._hold_since_s
+        unread = [o.topic_name for o in self._outputs or () if o.get_subscription_count() == 0]
+        if unread and now - self._hold_since_s < FIRST_ANSWER_HOLD_MAX_S:
+            return
+        if unread:
+            self.diagnostics.count(f"first answer said without readers on {', '.join(unread)}")
+        self.holding_first_answer = False
+        for publisher, msg in list(self.step_outputs):
+            publisher.publish(msg)
 
     def subscribe_steps(self, streams: list[InputStream], on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
         """Call ``on_step(stamp_ns, messages)`` once per step (see StepInputs)."""
@@ -63,6 +95,8 @@ class GraphNode(ComposableNode):
                 on_step(stamp, messages)
             finally:
                 self.computing = False
+            if self.holding_first_answer:
+                self._release_first_answer()
 
         self._inputs = StepInputs(
             self, streams, step, mode=self.timing.mode, step_ns=self.timing.step_ns,
@@ -70,7 +104,10 @@ class GraphNode(ComposableNode):
         )
 
     def _say_again(self) -> None:
-        """Publish the last step's outputs again."""
+        """Publish the last step's outputs again (the first answer: once it may be said)."""
+        if self.holding_first_answer:
+            self._release_first_answer()
+            return
         self.diagnostics.count("last step said again (a repeat came)", level=0)
         for publisher, msg in list(self.step_outputs):
             publisher.publish(msg)
