@@ -1,8 +1,10 @@
-"""The supervisor node as a process in real time: it decides by its watchdog when the steering controller stops."""
+"""The supervisor node as a process: in real time it decides by its watchdog when the steering controller stops;
+in lockstep its first answer waits for a reader of each of its outputs."""
 
 from __future__ import annotations
 
 import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
@@ -10,8 +12,10 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
 from dcsteer_common.config import share_path
+from dcsteer_common.graph_node import FIRST_ANSWER_HOLD_MAX_S
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_msgs.msg import (
+    ClutchCommand,
     ControllerState,
     FailSafeStatus,
     PumpState,
@@ -19,19 +23,17 @@ from dcsteer_msgs.msg import (
     RearAxleState,
     SteeringSetpoint,
     VehicleState,
+    YawMomentRequest,
 )
 from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
 
 
-def _supervisor(tmp_path: Path) -> subprocess.Popen[str]:
-    # The test's own 1 kHz timer stalls on a loaded machine: inputs count as fresh for 50 ms, not 5.
-    slack = tmp_path / "slack.yaml"
-    slack.write_text("/**:\n  ros__parameters:\n    limits:\n      input_timeout_s: 0.05\n")
-    files = [share_path("dcsteer_common", "config/graph_realtime.yaml"),
+def _supervisor(mode: str, *extra_files: Path) -> subprocess.Popen[str]:
+    files = [share_path("dcsteer_common", f"config/graph_{mode}.yaml"),
              share_path("dcsteer_common", "config/limits_single_rack.yaml"),
-             share_path("dcsteer_failsafe", "config/failsafe_supervisor.yaml"), slack]
+             share_path("dcsteer_failsafe", "config/failsafe_supervisor.yaml"), *extra_files]
     command = [str(package_prefix("dcsteer_failsafe") / "lib/dcsteer_failsafe/failsafe_supervisor"), "--ros-args"]
     for path in files:
         command += ["--params-file", str(path)]
@@ -39,7 +41,10 @@ def _supervisor(tmp_path: Path) -> subprocess.Popen[str]:
 
 
 def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any, tmp_path: Path) -> None:
-    node = _supervisor(tmp_path)
+    # The test's own 1 kHz timer stalls on a loaded machine: inputs count as fresh for 50 ms, not 5.
+    slack = tmp_path / "slack.yaml"
+    slack.write_text("/**:\n  ros__parameters:\n    limits:\n      input_timeout_s: 0.05\n")
+    node = _supervisor("realtime", slack)
     statuses: list[FailSafeStatus] = []
     rear: list[RearAxleCommand] = []
     reports: list[str] = []
@@ -94,3 +99,43 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
     assert last.mode_name in ("REAR_AXLE", "CLUTCH"), [s.reason for s in statuses[-3:]]
     assert "front lost" in last.reason and ("front_silent" in last.reason or "controller_holding" in last.reason)
     assert rear[-1].active == (last.mode_name == "REAR_AXLE")
+
+
+def test_the_first_answer_waits_for_a_reader_of_every_output_and_then_comes(ros_node: Any, spin: Any) -> None:
+    node = _supervisor("lockstep")
+    rear: list[RearAxleCommand] = []
+    ros_node.create_subscription(RearAxleCommand, "/rear_axle/command", rear.append, COMMAND_QOS)
+    ros_node.create_subscription(ClutchCommand, "/clutch/command", lambda _m: None, COMMAND_QOS)
+    ros_node.create_subscription(YawMomentRequest, "/brake/yaw_request", lambda _m: None, COMMAND_QOS)
+    publishers = {
+        "state": (ros_node.create_publisher(ControllerState, "/steering/controller_state", SENSOR_QOS),
+                  ControllerState(inputs_valid=True)),
+        "pump": (ros_node.create_publisher(PumpState, "/pump/state", SENSOR_QOS),
+                 PumpState(shaft_speed_rpm=1400.0, charge_pressure_pa=2.1e6)),
+        "setpoint": (ros_node.create_publisher(SteeringSetpoint, "/steering/setpoint", COMMAND_QOS),
+                     SteeringSetpoint()),
+        "vehicle": (ros_node.create_publisher(VehicleState, "/vehicle/state", SENSOR_QOS),
+                    VehicleState(speed_m_s=20.0)),
+        "rear": (ros_node.create_publisher(RearAxleState, "/rear_axle/state", SENSOR_QOS),
+                 RearAxleState(available=True)),
+    }
+
+    def step_zero() -> None:  # as the plant says step 0 until it is answered
+        for publisher, msg in publishers.values():
+            publisher.publish(msg)  # stamped 0: step 0
+
+    timer = ros_node.create_timer(0.2, step_zero)
+    try:
+        assert spin(ros_node, lambda: all(p.get_subscription_count() for p, _ in publishers.values()), 30.0)
+        first_step_s = time.monotonic()
+        spin(ros_node, lambda: bool(rear), 2.0)  # ten repeats of step 0
+        assert rear == [], "answered while /failsafe/status had no reader"
+        ros_node.create_subscription(FailSafeStatus, "/failsafe/status", lambda _m: None, STATUS_QOS)
+        assert spin(ros_node, lambda: bool(rear), 30.0)
+        assert rear[0].header.stamp.sec == 0 and rear[0].header.stamp.nanosec == 0
+        # Said because the status got its reader, not because the hold ran out.
+        assert time.monotonic() - first_step_s < FIRST_ANSWER_HOLD_MAX_S
+    finally:
+        ros_node.destroy_timer(timer)
+        node.terminate()
+        node.communicate(timeout=30)
