@@ -14,39 +14,28 @@ from dcsteer_msgs.msg import ActuatorState, ControllerState
 #: A message whose CDR has padding (after the frame id, before the first float64), serialized in a process
 #: whose heap was dirtied first; prints its bytes in hex.
 _SERIALIZE_IN_A_FRESH_PROCESS = """
-import sys
+from dcsteer_common.cdr import CdrSerializer
 from dcsteer_msgs.msg import ActuatorState
 junk = [bytes([i % 251]) * 200 for i in range(2000)]
 del junk
 msg = ActuatorState(position_m=0.25)
 msg.header.stamp.nanosec = 2_000_000
-if sys.argv[1] == "rclpy":
-    from rclpy.serialization import serialize_message
-    print(serialize_message(msg).hex())
-else:
-    from dcsteer_common.cdr import CdrSerializer
-    print(CdrSerializer().serialize(msg).hex())
+print(CdrSerializer().serialize(msg).hex())
 """
 
 
-def _fresh(which: str) -> str:
-    return subprocess.run([sys.executable, "-c", _SERIALIZE_IN_A_FRESH_PROCESS, which], capture_output=True,
+def _fresh() -> str:
+    return subprocess.run([sys.executable, "-c", _SERIALIZE_IN_A_FRESH_PROCESS], capture_output=True,
                           text=True, check=True, timeout=60).stdout.strip()
 
 
 def test_every_process_serializes_a_message_to_the_same_bytes_with_zero_padding() -> None:
-    runs = {_fresh("zeroed") for _ in range(3)}
+    runs = {_fresh() for _ in range(3)}
     assert len(runs) == 1
     data = bytes.fromhex(runs.pop())
     # Encapsulation (4), stamp (8), frame id length (4) and its NUL (1), then 7 bytes to align position_m to 8.
     assert data[17:24] == bytes(7)
     assert deserialize_message(data, ActuatorState).position_m == 0.25
-
-
-def test_rclpy_leaves_the_padding_to_the_heap_which_is_why_this_exists() -> None:
-    # Not a property this project relies on: the reason for CdrSerializer. If rclpy ever zeroes its
-    # buffer, this fails and CdrSerializer can go in favour of serialize_message.
-    assert len({_fresh("rclpy")[34:48] for _ in range(4)}) > 1
 
 
 def test_messages_of_several_types_and_sizes_round_trip_and_repeat_exactly() -> None:

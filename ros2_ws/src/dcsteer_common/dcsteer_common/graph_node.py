@@ -43,12 +43,17 @@ class GraphNode(ComposableNode):
     In lockstep a repeat of the last step (the plant's, or the player's,
     while subscriptions match) makes it say that step's outputs again, so an
     answer lost on a subscription that was not yet matched cannot stall the
-    graph. Its first answer waits (on those repeats) until each of its
-    outputs has a reader, at most FIRST_ANSWER_HOLD_MAX_S: the plant holds
-    step 0 for the readers of its own outputs only, and a topic that only the
-    recorder reads (the supervisor's status) tells that the recorder, which
-    discovers topics periodically, has found this node's.
+    graph. A node with ``first_answer_waits_for_readers`` (the supervisor)
+    holds its first answer (through those repeats) until each of its outputs
+    has a reader, at most FIRST_ANSWER_HOLD_MAX_S: the plant holds step 0 for
+    the readers of its own outputs only, and a topic that only the recorder
+    reads (the supervisor's status) tells that the recorder, which discovers
+    topics periodically, has found this node's.
     """
+
+    #: Lockstep: hold the first answer until every output has a reader (a node whose outputs only the
+    #: recorder may read; the controllers' outputs are read by the next node, and tests read some only).
+    first_answer_waits_for_readers = False
 
     def __init__(self, name: str, **node_options: Any) -> None:
         self.step_outputs: list[tuple[Any, Any]] = []  # what the last step published, and where
@@ -62,7 +67,7 @@ class GraphNode(ComposableNode):
         self.diagnostics.set_value("mode", self.timing.mode)
         self._inputs: StepInputs | None = None
         self._outputs = []
-        self.holding_first_answer = self.timing.mode == "lockstep"
+        self.holding_first_answer = self.first_answer_waits_for_readers and self.timing.mode == "lockstep"
         self._hold_since_s: float | None = None
 
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:

@@ -48,6 +48,9 @@ STATUS_EVERY = 10
 class FailSafeSupervisorNode(GraphNode):
     """Front health, /vehicle/state and /rear_axle/state to the fail-safe mode and the rear, clutch, brake commands."""
 
+    #: Its status is read by the recorder alone: its first commands wait until the recorder has found it.
+    first_answer_waits_for_readers = True
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__("failsafe_supervisor", **node_options)
         self.core = FailSafeSupervisor(declare(self, SupervisorParameters), self.limits)
