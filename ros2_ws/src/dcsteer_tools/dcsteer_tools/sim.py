@@ -45,11 +45,11 @@ def process_options(layout: str, options: list[str], realtime: bool = False) -> 
     names what is wrong."""
     from dcsteer_tools.container import CompositionError, check_options
 
-    if not options:
-        return {SHARED_PROCESS[layout]: dict(REALTIME_PROCESS_OPTIONS)} if realtime and layout in SHARED_PROCESS else {}
     if layout not in SHARED_PROCESS:
-        raise CompositionError(f"--process-option needs a layout with a shared process "
-                               f"({', '.join(SHARED_PROCESS)}), not {layout}")
+        if options:
+            raise CompositionError(f"--process-option needs a layout with a shared process "
+                                   f"({', '.join(SHARED_PROCESS)}), not {layout}")
+        return {}
     values: dict[str, Any] = dict(REALTIME_PROCESS_OPTIONS) if realtime else {}
     for option in options:
         name, sep, value = option.partition("=")
@@ -57,7 +57,7 @@ def process_options(layout: str, options: list[str], realtime: bool = False) -> 
             raise CompositionError(f"--process-option {option!r} must be NAME=VALUE")
         values[name] = yaml.safe_load(value)
     process = SHARED_PROCESS[layout]
-    return {process: check_options(values, f"--process-option (process {process})")}
+    return {process: check_options(values, f"--process-option (process {process})")} if values else {}
 
 
 def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> list[dict[str, Any]]:
