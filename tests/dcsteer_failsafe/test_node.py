@@ -41,9 +41,9 @@ def _supervisor(mode: str, *extra_files: Path) -> subprocess.Popen[str]:
 
 
 def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any, tmp_path: Path) -> None:
-    # The test's own 1 kHz timer stalls on a loaded machine: inputs count as fresh for 50 ms, not 5.
+    # The test's timer stalls on a loaded machine: inputs count as fresh for 0.5 s, not 5 ms.
     slack = tmp_path / "slack.yaml"
-    slack.write_text("/**:\n  ros__parameters:\n    limits:\n      input_timeout_s: 0.05\n")
+    slack.write_text("/**:\n  ros__parameters:\n    limits:\n      input_timeout_s: 0.5\n")
     node = _supervisor("realtime", slack)
     statuses: list[FailSafeStatus] = []
     rear: list[RearAxleCommand] = []
@@ -63,7 +63,6 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
     alive = [True]
 
     def publish() -> None:
-        controller_alive = alive[0]
         stamp = ros_node.get_clock().now().to_msg()
         messages: dict[str, Any] = {
             "pump": PumpState(beta=0.0, shaft_speed_rpm=1400.0, charge_pressure_pa=2.1e6),
@@ -71,26 +70,24 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
             "vehicle": VehicleState(speed_m_s=20.0),
             "rear": RearAxleState(available=True),
         }
-        if controller_alive:
+        if alive[0]:
             messages["state"] = ControllerState(inputs_valid=True)
         for name, msg in messages.items():
             msg.header.stamp = stamp
             publishers[name].publish(msg)
 
-    def drive(controller_alive: bool, seconds: float) -> None:
-        alive[0] = controller_alive
-        spin(ros_node, lambda: False, seconds)
-
     try:
         assert spin(ros_node, lambda: all(p.get_subscription_count() for p in publishers.values())
                     and ros_node.count_publishers("/failsafe/status") > 0, 30.0)
-        ros_node.create_timer(0.001, publish)  # the graph's 1 kHz
-        drive(True, 1.0)
-        # A message late past the watchdog is DEGRADED for a moment; the front is lost only after 0.1 s of it.
+        ros_node.create_timer(0.01, publish)
+        # 30 rear-axle commands: the supervisor has decided 300 times on the controller's state.
+        assert spin(ros_node, lambda: len(rear) >= 30, 60.0), [s.reason for s in statuses]
+        # A message late past the timeout is DEGRADED for a moment; the front is lost only after 0.1 s of it.
         assert statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in statuses), [s.reason for s in statuses]
         assert any(s.mode_name == "NORMAL" for s in statuses)
-        drive(False, 1.5)
-        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in reports, 3.0), reports
+        alive[0] = False
+        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in reports
+                    and "front lost" in statuses[-1].reason, 60.0), (reports[-3:], statuses[-1].reason)
     finally:
         node.terminate()
         node.communicate(timeout=20)

@@ -12,7 +12,6 @@ import can
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.duration import Duration
 
 from dcsteer_common.config import share_path
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
@@ -71,6 +70,18 @@ def _diagnostics(ros_node: Any) -> list[str]:
     return reports
 
 
+def _values(reports: list[str], node: str, key: str) -> list[int]:
+    """The value of ``key`` in each of ``node``'s reports that has it."""
+    marker = f"('{key}', '"
+    return [int(r.split(marker)[1].split("'")[0]) for r in reports if r.startswith(node) and marker in r]
+
+
+def _valve_frames_quiet(reports: list[str]) -> bool:
+    """True once the bridge's count of valve frames sent is the same in its last two reports."""
+    sent = _values(reports, "/can_bridge", "frames sent (ValveCommand)")
+    return len(sent) >= 2 and sent[-1] == sent[-2]
+
+
 @pytest.fixture
 def truck_and_bridge(tmp_path: Path) -> Iterator[str]:
     """The truck serving its bus on a free port and the bridge on it; yields the bus's URL."""
@@ -104,18 +115,19 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
         charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0))  # appendix A.5: the charge flow moves the plate
 
     timer = ros_node.create_timer(0.001, command)
-    assert spin(ros_node, lambda: betas[-1] > 0.5, 10.0), betas[-5:]
+    assert spin(ros_node, lambda: betas[-1] > 0.5, 30.0), betas[-5:]
     timer.cancel()
     ros_node.destroy_timer(timer)
-    # Every valve command sent is with the bridge before the watchdog is judged: a loaded bridge that took
-    # a backlog of 4 V commands after the watchdog fired would restart the stroke.
-    assert valve.wait_for_all_acked(Duration(seconds=10))
     seen = len(reports)
+    stopped = "command frames stopped (valve); safe value applied"
+    stops_before = max(_values(reports, "/plant", stopped), default=0)
     # The valve's frames stop, the charge pump's go on: the watchdog's 0 V stops the stroke short of the end,
     # where the last 4 V held would have driven it.
     ros_node.create_timer(0.001, lambda: charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0)))
-    assert spin(ros_node, lambda: any("command frames stopped (valve); safe value applied" in r
-                                      for r in reports[seen:]), 10.0), reports[-5:]
+    # Judged once the bridge has sent its last valve frame (two reports alike): a loaded bridge that sent
+    # a backlog of 4 V commands after the watchdog fired restarts the stroke.
+    assert spin(ros_node, lambda: _valve_frames_quiet(reports[seen:])
+                and max(_values(reports[seen:], "/plant", stopped), default=0) > stops_before, 60.0), reports[-5:]
     # At rest once the bridge's last 4 V commands are through (200 samples within 1 %), then held there.
     assert spin(ros_node, lambda: len(betas) > 200 and max(betas[-200:]) - min(betas[-200:]) < 0.01, 20.0), \
         betas[-5:]

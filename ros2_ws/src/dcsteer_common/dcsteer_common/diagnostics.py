@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from dcsteer_common.qos import DIAGNOSTICS_QOS
@@ -15,6 +17,9 @@ OK = DiagnosticStatus.OK[0]
 WARN = DiagnosticStatus.WARN[0]
 ERROR = DiagnosticStatus.ERROR[0]
 STALE = DiagnosticStatus.STALE[0]
+
+#: How long a node that exits on an error waits for /diagnostics readers to match and take its last report, s.
+LAST_REPORT_WAIT_S = 10.0
 
 
 class Diagnostics:
@@ -77,3 +82,25 @@ class Diagnostics:
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
+
+    def publish_last_report(self, level: int, message: str, max_wait_s: float = LAST_REPORT_WAIT_S) -> bool:
+        """Publish ``message`` as the node's last report before it exits; True once every reader has it.
+
+        A node that exits on an error has often only just started, and a
+        report published before discovery has matched a reader is lost
+        (/diagnostics is volatile). So this waits, at most ``max_wait_s``,
+        until a reader of another node is known and every known reader has
+        matched, then publishes and waits for their acknowledgements.
+        """
+        deadline = time.monotonic() + max_wait_s
+        while not self._readers_matched() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        self.raise_level(level, message)
+        self.publish()
+        return self._publisher.wait_for_all_acked(Duration(seconds=max(1.0, deadline - time.monotonic())))
+
+    def _readers_matched(self) -> bool:
+        readers = self._node.get_subscriptions_info_by_topic(self._publisher.topic_name)
+        own = self._node.get_fully_qualified_name()
+        others = [r for r in readers if f"{r.node_namespace.rstrip('/')}/{r.node_name}" != own]
+        return bool(others) and self._publisher.get_subscription_count() >= len(readers)

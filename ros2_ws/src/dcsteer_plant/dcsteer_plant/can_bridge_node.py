@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections import Counter
 from typing import Any
 
 import can
@@ -120,7 +121,7 @@ class CanBridgeNode(ComposableNode):
             self.create_subscription(TOPIC_TYPES[group.topic], group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
         self.frames_received = 0
-        self.frames_sent = 0
+        self.frames_sent: Counter[str] = Counter()  # by command frame: a test sees when one stream has gone quiet
         self._receiver = threading.Thread(target=self._receive_loop, name="can-receive", daemon=True)
         self._receiver.start()
         self.create_timer(1.0, self._report_counts)
@@ -160,7 +161,7 @@ class CanBridgeNode(ComposableNode):
                 return
             self._last_sent_s[frame_name] = now
             with self._counts_lock:
-                self.frames_sent += 1
+                self.frames_sent[frame_name] += 1
 
         return send
 
@@ -262,7 +263,8 @@ class CanBridgeNode(ComposableNode):
     def _report_counts(self) -> None:
         with self._counts_lock:
             self.diagnostics.set_value("frames received", self.frames_received)
-            self.diagnostics.set_value("frames sent", self.frames_sent)
+            for frame_name, sent in self.frames_sent.items():
+                self.diagnostics.set_value(f"frames sent ({frame_name})", sent)
 
     def destroy_node(self) -> None:
         """Stop receiving and close the bus before the node goes; log the real-time figures."""

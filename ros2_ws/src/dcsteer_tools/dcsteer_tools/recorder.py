@@ -149,7 +149,7 @@ class Recorder(Node):
                 Path(self.params.bag_path), self.params.chunk_size_bytes, self.params.compression
             )
         except BagError as exc:
-            self._fail(str(exc))
+            self._fail(str(exc), exiting=True)
             raise SystemExit(3) from None
         self.get_logger().info(f"recording to {self.bag.directory}")
         self._discover()
@@ -158,12 +158,18 @@ class Recorder(Node):
         self.create_timer(self.params.discovery_period_s, self._discover, clock=wall)
         self.create_timer(self.params.flush_interval_s, self._flush, clock=wall)
 
-    def _fail(self, message: str) -> None:
-        """A bag that cannot be written: say so on /diagnostics and stderr, stop recording."""
+    def _fail(self, message: str, exiting: bool = False) -> None:
+        """A bag that cannot be written: say so on stderr and /diagnostics, stop recording.
+
+        When the recorder exits on it, the report waits for the /diagnostics readers to match.
+        """
         self._failed = True
+        print(f"[recorder] error: {message}", file=sys.stderr, flush=True)
+        if exiting:
+            self._diagnostics.publish_last_report(ERROR, message)
+            return
         self._diagnostics.raise_level(ERROR, message)
         self._diagnostics.publish()
-        print(f"[recorder] error: {message}", file=sys.stderr, flush=True)
 
     def _wanted(self, topic: str) -> bool:
         return bool(self._include.search(topic)) and not (self._exclude and self._exclude.search(topic))
@@ -269,7 +275,7 @@ class Recorder(Node):
         directory = self.bag.directory
         self.close_bag()
         self._fail(f"only {free} bytes free on the file system of {directory}, below min_free_bytes = "
-                   f"{self.params.min_free_bytes}: bag closed, recording stopped")
+                   f"{self.params.min_free_bytes}: bag closed, recording stopped", exiting=True)
         self.exit_code = 3
         self.stop_requested.set()
 
