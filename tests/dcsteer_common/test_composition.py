@@ -27,6 +27,10 @@ class _FakePublisher:
         self.external_readers = external_readers
         self.written: list[Any] = []
 
+    @property
+    def handle(self) -> _FakePublisher:
+        return self  # rclpy's handle is the C publisher, which counts the readers too
+
     def get_subscription_count(self) -> int:
         return self.external_readers
 

@@ -89,6 +89,9 @@ class IntraProcessPublisher:
         self.node = node
         self._publisher = publisher
         self.msg_type = msg_type
+        self.topic_name: str = publisher.topic_name  # asked at every publication: not through rcl each time
+        # The C publisher's count itself, without rclpy's wrapper: asked at every publication too.
+        self._matched_readers = publisher.handle.get_subscription_count
         self.local: list[_Subscriber] = []
         self._latched = latched  # a late reader needs the DDS history: never through the tap
         self._routed_readers = -1
@@ -135,7 +138,7 @@ class IntraProcessPublisher:
 
     def external_subscription_count(self) -> int:
         """Matched DDS readers (outside the process, or not served in it)."""
-        return int(self._publisher.get_subscription_count())
+        return int(self._matched_readers())
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._publisher, name)

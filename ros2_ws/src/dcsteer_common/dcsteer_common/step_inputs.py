@@ -16,9 +16,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.time import Time
 
 from dcsteer_common.diagnostics import Diagnostics
 from dcsteer_common.lockstep import StepAligner, StepInput
@@ -125,4 +125,5 @@ class StepInputs:
 
 def to_time_msg(stamp: int) -> Any:
     """A builtin_interfaces/Time for a stamp in nanoseconds."""
-    return Time(nanoseconds=stamp).to_msg()
+    sec, nanosec = divmod(stamp, 1_000_000_000)  # as rclpy's Time.to_msg, without its C clock object
+    return TimeMsg(sec=sec, nanosec=nanosec)
