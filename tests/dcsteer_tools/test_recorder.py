@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import time
@@ -19,7 +20,8 @@ from std_msgs.msg import Float64MultiArray
 
 from dcsteer_common.qos import DIAGNOSTICS_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_msgs.msg import ActuatorState, FailSafeStatus
-from dcsteer_tools.bag import iter_complete_records, repair
+from dcsteer_tools.bag import is_closed, iter_complete_records, repair, repair_if_unclosed
+from dcsteer_tools.cli import main as cli_main
 from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
@@ -126,7 +128,8 @@ def test_no_message_lost_at_the_graphs_full_rates_over_20_s(tmp_path: Path, ros_
     assert {t: counts.get(t) for t in sent} == sent, output
 
 
-def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, ros_node: Any, spin: Any,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
     bag = tmp_path / "bag"
     rate_hz, flush_s = 500.0, 0.25
     recorder = _start_recorder(tmp_path, bag, flush_interval_s=flush_s)
@@ -141,9 +144,24 @@ def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, ros_node: Any,
     # Messages of the last flush interval, plus a margin of one discovery/flush period of jitter.
     allowed_loss = int(rate_hz * (flush_s + 0.05)) + int(rate_hz * 0.05)
     assert sent - allowed_loss <= len(kept) <= sent
-    assert repair(bag) == len(records)
+    assert not is_closed(bag)
+    assert cli_main(["bag", "info", str(bag)]) == 0
+    info = capsys.readouterr().out
+    assert "state:     not closed" in info and f"messages:  {len(records)}" in info
+    assert re.search(rf"/actuator/state +{len(kept)}  dcsteer_msgs/msg/ActuatorState", info), info
+    repaired = repair(bag)
+    assert repaired.messages == len(records) and repaired.original == bag / "bag_0.mcap.unclosed"
+    assert is_closed(bag) and repair_if_unclosed(bag) is None
     with AnyReader([bag]) as reader:
         assert sum(1 for c, _, _ in reader.messages() if c.topic == "/actuator/state") == len(kept)
+    with open(bag / "bag_0.mcap", "rb") as stream:  # the mcap library's reader takes it whole, with its index
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == len(records)
+    assert cli_main(["bag", "info", str(bag)]) == 0
+    assert "state:     closed" in capsys.readouterr().out
+    # The file as the recorder left it is kept: the repair loses nothing of it.
+    assert list(iter_complete_records(repaired.original)) == records
 
 
 def test_unwritable_directory_is_a_clear_error(tmp_path: Path) -> None:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import signal
 import subprocess
 import sys
 from collections import defaultdict
@@ -46,6 +48,16 @@ def _stream_bytes(bag: Path) -> dict[str, list[bytes]]:
             if connection.topic not in WALL_CLOCK_TOPICS:
                 data[connection.topic].append(bytes(raw))
     return data
+
+
+def _log_times_follow_the_stamps(bag: Path) -> bool:
+    """True when the log times of /actuator/state are the simulation's: rising with the header stamps over the
+    run, each within 0.1 s of its stamp (a recorder whose clock missed /clock logs every message at 0)."""
+    with AnyReader([bag]) as reader:
+        pairs = [(timestamp, reader.deserialize(raw, c.msgtype).header.stamp) for c, timestamp, raw in
+                 reader.messages(connections=[c for c in reader.connections if c.topic == "/actuator/state"])]
+    lags = [abs(log_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)) for log_ns, stamp in pairs]
+    return len(pairs) > 1000 and max(lags) <= 100_000_000
 
 
 @pytest.fixture(scope="module")
@@ -112,6 +124,7 @@ def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tupl
     assert set(composed) == set(isolated)
     for topic in composed:
         assert composed[topic] == isolated[topic], topic
+    assert _log_times_follow_the_stamps(two_runs[0] / "bag") and _log_times_follow_the_stamps(isolated_run / "bag")
 
 
 @pytest.mark.parametrize(
@@ -389,3 +402,44 @@ def test_truck_without_a_bus_says_nothing_came_and_fails(tmp_path: Path) -> None
     )
     assert result.returncode != 0
     assert "nothing came from the bus on /actuator/state, /pump/state, /vehicle/state" in result.stdout
+
+
+def _recorder_pid(run: Path) -> int:
+    """The pid of the recorder of the run in ``run`` (its command line names the run's parameter file)."""
+    for entry in Path("/proc").iterdir():
+        try:
+            command = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if any(a.endswith(b"/dcsteer_tools/recorder") for a in command) and str(run).encode() in b" ".join(command):
+            return int(entry.name)
+    raise AssertionError(f"no recorder process of {run}")
+
+
+def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    sim = subprocess.Popen([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "5", "--out", str(run)],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines, killed_at_s = [], None
+    try:
+        assert sim.stdout is not None
+        for line in sim.stdout:
+            lines.append(line)
+            progress = re.search(r"\[plant\]: simulated ([0-9.]+) of", line)
+            if killed_at_s is None and progress and float(progress.group(1)) >= 1.0:
+                os.kill(_recorder_pid(run), signal.SIGKILL)
+                killed_at_s = float(progress.group(1))
+    finally:
+        sim.wait(timeout=300)
+    output = "".join(lines)
+    assert killed_at_s is not None, output
+    assert "node recorder exited with code -9; the rest keeps running" in output
+    assert re.search(r"\[plant\]: simulated 5\.000 s in", output), output  # the steering ran to the end
+    assert sim.returncode == 1, output  # a node died: not a clean stop
+    assert re.search(r"dcsteer sim: bag .* was not closed .*; repaired: \d+ messages kept", output), output
+    bag = run / "bag"
+    with AnyReader([bag]) as reader:
+        assert {c.topic for c in reader.connections} >= set(CONTRACT_TOPICS)
+    # Every step up to 0.5 s (the recorder's flush interval) before the kill.
+    assert missing_steps(bag, round((killed_at_s - 0.5) * 1000)) == 0
+    assert (run / "report" / "report.html").is_file()

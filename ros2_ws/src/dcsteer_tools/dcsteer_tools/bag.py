@@ -9,7 +9,8 @@ Crash safety: chunks are closed when they reach ``chunk_size_bytes`` or when
 ``flush()`` is called (the recorder does so every flush interval), and
 metadata.yaml is rewritten after every flush. After a SIGKILL or a power
 cut the MCAP file holds every chunk closed so far and metadata.yaml the
-counts of the last flush; :func:`repair` rewrites such a bag whole.
+counts of the last flush; :func:`repair` rewrites such a bag whole, and
+:func:`repair_if_unclosed` is what every command that reads a bag calls first.
 """
 
 from __future__ import annotations
@@ -251,9 +252,46 @@ def message_counts(bag: Path) -> dict[str, int]:
     return {t["topic_metadata"]["name"]: int(t["message_count"]) for t in info["topics_with_message_count"]}
 
 
-def repair(bag: Path) -> int:
-    """Rewrite a bag cut short by a crash into a complete one; return the messages kept."""
+#: The MCAP magic that opens a file and, once its writer has finished it, closes it.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: The suffix of the file a repair keeps: the MCAP file as its recorder left it.
+UNCLOSED_SUFFIX = ".unclosed"
+
+
+def is_closed(bag: Path) -> bool:
+    """True when the bag's MCAP file ends with its footer's magic: its writer finished it."""
+    with open(mcap_file(bag), "rb") as stream:
+        size = stream.seek(0, os.SEEK_END)
+        if size < 2 * len(MCAP_MAGIC):
+            return False
+        stream.seek(-len(MCAP_MAGIC), os.SEEK_END)
+        return stream.read() == MCAP_MAGIC
+
+
+@dataclass(frozen=True)
+class BagRepair:
+    """What :func:`repair` did: the messages it kept, the time they span, and where the original is."""
+
+    messages: int
+    first_ns: int
+    last_ns: int
+    original: Path
+
+    def describe(self, bag: Path) -> str:
+        """One line for the user."""
+        span = f", {(self.last_ns - self.first_ns) * 1e-9:.2f} s" if self.messages else ""
+        return (f"bag {bag} was not closed (its recorder ended without finishing it); repaired: {self.messages} "
+                f"messages kept{span}; the file as it was left is {self.original}")
+
+
+def repair(bag: Path) -> BagRepair:
+    """Rewrite a bag cut short by a crash into a complete one, in place; the original file is kept beside it
+    (``<file>.unclosed``), as ``ros2 bag reindex`` would leave a bag readable by every reader."""
     bag = Path(bag)
+    if not bag.exists():
+        raise BagError(f"bag {bag} does not exist")
+    if not bag.is_dir():
+        raise BagError(f"{bag}: a repair rewrites a bag directory (metadata.yaml and its .mcap file), not a file")
     source = mcap_file(bag)
     records = list(iter_complete_records(source))
     qos_by_topic = {}
@@ -273,10 +311,58 @@ def repair(bag: Path) -> int:
             ))
         writer.write(channel.topic, message.data, message.log_time, message.publish_time, message.sequence)
     writer.close()
+    original = source.with_name(source.name + UNCLOSED_SUFFIX)
+    source.replace(original)
     (staging / f"{staging.name}_0.mcap").replace(source)
     (staging / "metadata.yaml").write_text(
         (staging / "metadata.yaml").read_text().replace(f"{staging.name}_0.mcap", source.name)
     )
     (staging / "metadata.yaml").replace(bag / "metadata.yaml")
     staging.rmdir()
-    return len(records)
+    times = [message.log_time for _, _, message in records]
+    return BagRepair(len(records), min(times, default=0), max(times, default=0), original)
+
+
+def repair_if_unclosed(bag: Path) -> str | None:
+    """Repair the bag if its recorder did not close it; the line that says so, or None for a closed bag."""
+    if is_closed(bag):
+        return None
+    return repair(bag).describe(bag)
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """One topic of a bag: its type and how many messages it holds."""
+
+    topic: str
+    msg_type: str
+    messages: int
+
+
+def summarize(bag: Path) -> tuple[bool, list[TopicSummary], int, int]:
+    """(closed, the topics, first and last log time in ns) of a bag; an unclosed one read up to its last
+    whole chunk."""
+    closed = is_closed(bag)
+    counts: dict[str, int] = {}
+    types: dict[str, str] = {}
+    first, last = 0, 0
+    if closed:
+        with open(mcap_file(bag), "rb") as stream:
+            summary = make_reader(stream).get_summary()
+        if summary is None or summary.statistics is None:
+            raise BagError(f"{mcap_file(bag)} is closed but holds no statistics")
+        for channel_id, channel in summary.channels.items():
+            schema = summary.schemas.get(channel.schema_id)
+            types[channel.topic] = schema.name if schema else ""
+            counts[channel.topic] = counts.get(channel.topic, 0) + summary.statistics.channel_message_counts.get(
+                channel_id, 0)
+        first, last = summary.statistics.message_start_time, summary.statistics.message_end_time
+    else:
+        times = []
+        for schema, channel, message in iter_complete_records(mcap_file(bag)):
+            types[channel.topic] = schema.name if schema else ""
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            times.append(message.log_time)
+        first, last = min(times, default=0), max(times, default=0)
+    topics = [TopicSummary(topic, types[topic], counts[topic]) for topic in sorted(counts)]
+    return closed, topics, first, last

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from dcsteer_tools.profile import ProfileError, installed_profiles, load_profile
 
@@ -24,14 +25,14 @@ def _launch(args: argparse.Namespace) -> int:
 
 def _replay(args: argparse.Namespace) -> int:
     import time
-    from pathlib import Path
 
-    from dcsteer_tools.run_profile import launch_run, write_run_profile
+    from dcsteer_tools.run_profile import launch_run, repair_if_unclosed_and_say, write_run_profile
 
     bag = Path(args.bag).resolve()
     if not bag.exists():
         print(f"dcsteer replay: bag {bag} does not exist", file=sys.stderr)
         return 2
+    repair_if_unclosed_and_say(bag, "replay")
     if args.through:
         from dcsteer_tools.replay_through import replay_through
 
@@ -58,17 +59,38 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from dcsteer_tools.report import write_report
+    from dcsteer_tools.run_profile import repair_if_unclosed_and_say
 
     bag = Path(args.bag).resolve()
     if not (bag / "metadata.yaml").exists() and not bag.is_file():
         print(f"dcsteer report: {bag} is not a bag (no metadata.yaml)", file=sys.stderr)
         return 2
+    repair_if_unclosed_and_say(bag, "report")
     out = Path(args.out).resolve() if args.out else bag.parent / "report"
     print(write_report(bag, out))
     print(f"dcsteer report: {out}")
+    return 0
+
+
+def _bag(args: argparse.Namespace) -> int:
+    from dcsteer_tools.bag import BagError, repair, summarize
+
+    bag = Path(args.bag).resolve()
+    try:
+        if args.action == "repair":
+            print(f"dcsteer bag repair: {repair(bag).describe(bag)}")
+            return 0
+        closed, topics, first_ns, last_ns = summarize(bag)
+    except (BagError, OSError) as exc:
+        print(f"dcsteer bag {args.action}: {exc}", file=sys.stderr)
+        return 2
+    state = "closed" if closed else "not closed (read up to its last whole chunk; `scripts/dcsteer bag repair`)"
+    print(f"bag:       {bag}\nstate:     {state}\nmessages:  {sum(t.messages for t in topics)}\n"
+          f"duration:  {(last_ns - first_ns) * 1e-9:.3f} s ({first_ns * 1e-9:.3f} to {last_ns * 1e-9:.3f})")
+    width = max((len(t.topic) for t in topics), default=5)
+    for topic in topics:
+        print(f"  {topic.topic:{width}s} {topic.messages:9d}  {topic.msg_type}")
     return 0
 
 
@@ -159,6 +181,11 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("bag", help="bag directory")
     report.add_argument("--out", help="report directory (default: <bag>/../report)")
     report.set_defaults(func=_report)
+
+    bag = sub.add_parser("bag", help="a bag's topics and counts (info), or make an unclosed bag whole (repair)")
+    bag.add_argument("action", choices=("info", "repair"))
+    bag.add_argument("bag", help="bag directory (or .mcap file)")
+    bag.set_defaults(func=_bag)
 
     bench = sub.add_parser(
         "bench", help="benchmarks: plant, tracking, failsafe, graph, realtime, record, can (print a table, write JSON)")

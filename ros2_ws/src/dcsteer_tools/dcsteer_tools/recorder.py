@@ -33,9 +33,12 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
-from rclpy.clock import ClockType
+from rclpy.clock import ClockType, ROSClock
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from dcsteer_common.composition import TAP_TYPE_NAME, split_tapped
 from dcsteer_common.diagnostics import ERROR, Diagnostics
@@ -224,10 +227,26 @@ class Recorder(Node):
             self._diagnostics.count("malformed process tap message", message=str(exc))
             return
         for topic, data in messages:
+            if topic == "/clock":
+                self._follow_tapped_clock(data)
             writer = self._writers.get(topic)
             if writer is not None:
                 writer(data)
                 self.tapped_messages += 1
+
+    def _follow_tapped_clock(self, data: bytes) -> None:
+        """With use_sim_time, a /clock that comes through a tap sets the node's clock, as the same message from
+        DDS sets it through the node's time source (the plant's /clock goes to the tap when only tap readers
+        read it): the log times are the simulation's, whichever way the messages came."""
+        clock = self.get_clock()
+        if not isinstance(clock, ROSClock) or not clock.ros_time_is_active:
+            return
+        try:
+            now = deserialize_message(data, ClockMsg).clock
+        except Exception as exc:  # a malformed carried message: counted, the clock keeps its time
+            self._diagnostics.count("malformed process tap message", message=f"/clock: {exc}")
+            return
+        clock.set_ros_time_override(Time.from_msg(now))
 
     def _writer_for(self, topic: str, timed: bool) -> Callable[..., None]:
         tally = self._tallies[topic]

@@ -62,6 +62,8 @@ def launch_and_report(profile_path: Path, command: str, duration_s: float | None
         return code or 1, None
     from dcsteer_tools.report import write_report
 
+    repair_if_unclosed_and_say(bag, command)
+
     print(write_report(bag, run_dir / "report"))
     return code, bag
 
@@ -74,3 +76,12 @@ def launch_run(profile_path: Path, duration_s: float | None = None) -> int:
         print(f"dcsteer: refused: {exc}")
         return 2
     return launch(profile, duration_s=duration_s, figures_path=profile_path.parent / "processes.json")
+
+
+def repair_if_unclosed_and_say(bag: Path, command: str) -> None:
+    """Before a command reads a bag: repair it if its recorder did not close it, and say so in one line."""
+    from dcsteer_tools.bag import repair_if_unclosed
+
+    said = repair_if_unclosed(bag)
+    if said:
+        print(f"dcsteer {command}: {said}", flush=True)

@@ -111,8 +111,9 @@ def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
     """The nodes every run has whatever the plant: the recorder (stopped last), the three controllers and the
     fail-safe supervisor."""
     return [
+        # The steering does not stop with its recorder: the launcher says so, and the bag is repaired after.
         graph_node("recorder", "dcsteer_tools", "recorder", mode, actuator,
-                   "package://dcsteer_tools/config/recorder.yaml", stop_last=True),
+                   "package://dcsteer_tools/config/recorder.yaml", stop_last=True, on_exit="continue"),
         graph_node("handwheel_feedback", "dcsteer_control", "handwheel_feedback", mode, actuator,
                    *control_files("handwheel_feedback", actuator)),
         graph_node("steering_controller", "dcsteer_control", "steering_controller", mode, actuator,
@@ -203,12 +204,14 @@ def run_sim(args: argparse.Namespace) -> int:
     if bag is None:
         return code
     if args.mode == "lockstep":
-        # A run stopped early (Ctrl-C) is checked up to the last step the plant moved past.
-        total, last = round(sim["duration_s"] * 1000), last_sensor_step(bag) or 0
-        steps = total if last >= total else max(0, last - 1)
-        missing = missing_steps(bag, steps) if code == 0 else None
-        print(f"dcsteer sim: steps of the lockstep streams missing from the bag: "
-              f"{f'{missing} (steps 0..{steps})' if missing is not None else 'not checked (the run failed)'}")
+        # A run stopped early (Ctrl-C, a recorder that died) is checked up to the last step its bag reached.
+        total, last = round(sim["duration_s"] * 1000), last_sensor_step(bag)
+        if last is None:
+            print("dcsteer sim: steps of the lockstep streams missing from the bag: not checked (no step recorded)")
+        else:
+            steps = total if last >= total else max(0, last - 1)
+            print(f"dcsteer sim: steps of the lockstep streams missing from the bag: {missing_steps(bag, steps)} "
+                  f"(steps 0..{steps})")
     print(f"dcsteer sim: bag {bag}\ndcsteer sim: report {run_dir / 'report'}")
     return code
 
