@@ -75,7 +75,8 @@ SHARED = ("graph.", "limits.")
 def test_a_value_that_names_no_parameter_is_refused(context: Context) -> None:
     node = _node(context, gain_k1=12.5, window=4, gain_k2=3.0)
     declare(node, Gains)
-    with pytest.raises(ParameterError, match="node 'gains_node' has no parameter 'gain_k2': misspelt"):
+    said = r"node 'gains_node' has no parameter 'gain_k2' \(did you mean 'gain_k1'\?\): misspelt"
+    with pytest.raises(ParameterError, match=said):
         refuse_undeclared(node, SHARED)
     node.destroy_node()
 

@@ -93,7 +93,7 @@ def test_profile_starts_separate_processes_and_stops_on_sigint_within_5_s() -> N
 @pytest.mark.graph
 @pytest.mark.parametrize(("bad_parameters", "said"), [
     ({"depth": 5000}, ("depth", "5000", "1000")),  # which parameter, which value, which range
-    ({"depht": 5}, ("has no parameter 'depht': misspelt",)),
+    ({"depht": 5}, ("has no parameter 'depht' (did you mean 'depth'?): misspelt",)),
 ])
 def test_node_refusing_its_parameter_is_reported_by_name(
     tmp_path: Path, bad_parameters: dict[str, int], said: tuple[str, ...]

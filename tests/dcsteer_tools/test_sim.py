@@ -133,6 +133,7 @@ def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tupl
         (("--fault", "pump_los@1"), "kind 'pump_los' is not one of"),
         (("--fault", "sensor_stuck:nose@1"), "target 'nose'"),
         (("--fault", "pump_loss"), "has no time"),
+        (("--fault", "sensor_drift:piston_position@1"), "sensor_drift needs a magnitude, the drift rate"),
         (("--speed", "50"), "refused --speed 50: allowed 0..35"),
         (("--process-option", "process_tap=maybe"), "process_tap 'maybe' must be true or false"),
         (("--process-option", "gc_freez=true"), "unknown option(s) gc_freez"),

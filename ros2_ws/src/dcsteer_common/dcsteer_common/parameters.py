@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
@@ -66,8 +67,12 @@ def refuse_undeclared(node: Node, shared_prefixes: tuple[str, ...]) -> None:
         and not any(name.startswith(p) and p not in used_shared for p in shared_prefixes)
     )
     if unknown:
+        named = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, declared, n=1, cutoff=0.75)
+            named.append(f"{name!r} (did you mean {close[0]!r}?)" if close else repr(name))
         raise ParameterError(
-            f"node '{node.get_name()}' has no parameter {', '.join(repr(n) for n in unknown)}: "
+            f"node '{node.get_name()}' has no parameter {', '.join(named)}: "
             "misspelt, or in a parameter file meant for another node"
         )
 

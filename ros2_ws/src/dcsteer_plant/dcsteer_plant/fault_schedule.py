@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import math
 
-from dcsteer_plant.faults import KINDS, Fault
+from dcsteer_plant.faults import KINDS, SENSOR_DRIFT, SENSOR_NOISE, Fault
+
+#: The kinds that do nothing without a magnitude, and what it is.
+MAGNITUDE_MEANS = {
+    SENSOR_DRIFT: "the drift rate in the sensor's unit per second (m/s for piston_position)",
+    SENSOR_NOISE: "the extra noise's standard deviation in the sensor's unit (m for piston_position)",
+}
 
 
 def parse_fault(spec: str) -> Fault:
@@ -29,6 +35,9 @@ def parse_fault(spec: str) -> Fault:
     target, _, magnitude_text = rest.partition(":")
     if kind not in KINDS:
         raise ValueError(f"fault {spec!r}: kind {kind!r} is not one of {', '.join(KINDS)}")
+    if active and kind in MAGNITUDE_MEANS and not magnitude_text:
+        raise ValueError(f"fault {spec!r}: {kind} needs a magnitude, {MAGNITUDE_MEANS[kind]}: write "
+                         f"{kind}:{target or 'TARGET'}:MAGNITUDE@{when}")
     try:
         magnitude = float(magnitude_text) if magnitude_text else 0.0
     except ValueError:
