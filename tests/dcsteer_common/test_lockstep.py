@@ -146,6 +146,44 @@ def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
     assert producer.poll(5.0) == StepWait.WAIT  # complete: nothing to hold
 
 
+def test_a_held_stream_is_not_waited_for_until_it_speaks_again() -> None:
+    producer = _producer()
+    producer.published(0.0)
+    producer.offer("valve", 0, "v0")
+    producer.offer("rear", 0, "r0")
+    producer.advance(0.0)
+    assert producer.poll(0.5) == StepWait.HOLD
+    assert producer.hold(0.5) == ["valve"]  # step 1 lacked the valve: lost, and on to step 2
+    assert producer.step == 2 and producer.lost == {"valve"}
+    assert producer.complete()  # the steps that follow do not wait for it
+    producer.advance(0.6)
+    assert producer.complete()
+    producer.offer("valve", 3 * STEP_NS, "v3")  # it speaks again: waited for from now on
+    assert producer.lost == set() and producer.complete()
+    producer.advance(0.7)
+    assert producer.missing() == ["valve"]
+
+
+def test_a_lost_input_is_stepped_without_until_a_message_of_a_later_step_comes() -> None:
+    aligner: StepAligner[str] = StepAligner(STEP_NS, INPUTS)
+    for name, stamp, value in _messages(3):
+        if not (name == "actuator" and stamp >= STEP_NS):  # the actuator falls silent after step 0
+            aligner.offer(name, stamp, value)
+    assert [s for s, _ in _drain(aligner)] == [0]
+    assert aligner.pending() == (1, ["actuator"])
+    aligner.lose(["actuator"])
+    assert _drain(aligner) == [(1, {"actuator": None, "setpoint": "setpoint@1", "vehicle": "vehicle@0"}),
+                               (2, {"actuator": None, "setpoint": "setpoint@2", "vehicle": "vehicle@0"})]
+    aligner.offer("actuator", 1 * STEP_NS, "late")  # of a step handed out: a duplicate, still lost
+    assert aligner.lost == {"actuator"}
+    aligner.offer("actuator", 3 * STEP_NS, "actuator@3")
+    assert aligner.lost == set()
+    aligner.offer("setpoint", 3 * STEP_NS, "setpoint@3")
+    assert _drain(aligner) == [(3, {"actuator": "actuator@3", "setpoint": "setpoint@3", "vehicle": "vehicle@0"})]
+    with pytest.raises(ValueError, match="cannot lose inputs"):
+        aligner.lose(["actuator", "setpoint", "vehicle"])
+
+
 def test_timing_samples_give_nearest_rank_percentiles() -> None:
     from dcsteer_common.latency import TimingSamples
 

@@ -22,6 +22,7 @@ from dcsteer_msgs.msg import (
     RearAxleCommand,
     RearAxleState,
     SteeringSetpoint,
+    ValveCommand,
     VehicleState,
     YawMomentRequest,
 )
@@ -54,6 +55,7 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
                                  lambda m: reports.extend(v.key for s in m.status for v in s.values), DIAGNOSTICS_QOS)
     publishers = {
         "state": ros_node.create_publisher(ControllerState, "/steering/controller_state", SENSOR_QOS),
+        "valve": ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS),
         "pump": ros_node.create_publisher(PumpState, "/pump/state", SENSOR_QOS),
         "setpoint": ros_node.create_publisher(SteeringSetpoint, "/steering/setpoint", COMMAND_QOS),
         "vehicle": ros_node.create_publisher(VehicleState, "/vehicle/state", SENSOR_QOS),
@@ -72,6 +74,7 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
         }
         if alive[0]:
             messages["state"] = ControllerState(inputs_valid=True)
+            messages["valve"] = ValveCommand(voltage_v=0.5)
         for name, msg in messages.items():
             msg.header.stamp = stamp
             publishers[name].publish(msg)
@@ -107,6 +110,7 @@ def test_the_first_answer_waits_for_a_reader_of_every_output_and_then_comes(ros_
     publishers = {
         "state": (ros_node.create_publisher(ControllerState, "/steering/controller_state", SENSOR_QOS),
                   ControllerState(inputs_valid=True)),
+        "valve": (ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS), ValveCommand()),
         "pump": (ros_node.create_publisher(PumpState, "/pump/state", SENSOR_QOS),
                  PumpState(shaft_speed_rpm=1400.0, charge_pressure_pa=2.1e6)),
         "setpoint": (ros_node.create_publisher(SteeringSetpoint, "/steering/setpoint", COMMAND_QOS),

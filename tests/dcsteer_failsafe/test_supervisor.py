@@ -22,7 +22,8 @@ from dcsteer_failsafe.supervisor import (
 DT_S = 0.001  # the control period: the supervisor runs every step
 HEALTHY = SupervisorInputs(
     tracking_error_m=2e-4, controller_inputs_valid=True, controller_saturated=False, beta_command=0.1,
-    beta_measured=0.1, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6, driver_wheel_angle_rad=0.02,
+    valve_voltage_v=0.5, beta_measured=0.1, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6,
+    driver_wheel_angle_rad=0.02,
     speed_m_s=20.0, yaw_rate_rad_s=0.0, front_wheel_angle_rad=0.0, rear_axle_available=True,
 )
 PUMP_LOST = dataclasses.replace(HEALTHY, pump_speed_rpm=0.0, controller_inputs_valid=False)

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -270,7 +271,10 @@ def test_where_the_plant_outlives_the_front_a_killed_front_leaves_the_rest_runni
             os.killpg(sim.pid, signal.SIGKILL)
     for node in ("handwheel_feedback", "steering_controller", "swash_plate_controller"):
         assert f"node {node} ended with its process controllers (code -9); the rest keeps running" in output
-    assert "failed: handwheel_feedback, steering_controller, swash_plate_controller" in output
+    failed = re.search(r"\[dcsteer launch\] failed: (.*)", output)
+    assert failed is not None, output[-3000:]
+    assert failed.group(1).split(", ") == ["handwheel_feedback", "steering_controller", "swash_plate_controller"], \
+        output[-3000:]
     assert (tmp_path / "run" / "bag" / "metadata.yaml").is_file()
 
 
@@ -405,22 +409,33 @@ def test_truck_without_a_bus_says_nothing_came_and_fails(tmp_path: Path) -> None
     assert "nothing came from the bus on /actuator/state, /pump/state, /vehicle/state" in result.stdout
 
 
-def _recorder_pid(run: Path) -> int:
-    """The pid of the recorder of the run in ``run`` (its command line names the run's parameter file)."""
+def _parent(pid: int) -> int:
+    # /proc/PID/stat: "pid (comm) state ppid ..."; comm may hold spaces, so split after its ")".
+    return int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+def _pid_of(ancestor: int, executable: str) -> int:
+    """The pid of the process of ``executable`` (PACKAGE/NAME) that ``ancestor`` started (the launcher's)."""
     for entry in Path("/proc").iterdir():
         try:
             command = (entry / "cmdline").read_bytes().split(b"\0")
-        except OSError:
+            if not any(a.endswith(f"/{executable}".encode()) for a in command):
+                continue
+            pid = int(entry.name)
+            while pid > 1:
+                pid = _parent(pid)
+                if pid == ancestor:
+                    return int(entry.name)
+        except (OSError, ValueError, IndexError):
             continue
-        if any(a.endswith(b"/dcsteer_tools/recorder") for a in command) and str(run).encode() in b" ".join(command):
-            return int(entry.name)
-    raise AssertionError(f"no recorder process of {run}")
+    raise AssertionError(f"no process {executable} started by {ancestor}")
 
 
-def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(tmp_path: Path) -> None:
-    run = tmp_path / "run"
-    sim = subprocess.Popen([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "5", "--out", str(run)],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def _sim_killing(run: Path, executable: str, *options: str) -> tuple[str, float, int]:
+    """A lockstep sim of 4 s in which ``executable``'s process is SIGKILLed once the plant has simulated 1 s;
+    (what it printed, the simulated time the plant reported just before the kill, its exit code)."""
+    sim = subprocess.Popen([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "4", "--out", str(run),
+                            *options], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines, killed_at_s = [], None
     try:
         assert sim.stdout is not None
@@ -428,15 +443,22 @@ def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(t
             lines.append(line)
             progress = re.search(r"\[plant\]: simulated ([0-9.]+) of", line)
             if killed_at_s is None and progress and float(progress.group(1)) >= 1.0:
-                os.kill(_recorder_pid(run), signal.SIGKILL)
+                os.kill(_pid_of(sim.pid, executable), signal.SIGKILL)
                 killed_at_s = float(progress.group(1))
     finally:
         sim.wait(timeout=300)
     output = "".join(lines)
     assert killed_at_s is not None, output
-    assert "node recorder exited with code -9; the rest keeps running" in output
-    assert re.search(r"\[plant\]: simulated 5\.000 s in", output), output  # the steering ran to the end
-    assert sim.returncode == 1, output  # a node died: not a clean stop
+    name = executable.rsplit("/", 1)[-1]
+    assert f"node {name} exited with code -9; the rest keeps running" in output
+    assert re.search(r"\[plant\]: simulated 4\.000 s in", output), output  # the plant ran to the end
+    return output, killed_at_s, sim.returncode
+
+
+def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    output, killed_at_s, code = _sim_killing(run, "dcsteer_tools/recorder")
+    assert code == 1, output  # a node died: not a clean stop
     assert re.search(r"dcsteer sim: bag .* was not closed .*; repaired: \d+ messages kept", output), output
     bag = run / "bag"
     with AnyReader([bag]) as reader:
@@ -444,3 +466,37 @@ def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(t
     # Every step up to 0.5 s (the recorder's flush interval) before the kill.
     assert missing_steps(bag, round((killed_at_s - 0.5) * 1000)) == 0
     assert (run / "report" / "report.html").is_file()
+
+
+def _stamp_s(msg: Any) -> float:
+    return float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+
+
+@pytest.mark.parametrize(("node", "output"), [
+    ("steering_controller", "/steering/controller_state"), ("swash_plate_controller", "/pump/valve_command"),
+    ("handwheel_feedback", "/steering/setpoint"),
+])
+def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs_to_the_end(
+        tmp_path: Path, node: str, output: str) -> None:
+    run = tmp_path / "run"
+    printed, _, code = _sim_killing(run, f"dcsteer_control/{node}", "--layout", "isolated")
+    assert code == 1, printed
+    with AnyReader([run / "bag"]) as reader:
+        stamps: dict[str, list[float]] = defaultdict(list)
+        statuses = []
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            if hasattr(msg, "header"):
+                stamps[connection.topic].append(_stamp_s(msg))
+            if connection.topic == "/failsafe/status":
+                statuses.append(msg)
+    # The plant's streams, the supervisor's commands and the recorder went on to the end.
+    for topic in ("/actuator/state", "/pump/state", "/rear_axle/command", "/rear_axle/state"):
+        assert max(stamps[topic]) == pytest.approx(4.0), topic
+    front_stopped_s = max(stamps[output])  # the dead node's last message
+    assert front_stopped_s < 3.5
+    lost = [s for s in statuses if "front lost" in s.reason]
+    assert lost, [s.reason for s in statuses]
+    # Lost 0.1 s (failsafe_supervisor.yaml: controller_hold_confirm_s) after the front's last message.
+    assert _stamp_s(lost[0]) - front_stopped_s <= 0.1 + 1e-6, (front_stopped_s, _stamp_s(lost[0]), lost[0].reason)
+    assert lost[-1].mode_name in ("REAR_AXLE", "CLUTCH") and _stamp_s(lost[-1]) == pytest.approx(4.0)

@@ -54,6 +54,9 @@ class GraphNode(ComposableNode):
     #: Lockstep: hold the first answer until every output has a reader (a node whose outputs only the
     #: recorder may read; the controllers' outputs are read by the next node, and tests read some only).
     first_answer_waits_for_readers = False
+    #: Lockstep: a step whose inputs do not all come within ``graph.command_timeout_s`` is computed without
+    #: them (None), as the plant holds a silent command (the supervisor, whose job is a node going silent).
+    steps_without_lost_inputs = False
 
     def __init__(self, name: str, **node_options: Any) -> None:
         self.step_outputs: list[tuple[Any, Any]] = []  # what the last step published, and where
@@ -106,6 +109,7 @@ class GraphNode(ComposableNode):
         self._inputs = StepInputs(
             self, streams, step, mode=self.timing.mode, step_ns=self.timing.step_ns,
             max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics, on_repeat=self._say_again,
+            lost_input_timeout_s=self.timing.command_timeout_s if self.steps_without_lost_inputs else None,
         )
 
     def _say_again(self) -> None:

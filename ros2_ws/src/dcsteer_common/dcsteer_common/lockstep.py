@@ -41,7 +41,9 @@ class StepAligner(Generic[T]):
     ``offer()`` each message with its stamp; ``pop_ready()`` returns the next
     step all of whose inputs are in (and the values), or None. Messages for
     steps already handed out are duplicates (a resent step) and are dropped;
-    a stamp that is no whole step is refused.
+    a stamp that is no whole step is refused. An input given up with
+    :meth:`lose` is not waited for (its value is None) until a message of a
+    step not yet handed out comes on it again.
     """
 
     def __init__(self, step_ns: int, inputs: list[StepInput]) -> None:
@@ -52,6 +54,7 @@ class StepAligner(Generic[T]):
             raise ValueError(f"inputs {names} must be a non-empty list of distinct names")
         self.step_ns = step_ns
         self.inputs = {i.name: i for i in inputs}
+        self.lost: set[str] = set()
         self._trigger = min(inputs, key=lambda i: i.period_steps)
         self._buffers: dict[str, dict[int, T]] = {i.name: {} for i in inputs}
         self._last_step: int | None = None
@@ -77,9 +80,37 @@ class StepAligner(Generic[T]):
         if last is not None and step <= last and step != self.inputs[name].step_for(last):
             self.duplicates += 1
             return
+        if name in self.lost and (last is None or step > last):
+            self.lost.discard(name)  # it speaks again: waited for from the next step on
+            self._choose_trigger()
         self._buffers[name][step] = value
 
-    def pop_ready(self) -> tuple[int, Mapping[str, T]] | None:
+    def lose(self, names: list[str]) -> None:
+        """Stop waiting for ``names`` (a node that went silent): steps are complete without them."""
+        unknown = [n for n in names if n not in self.inputs]
+        if unknown or len(names) == len(self.inputs):
+            raise ValueError(f"cannot lose inputs {names}: need some of {sorted(self.inputs)}, not all")
+        self.lost.update(names)
+        self._choose_trigger()
+
+    def _choose_trigger(self) -> None:
+        present = [i for n, i in self.inputs.items() if n not in self.lost]
+        self._trigger = min(present, key=lambda i: i.period_steps)
+
+    def pending(self) -> tuple[int, list[str]] | None:
+        """The oldest step not handed out that some input has a message of, and the inputs it lacks."""
+        last = self._last_step
+        steps = [s for name, buffer in self._buffers.items() if name not in self.lost for s in buffer
+                 if (last is None or s > last) and s == self.inputs[name].step_for(s)
+                 and self.inputs[name].period_steps == self._trigger.period_steps]
+        if not steps:
+            return None
+        step = min(steps)
+        lacking = [name for name, spec in self.inputs.items()
+                   if name not in self.lost and spec.step_for(step) not in self._buffers[name]]
+        return step, lacking
+
+    def pop_ready(self) -> tuple[int, Mapping[str, T | None]] | None:
         """The oldest complete step and its inputs, or None if none is complete.
 
         An incomplete step older than a complete one can never be completed
@@ -89,9 +120,10 @@ class StepAligner(Generic[T]):
         candidates = sorted(s for s in self._buffers[self._trigger.name]
                             if self._last_step is None or s > self._last_step)
         for index, step in enumerate(candidates):
-            wanted = {name: spec.step_for(step) for name, spec in self.inputs.items()}
-            if all(wanted[name] in self._buffers[name] for name in self.inputs):
-                values = {name: self._buffers[name][wanted[name]] for name in self.inputs}
+            wanted = {name: spec.step_for(step) for name, spec in self.inputs.items() if name not in self.lost}
+            if all(wanted[name] in self._buffers[name] for name in wanted):
+                values: dict[str, T | None] = {name: None for name in self.lost}
+                values.update({name: self._buffers[name][wanted[name]] for name in wanted})
                 self.skipped += index
                 self._last_step = step
                 self._prune(step)
@@ -124,7 +156,9 @@ class LockstepProducer(Generic[T]):
     k % p == 0) or once :meth:`poll` says HOLD (``command_timeout_s`` of
     wall time without them). Step 0 is resent every ``resend_s`` until
     answered, and abandoned after ``startup_timeout_s``. ``take(k)`` hands
-    out the commands of step k (older ones are dropped). Times are wall
+    out the commands of step k (older ones are dropped). A stream whose
+    command was held is ``lost``, as a silent node on a bus: later steps do
+    not wait for it, until a command of it comes again. Times are wall
     seconds of one monotonic clock.
     """
 
@@ -139,6 +173,7 @@ class LockstepProducer(Generic[T]):
         self.resend_s = resend_s
         self._buffers: dict[str, dict[int, T]] = {w.name: {} for w in waited}
         self.step = 0
+        self.lost: set[str] = set()
         self._due_now = self.due(0)  # the streams due at the current step, asked for at every command
         self._started_s: float | None = None
         self._step_since_s = 0.0
@@ -161,12 +196,23 @@ class LockstepProducer(Generic[T]):
         step, remainder = divmod(stamp_ns, self.step_ns)
         if remainder:
             raise ValueError(f"stamp {stamp_ns} ns is not a multiple of the step {self.step_ns} ns")
+        if name in self.lost:
+            self.lost.discard(name)  # it speaks again: waited for from now on
+            self._due_now = self.due(self.step)
         if step >= self.step:
             self._buffers[name][step] = value
 
     def due(self, step: int) -> list[str]:
-        """The waited streams that carry a command at ``step``."""
-        return [n for n, w in self.waited.items() if step % w.period_steps == 0]
+        """The waited streams, but lost ones, that carry a command at ``step``."""
+        return [n for n, w in self.waited.items() if step % w.period_steps == 0 and n not in self.lost]
+
+    def hold(self, now_s: float) -> list[str]:
+        """Give up on the current step's missing commands (after :meth:`poll` said HOLD): their streams are
+        lost; then on to the next step. Returns the streams newly lost."""
+        missing = self.missing()
+        self.lost.update(missing)
+        self.advance(now_s)
+        return missing
 
     def missing(self) -> list[str]:
         """The due streams whose command of the current step has not come."""

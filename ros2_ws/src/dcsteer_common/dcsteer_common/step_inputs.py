@@ -12,11 +12,13 @@ calls ``on_step(stamp_ns, values)``:
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -56,6 +58,7 @@ class StepInputs:
         max_age_s: float,
         diagnostics: Diagnostics,
         on_repeat: Callable[[], None] | None = None,
+        lost_input_timeout_s: float | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r} is not one of {', '.join(MODES)}")
@@ -73,6 +76,11 @@ class StepInputs:
         self._subscriptions = [
             node.create_subscription(s.msg_type, s.topic, self._receiver(s.name), s.qos) for s in streams
         ]
+        self._lost_input_timeout_s = lost_input_timeout_s
+        self._pending_since: tuple[int, float] | None = None  # (step, wall time) of the step waited for
+        if mode == "lockstep" and lost_input_timeout_s is not None:
+            node.create_timer(min(0.05, lost_input_timeout_s / 5), self._watch_lost_inputs,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _receiver(self, name: str) -> Callable[[Any], None]:
         def receive(msg: Any) -> None:
@@ -88,16 +96,38 @@ class StepInputs:
                 except ValueError as exc:
                     self._diagnostics.count(f"off-step stamp on {name}", message=str(exc))
                     return
-                while (ready := self.aligner.pop_ready()) is not None:
-                    step, values = ready
-                    self._on_step(step * self.aligner.step_ns, values)
-                self._diagnostics.set_value("lockstep skipped steps", self.aligner.skipped)
+                self._step_while_ready()
                 return
             self._latest[name] = (stamp, msg)
             if name == self._trigger:
                 self._on_step(stamp, self.fresh_messages(self._node.get_clock().now().nanoseconds))
 
         return receive
+
+    def _step_while_ready(self) -> None:
+        while (ready := self.aligner.pop_ready()) is not None:
+            step, values = ready
+            self._on_step(step * self.aligner.step_ns, values)
+        self._diagnostics.set_value("lockstep skipped steps", self.aligner.skipped)
+
+    def _watch_lost_inputs(self) -> None:
+        """Lockstep: a step that lacks inputs for ``lost_input_timeout_s`` of wall time is computed without
+        them, and they are not waited for until they speak again (the plant holds a silent command so too)."""
+        pending = self.aligner.pending()
+        if pending is None or not pending[1]:
+            self._pending_since = None
+            return
+        step, lacking = pending
+        now = time.monotonic()
+        if self._pending_since is None or self._pending_since[0] != step:
+            self._pending_since = (step, now)
+            return
+        if self._lost_input_timeout_s is None or now - self._pending_since[1] < self._lost_input_timeout_s:
+            return
+        self.aligner.lose(lacking)
+        self._diagnostics.count(f"input lost ({', '.join(lacking)}): stepping without it until it comes again")
+        self._pending_since = None
+        self._step_while_ready()
 
     def age_beyond_period_s(self, now_ns: int, messages: Mapping[str, Any]) -> float:
         """Age of the oldest of ``messages`` less its stream's period and one step, s (inf if one is None).

@@ -37,6 +37,7 @@ from dcsteer_msgs.msg import (
     RearAxleCommand,
     RearAxleState,
     SteeringSetpoint,
+    ValveCommand,
     VehicleState,
     YawMomentRequest,
 )
@@ -50,6 +51,7 @@ class FailSafeSupervisorNode(GraphNode):
 
     #: Its status is read by the recorder alone: its first commands wait until the recorder has found it.
     first_answer_waits_for_readers = True
+    steps_without_lost_inputs = True
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__("failsafe_supervisor", **node_options)
@@ -68,6 +70,7 @@ class FailSafeSupervisorNode(GraphNode):
         slow = self.timing.vehicle_period_steps
         self.subscribe_steps([
             InputStream("controller_state", ControllerState, "steering/controller_state", SENSOR_QOS),
+            InputStream("valve", ValveCommand, "pump/valve_command", COMMAND_QOS),
             InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
             InputStream("setpoint", SteeringSetpoint, "steering/setpoint", COMMAND_QOS),
             InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, slow),
@@ -85,7 +88,7 @@ class FailSafeSupervisorNode(GraphNode):
             dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
         self._silent = False
-        out = self.core.update(self._supervisor_inputs(messages), dt_s)
+        out = self.core.update(SupervisorInputs.from_messages(messages), dt_s)
         self._calls += 1
         period = self.timing.vehicle_period_steps
         if self.timing.mode == "lockstep":
@@ -107,7 +110,7 @@ class FailSafeSupervisorNode(GraphNode):
         self.diagnostics.count("no steering controller state: watchdog decides")
         dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
-        out = self.core.update(self._supervisor_inputs(self.fresh_inputs()), dt_s)
+        out = self.core.update(SupervisorInputs.from_messages(self.fresh_inputs()), dt_s)
         self._report(out, self.get_clock().now().nanoseconds, sends=True)
 
     def _elapsed_s(self, now_ns: int, last_ns: int) -> float:
@@ -117,13 +120,6 @@ class FailSafeSupervisorNode(GraphNode):
         one late call never confirms a fault on its own; the watchdog's ticks count the rest.
         """
         return min(max((now_ns - last_ns) * 1e-9, 1e-6), self._watchdog_period_s)
-
-    @staticmethod
-    def _supervisor_inputs(messages: Mapping[str, Any]) -> SupervisorInputs:
-        return SupervisorInputs.from_messages(
-            messages["controller_state"], messages["pump"], messages["setpoint"], messages["vehicle"],
-            messages["rear_axle"],
-        )
 
     def _report(self, out: SupervisorOutput, stamp: int, sends: bool) -> None:
         """A changed mode logged and counted, a changed status sent, at any step; the commands if ``sends``."""

@@ -41,7 +41,7 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
   ``charge_pressure_confirm_s`` (no swash-plate control, A.4);
 - ``controller_holding``: the steering controller held its output (inputs
   missing, stale or not finite), ``controller_hold_confirm_s``;
-- ``front_silent``: no controller state or pump state at all,
+- ``front_silent``: no controller state, valve command or pump state at all,
   ``controller_hold_confirm_s``.
 
 Every condition is timed in whole control steps, so a confirmation time
@@ -134,6 +134,7 @@ class SupervisorInputs:
     controller_inputs_valid: bool  # /steering/controller_state
     controller_saturated: bool  # /steering/controller_state
     beta_command: float  # /steering/controller_state
+    valve_voltage_v: float  # /pump/valve_command: the swash-plate controller speaks
     beta_measured: float  # /pump/state
     pump_speed_rpm: float  # /pump/state
     charge_pressure_pa: float  # /pump/state
@@ -144,16 +145,19 @@ class SupervisorInputs:
     rear_axle_available: bool  # /rear_axle/state
 
     @classmethod
-    def from_messages(
-        cls, controller_state: Any, pump: Any, setpoint: Any, vehicle: Any, rear_axle: Any
-    ) -> SupervisorInputs:
-        """From the five topics' messages (or objects with their fields); NaN or False for a None."""
+    def from_messages(cls, messages: Mapping[str, Any]) -> SupervisorInputs:
+        """From the messages (or objects with their fields) of the six inputs, by the names of
+        FailSafeSupervisorNode's streams: controller_state, valve, pump, setpoint, vehicle, rear_axle;
+        NaN or False for a None."""
         nan = math.nan
+        state, valve, pump = messages["controller_state"], messages["valve"], messages["pump"]
+        setpoint, vehicle, rear_axle = messages["setpoint"], messages["vehicle"], messages["rear_axle"]
         return cls(
-            tracking_error_m=controller_state.tracking_error_m if controller_state else nan,
-            controller_inputs_valid=bool(controller_state.inputs_valid) if controller_state else False,
-            controller_saturated=bool(controller_state.saturated) if controller_state else False,
-            beta_command=controller_state.beta_command if controller_state else nan,
+            tracking_error_m=state.tracking_error_m if state else nan,
+            controller_inputs_valid=bool(state.inputs_valid) if state else False,
+            controller_saturated=bool(state.saturated) if state else False,
+            beta_command=state.beta_command if state else nan,
+            valve_voltage_v=valve.voltage_v if valve else nan,
             beta_measured=pump.beta if pump else nan,
             pump_speed_rpm=pump.shaft_speed_rpm if pump else nan,
             charge_pressure_pa=pump.charge_pressure_pa if pump else nan,
@@ -245,7 +249,8 @@ class FailSafeSupervisor:
             self._beta_residual += (1.0 - math.exp(-p.beta_residual_cutoff_rad_s * dt_s)) * (
                 beta_difference - self._beta_residual)
         present: dict[str, float] = {}
-        if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.pump_speed_rpm)):
+        if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.valve_voltage_v)
+                and math.isfinite(inputs.pump_speed_rpm)):
             present["front_silent"] = p.controller_hold_confirm_s
         error = abs(inputs.tracking_error_m)
         if inputs.controller_saturated and error > p.tracking_error_saturated_max_m:

@@ -388,13 +388,14 @@ class TruckSimNode(ComposableNode):
             self.destroy_timer(self._ticker)
             end_node(self, 4)
         elif action == StepWait.HOLD:
-            missing = ", ".join(self.producer.missing())
             if self.step >= self.total_steps:
                 self.finish_lockstep()
                 return
-            self.diagnostics.count(f"command timeout ({missing}); last held", level=WARN)
             self.advance(self.commands_for(self.step))
-            self.producer.advance(now)
+            lost = ", ".join(self.producer.hold(now))
+            # Held as a bus holds a silent node's last frame; not waited for again until it speaks.
+            self.diagnostics.count(f"command timeout ({lost}); last held, not waited for until it comes again",
+                                   level=WARN)
             self.publish_step(self.step * self.timing.step_ns)
             self.step_while_complete()
 

@@ -295,11 +295,13 @@ def run_closed_loop(
         valve = swash_plate.update(
             SwashPlateInputs.from_messages(SimpleNamespace(beta=steer.beta_command), pump, 0.0), dt_s
         )
-        failsafe = supervisor.update(SupervisorInputs.from_messages(
-            SimpleNamespace(tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid,
-                            saturated=steer.saturated, beta_command=steer.beta_command), pump,
-            setpoint, vehicle, rear_axle,
-        ), dt_s)
+        failsafe = supervisor.update(SupervisorInputs.from_messages({
+            "controller_state": SimpleNamespace(
+                tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid, saturated=steer.saturated,
+                beta_command=steer.beta_command),
+            "valve": SimpleNamespace(voltage_v=valve.valve_voltage_v), "pump": pump, "setpoint": setpoint,
+            "vehicle": vehicle, "rear_axle": rear_axle,
+        }), dt_s)
         commands = truck.commands
         if supervise and k % timing.vehicle_period_steps == 0:
             commands = replace(

@@ -39,7 +39,8 @@ CONTROL_NODES = {
     ),
     "failsafe_supervisor": NodeIO(
         "dcsteer_failsafe", "failsafe_supervisor", "package://dcsteer_failsafe/config/failsafe_supervisor.yaml",
-        ("/steering/controller_state", "/pump/state", "/steering/setpoint", "/vehicle/state", "/rear_axle/state"),
+        ("/steering/controller_state", "/pump/valve_command", "/pump/state", "/steering/setpoint", "/vehicle/state",
+         "/rear_axle/state"),
         ("/rear_axle/command", "/clutch/command", "/brake/yaw_request", "/failsafe/status"),
     ),
 }

@@ -109,26 +109,27 @@ def graph_node(name: str, package: str, executable: str, mode: str, actuator: st
 
 def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
     """The nodes every run has whatever the plant: the recorder (stopped last), the three controllers and the
-    fail-safe supervisor."""
+    fail-safe supervisor. None of them ends the graph when it dies: the plant steps on (holding a dead node's
+    commands), the supervisor takes over from a dead front, and the launcher names the dead node."""
+    goes_on = {"on_exit": "continue"}
     return [
-        # The steering does not stop with its recorder: the launcher says so, and the bag is repaired after.
         graph_node("recorder", "dcsteer_tools", "recorder", mode, actuator,
-                   "package://dcsteer_tools/config/recorder.yaml", stop_last=True, on_exit="continue"),
+                   "package://dcsteer_tools/config/recorder.yaml", stop_last=True, **goes_on),
         graph_node("handwheel_feedback", "dcsteer_control", "handwheel_feedback", mode, actuator,
-                   *control_files("handwheel_feedback", actuator)),
+                   *control_files("handwheel_feedback", actuator), **goes_on),
         graph_node("steering_controller", "dcsteer_control", "steering_controller", mode, actuator,
-                   *control_files("arc_controller", actuator)),
+                   *control_files("arc_controller", actuator), **goes_on),
         graph_node("swash_plate_controller", "dcsteer_control", "swash_plate_controller", mode, actuator,
-                   "package://dcsteer_control/config/swash_plate_controller.yaml"),
+                   "package://dcsteer_control/config/swash_plate_controller.yaml", **goes_on),
         graph_node("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor", mode, actuator,
-                   "package://dcsteer_failsafe/config/failsafe_supervisor.yaml"),
+                   "package://dcsteer_failsafe/config/failsafe_supervisor.yaml", **goes_on),
     ]
 
 
 def can_bridge_node(mode: str, actuator: str) -> dict[str, Any]:
     """The CAN bridge in place of the simulated plant (its bus is set by the run's parameters)."""
     return graph_node("can_bridge", "dcsteer_plant", "can_bridge", mode, actuator,
-                      "package://dcsteer_plant/config/can_bridge.yaml")
+                      "package://dcsteer_plant/config/can_bridge.yaml", on_exit="continue")
 
 
 def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
