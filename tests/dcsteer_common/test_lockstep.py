@@ -134,12 +134,18 @@ def test_step_0_is_resent_until_answered_then_abandoned() -> None:
     assert producer.elapsed_s(12.5) == pytest.approx(2.5)
 
 
-def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
+def _producer_at_step_1(now_s: float) -> LockstepProducer[str]:
+    """A producer whose step 0 was answered in full, on step 1 since ``now_s``."""
     producer = _producer()
     producer.published(0.0)
     producer.offer("valve", 0, "v0")
     producer.offer("rear", 0, "r0")
-    producer.advance(1.0)
+    producer.advance(now_s)
+    return producer
+
+
+def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
+    producer = _producer_at_step_1(1.0)
     assert producer.poll(1.49) == StepWait.WAIT
     assert producer.poll(1.5) == StepWait.HOLD
     producer.offer("valve", STEP_NS, "v1")
@@ -147,11 +153,7 @@ def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
 
 
 def test_a_held_stream_is_not_waited_for_until_it_speaks_again() -> None:
-    producer = _producer()
-    producer.published(0.0)
-    producer.offer("valve", 0, "v0")
-    producer.offer("rear", 0, "r0")
-    producer.advance(0.0)
+    producer = _producer_at_step_1(0.0)
     assert producer.poll(0.5) == StepWait.HOLD
     assert producer.hold(0.5) == ["valve"]  # step 1 lacked the valve: lost, and on to step 2
     assert producer.step == 2 and producer.lost == {"valve"}
