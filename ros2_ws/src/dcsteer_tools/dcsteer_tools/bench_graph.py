@@ -78,9 +78,11 @@ def run_lockstep_sim(duration_s: float, out: Path, *options: str) -> dict[str, A
 
 
 def machine() -> dict[str, Any]:
-    """What the figures were measured on."""
+    """What the figures were measured on, and at which commit."""
+    from dcsteer_tools.bench_tracking import machine as host
+
     return {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
-            "system": platform.platform()}
+            "system": platform.platform(), "commit": host()["commit"]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
             results["layouts"] = {name: run_lockstep_sim(args.duration, Path(tmp) / name, *RUNS[name])
                                   for name in runs}
             print_graph(results)
-    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
+    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}, "
+          f"commit {results['commit']}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0
