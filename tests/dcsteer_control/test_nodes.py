@@ -33,6 +33,16 @@ def _stamped(msg: Any, step: int) -> Any:
     return msg
 
 
+def _said_until_answered(ros_node: Any, spin: Any, send: Any, answered: Any) -> bool:
+    """Send a step's inputs, and again every 0.5 s (at most 30 s) until ``answered()``, as the plant says a
+    step again: the node's output may not have matched the test's subscription when it first answers."""
+    for _ in range(60):
+        send()
+        if spin(ros_node, answered, 0.5):
+            return True
+    return False
+
+
 def test_steering_controller_holds_beta_on_nan_and_reports_it(ros_node: Any, spin: Any) -> None:
     node = _node("steering_controller", "arc_controller.yaml", "lockstep")
     betas: dict[int, float] = {}
@@ -50,14 +60,16 @@ def test_steering_controller_holds_beta_on_nan_and_reports_it(ros_node: Any, spi
     try:
         assert spin(ros_node, lambda: all(p.get_subscription_count() for p in (setpoint, actuator, pump))
                     and ros_node.count_publishers("/pump/swash_plate_command") > 0, 30.0)
-        spin(ros_node, lambda: False, 0.3)
         for step in range(200):
             position = math.nan if 100 <= step < 110 else 0.0
-            clock.publish(Clock(clock=_stamped(SteeringSetpoint(), step).header.stamp))
-            setpoint.publish(_stamped(SteeringSetpoint(position_m=0.002), step))
-            actuator.publish(_stamped(ActuatorState(position_m=position), step))
-            pump.publish(_stamped(PumpState(beta=0.0, shaft_speed_rpm=1400.0), step))
-            assert spin(ros_node, lambda s=step: s in betas, 5.0), step
+
+            def send(step: int = step, position: float = position) -> None:
+                clock.publish(Clock(clock=_stamped(SteeringSetpoint(), step).header.stamp))
+                setpoint.publish(_stamped(SteeringSetpoint(position_m=0.002), step))
+                actuator.publish(_stamped(ActuatorState(position_m=position), step))
+                pump.publish(_stamped(PumpState(beta=0.0, shaft_speed_rpm=1400.0), step))
+
+            assert _said_until_answered(ros_node, spin, send, lambda s=step: s in betas), step
         for step in range(200, 1300, 50):  # on to the next 1 Hz diagnostics tick of sim time
             clock.publish(Clock(clock=_stamped(SteeringSetpoint(), step).header.stamp))
             spin(ros_node, lambda: False, 0.02)
@@ -82,12 +94,14 @@ def test_swash_plate_controller_answers_each_step_with_its_stamp(ros_node: Any, 
     try:
         assert spin(ros_node, lambda: command.get_subscription_count() and pump.get_subscription_count()
                     and ros_node.count_publishers("/pump/valve_command") > 0, 30.0)
-        spin(ros_node, lambda: False, 0.3)
         for step in (0, 1, 2, 3):
-            pump.publish(_stamped(PumpState(beta=0.1), step))  # arrival order must not matter
-            command.publish(_stamped(SwashPlateCommand(beta=0.5), step))
-            assert spin(ros_node, lambda s=step: s in stamps, 5.0)
+            def send(step: int = step) -> None:
+                pump.publish(_stamped(PumpState(beta=0.1), step))  # arrival order must not matter
+                command.publish(_stamped(SwashPlateCommand(beta=0.5), step))
+
+            assert _said_until_answered(ros_node, spin, send, lambda s=step: s in stamps), stamps
     finally:
         node.terminate()
         node.communicate(timeout=20)
-    assert stamps == [0, 1, 2, 3]
+    # Each step answered with its own stamp, in order (a repeat of a step is answered again, not recomputed).
+    assert sorted(set(stamps)) == [0, 1, 2, 3] and stamps == sorted(stamps)

@@ -89,8 +89,11 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
         assert statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in statuses), [s.reason for s in statuses]
         assert any(s.mode_name == "NORMAL" for s in statuses)
         alive[0] = False
+        # Decided by the watchdog, and a rear-axle command sent since the mode changed.
         assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in reports
-                    and "front lost" in statuses[-1].reason, 60.0), (reports[-3:], statuses[-1].reason)
+                    and "front lost" in statuses[-1].reason
+                    and rear[-1].active == (statuses[-1].mode_name == "REAR_AXLE"), 60.0), \
+            (reports[-3:], statuses[-1].reason, rear[-1].active)
     finally:
         node.terminate()
         node.communicate(timeout=20)
