@@ -98,8 +98,11 @@ class StepAligner(Generic[T]):
         self._trigger = min(present, key=lambda i: i.period_steps)
 
     def pending(self) -> tuple[int, list[str]] | None:
-        """The oldest step not handed out that some input has a message of, and the inputs it lacks."""
+        """The oldest step not handed out that some input has a message of, and the inputs it lacks; None
+        before the first complete step (a graph that starts is waited for, so start-up stays reproducible)."""
         last = self._last_step
+        if last is None:
+            return None
         steps = [s for name, buffer in self._buffers.items() if name not in self.lost for s in buffer
                  if (last is None or s > last) and s == self.inputs[name].step_for(s)
                  and self.inputs[name].period_steps == self._trigger.period_steps]
