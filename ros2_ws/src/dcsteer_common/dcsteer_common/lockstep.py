@@ -103,9 +103,9 @@ class StepAligner(Generic[T]):
         last = self._last_step
         if last is None:
             return None
-        steps = [s for name, buffer in self._buffers.items() if name not in self.lost for s in buffer
-                 if (last is None or s > last) and s == self.inputs[name].step_for(s)
-                 and self.inputs[name].period_steps == self._trigger.period_steps]
+        fastest = [n for n, i in self.inputs.items()
+                   if n not in self.lost and i.period_steps == self._trigger.period_steps]
+        steps = [s for name in fastest for s in self._buffers[name] if s > last]
         if not steps:
             return None
         step = min(steps)
