@@ -14,6 +14,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
 from dcsteer_common.config import share_path
+from dcsteer_common.limits import limits_file
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from dcsteer_msgs.msg import ChargePumpCommand, PumpState, ValveCommand, VehicleState
 from dcsteer_plant.can_bus import free_port
@@ -47,7 +48,7 @@ def _truck(tmp_path: Path, port: int, mode: str = "realtime", **sim: Any) -> sub
 
 
 def _bridge(tmp_path: Path, port: int) -> subprocess.Popen[str]:
-    return _node(tmp_path, "can_bridge", [CONFIG / "can_bridge.yaml"],
+    return _node(tmp_path, "can_bridge", [limits_file("single_rack"), CONFIG / "can_bridge.yaml"],
                  {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}})
 
 
@@ -76,10 +77,10 @@ def _values(reports: list[str], node: str, key: str) -> list[int]:
     return [int(r.split(marker)[1].split("'")[0]) for r in reports if r.startswith(node) and marker in r]
 
 
-def _valve_frames_quiet(reports: list[str]) -> bool:
-    """True once the bridge's count of valve frames sent is the same in its last two reports."""
-    sent = _values(reports, "/can_bridge", "frames sent (ValveCommand)")
-    return len(sent) >= 2 and sent[-1] == sent[-2]
+def _now(ros_node: Any, msg: Any) -> Any:
+    """``msg`` stamped now: a command answers the sensor data of now (the bridge drops a stale one)."""
+    msg.header.stamp = ros_node.get_clock().now().to_msg()
+    return msg
 
 
 @pytest.fixture
@@ -111,8 +112,9 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
 
     # Topics to frames: a valve voltage strokes the swash plate over the bus; 1 kHz keeps the watchdog fed.
     def command() -> None:
-        valve.publish(ValveCommand(voltage_v=4.0))
-        charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0))  # appendix A.5: the charge flow moves the plate
+        valve.publish(_now(ros_node, ValveCommand(voltage_v=4.0)))
+        # Appendix A.5: the charge flow moves the plate.
+        charge_pump.publish(_now(ros_node, ChargePumpCommand(speed_rpm=4562.0)))
 
     timer = ros_node.create_timer(0.001, command)
     assert spin(ros_node, lambda: betas[-1] > 0.5, 30.0), betas[-5:]
@@ -123,12 +125,11 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     stops_before = max(_values(reports, "/plant", stopped), default=0)
     # The valve's frames stop, the charge pump's go on: the watchdog's 0 V stops the stroke short of the end,
     # where the last 4 V held would have driven it.
-    ros_node.create_timer(0.001, lambda: charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0)))
-    # Judged once the bridge has sent its last valve frame (two reports alike): a loaded bridge that sent
-    # a backlog of 4 V commands after the watchdog fired restarts the stroke.
-    assert spin(ros_node, lambda: _valve_frames_quiet(reports[seen:])
-                and max(_values(reports[seen:], "/plant", stopped), default=0) > stops_before, 60.0), reports[-5:]
-    # At rest once the bridge's last 4 V commands are through (200 samples within 1 %), then held there.
+    # A loaded bridge's backlog of 4 V commands is stale by then, and dropped, so it cannot restart the stroke.
+    ros_node.create_timer(0.001, lambda: charge_pump.publish(_now(ros_node, ChargePumpCommand(speed_rpm=4562.0))))
+    assert spin(ros_node, lambda: max(_values(reports[seen:], "/plant", stopped), default=0) > stops_before,
+                60.0), reports[-5:]
+    # At rest (200 samples within 1 %), then held there.
     assert spin(ros_node, lambda: len(betas) > 200 and max(betas[-200:]) - min(betas[-200:]) < 0.01, 20.0), \
         betas[-5:]
     held = betas[-1]
@@ -137,9 +138,29 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     assert held < 0.9 and max(betas[count:]) < held + 0.02, (held, max(betas[count:]))
 
     # Out of range on the topic: the bridge refuses it by name and sends nothing.
-    valve.publish(ValveCommand(voltage_v=55.0))
+    valve.publish(_now(ros_node, ValveCommand(voltage_v=55.0)))
     assert spin(ros_node, lambda: any("refused /pump/valve_command: CAN frame ValveCommand: voltage_v = 55.0 "
                                       "refused, allowed -10..10" in r for r in reports), 10.0), reports[-5:]
+    # Stale: 4 V that answers sensor data of 100 s ago is dropped by name (once a loaded bridge's backlog of
+    # older commands has drained), no valve frame goes out, and the plate does not move.
+    def stale() -> None:
+        late = _now(ros_node, ValveCommand(voltage_v=4.0))
+        late.header.stamp.sec -= 100
+        valve.publish(late)
+
+    stale_timer = ros_node.create_timer(0.001, stale)
+    assert spin(ros_node, lambda: any("stale /pump/valve_command dropped: stamped 100.0" in r
+                                      and "allowed 0.005 s (limits.input_timeout_s)" in r for r in reports), 20.0), \
+        [r for r in reports if r.startswith("/can_bridge")][-3:]
+    before = betas[-1]
+    count = len(betas)
+    reported = len(_values(reports, "/can_bridge", "frames sent (ValveCommand)"))
+    assert spin(ros_node, lambda: len(betas) > count + 500
+                and len(_values(reports, "/can_bridge", "frames sent (ValveCommand)")) > reported + 1, 10.0)
+    stale_timer.cancel()
+    sent = _values(reports, "/can_bridge", "frames sent (ValveCommand)")[reported - 1:]
+    assert len(set(sent)) == 1, sent
+    assert max(betas[count:]) < before + 0.02, (before, max(betas[count:]))
 
     # Malformed frames from a third node on the bus: both ends count them and keep going.
     injector = can.Bus(interface="remote", channel=truck_and_bridge)
@@ -181,8 +202,8 @@ def test_the_bridge_reopens_a_bus_that_went_away(tmp_path: Path, ros_node: Any, 
         charge_pump = ros_node.create_publisher(ChargePumpCommand, "/pump/charge_pump_command", COMMAND_QOS)
 
         def command() -> None:
-            valve.publish(ValveCommand(voltage_v=4.0))
-            charge_pump.publish(ChargePumpCommand(speed_rpm=4562.0))
+            valve.publish(_now(ros_node, ValveCommand(voltage_v=4.0)))
+            charge_pump.publish(_now(ros_node, ChargePumpCommand(speed_rpm=4562.0)))
 
         ros_node.create_timer(0.001, command)
         assert spin(ros_node, lambda: betas[-1] > 0.3, 10.0), betas[-5:]

@@ -14,8 +14,11 @@ the bridge reads. A malformed frame (wrong length or format, a signal outside
 its range, an error frame), a topic whose frames of a cycle did not all come,
 and a command the database cannot carry (55 V for the valve) are counted in
 /diagnostics and dropped, never passed on and never fatal; the truck's I/O
-module then falls back to its safe value when a command stops. A bus that
-fails is reported and reopened.
+module then falls back to its safe value when a command stops. In real time
+a command stamped more than ``limits.input_timeout_s`` from now is stale (it
+answers sensor data the controllers themselves would refuse as missing): it
+is dropped and counted too, so a bridge that fell behind never drives the
+truck with a backlog. A bus that fails is reported and reopened.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.latency import TimingSamples
+from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.node_main import run, running, wait_unless_stopped
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
@@ -87,6 +91,7 @@ class CanBridgeNode(ComposableNode):
         super().__init__("can_bridge", **node_options)
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.bus_params = declare(self, CanBusParameters, "can.")
+        self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         try:
             self.codec = CanCodec(self.bus_params.dbc_file or default_dbc_path())
         except FrameError as exc:
@@ -100,6 +105,7 @@ class CanBridgeNode(ComposableNode):
             g.topic: self.create_publisher(TOPIC_TYPES[g.topic], g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
         }
         self._last_sent_s: dict[str, float] = {}
+        self._max_command_age_ns = round(self.limits.input_timeout_s * 1e9)
         self.valve_latency = TimingSamples()
         # A frame is due once its cycle time, less half a control step of arrival jitter, has passed;
         # in lockstep the simulated truck waits for every step's commands, so each one goes out.
@@ -133,9 +139,17 @@ class CanBridgeNode(ComposableNode):
 
         def send(msg: Any) -> None:
             now = time.monotonic()
-            if frame_name == VALVE_FRAME and not self.lockstep:
+            if not self.lockstep:
                 # Stamped with the receipt of the sensor frames it answers, on the same wall clock.
-                self.valve_latency.add(time.time_ns() - stamp_ns(msg))
+                age_ns = time.time_ns() - stamp_ns(msg)
+                if frame_name == VALVE_FRAME:
+                    self.valve_latency.add(age_ns)
+                if abs(age_ns) > self._max_command_age_ns:
+                    self.diagnostics.count(
+                        f"stale /{group.topic} dropped", level=WARN,
+                        message=f"stale /{group.topic} dropped: stamped {age_ns * 1e-9:.3f} s ago, allowed "
+                                f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
+                    return
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
                 return
             try:

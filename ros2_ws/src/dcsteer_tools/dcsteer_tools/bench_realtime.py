@@ -10,9 +10,10 @@ recorder on:
 * step lateness p99: how late the timer began a step (the loop's jitter);
 * held on stale inputs: steps on which a controller held its output because
   an input was older than ``limits.input_timeout_s`` (from /diagnostics);
-* sensor to valve: a valve command's arrival at the plant (or, behind the
-  bridge, its sending by the bridge) after the stamp of the sensors it
-  answers, p50, p99, max;
+* behind the bridge, the commands it dropped as stale (stamped more than
+  ``limits.input_timeout_s`` before they came);
+* sensor to valve: a valve command's arrival at the plant (or at the
+  bridge) after the stamp of the sensors it answers, p50, p99, max;
 * CPU of each process, share of one core from the graph's readiness;
 * true tracking error, rms and max, against the same scenario in lockstep.
 """
@@ -48,20 +49,23 @@ def _sim(out: Path, *options: str) -> str:
     return output
 
 
-def held_steps(bag: Path) -> dict[str, int]:
-    """The last ``held steps`` each controller reported on /diagnostics (0 if it never held)."""
+def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
+    """The last ``held steps`` each controller reported on /diagnostics (0 if it never held), and the
+    commands the CAN bridge dropped as stale (its last counts, summed over the command topics)."""
     from rosbags.highlevel import AnyReader
 
     held = dict.fromkeys(CONTROLLERS, 0)
+    stale: dict[str, int] = {}
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic == "/diagnostics"]
         for connection, _, raw in reader.messages(connections=connections):
             for status in reader.deserialize(raw, connection.msgtype).status:
-                if status.hardware_id in held:
-                    for value in status.values:
-                        if value.key == "held steps":
-                            held[status.hardware_id] = int(value.value)
-    return held
+                for value in status.values:
+                    if status.hardware_id in held and value.key == "held steps":
+                        held[status.hardware_id] = int(value.value)
+                    elif status.hardware_id == "can_bridge" and value.key.startswith("stale /"):
+                        stale[value.key] = int(value.value)
+    return held, sum(stale.values())
 
 
 def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
@@ -72,7 +76,7 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
     latency = figures["can_bridge" if plant == "can" else "plant"]["sensor_to_valve"]
     processes = json.loads((out / "processes.json").read_text())
     metrics = json.loads((out / "report/metrics.json").read_text())
-    held = held_steps(out / "bag")
+    held, stale_commands = held_and_stale(out / "bag")
     return {
         "steps": loop["steps"],
         "overruns": loop["overruns"],
@@ -81,6 +85,7 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
         "step_lateness_p99_us": loop["step_lateness"]["p99_us"],
         "held_on_stale_inputs": sum(held.values()),
         "held_by_controller": held,
+        "stale_commands_dropped": stale_commands,
         "sensor_to_valve_us": latency,
         "cpu_share_of_one_core": {name: p["cpu_s_since_ready"] / p["wall_s_since_ready"]
                                   for name, p in processes.items() if p["wall_s_since_ready"]},
@@ -115,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
             ("overruns (share of steps)", f"{run['overrun_share']:.4f}", f"<= {TARGETS['overrun_share']}"),
             ("step lateness p99 (us)", f"{run['step_lateness_p99_us']:.0f}", ""),
             ("steps held on stale inputs", f"{run['held_on_stale_inputs']}", "0"),
+            *([("commands the bridge dropped as stale", f"{run['stale_commands_dropped']}", "")]
+              if plant == "can" else []),
             ("sensor to valve p50 / p99 / max (us)",
              f"{latency['p50_us']:.0f}/{latency['p99_us']:.0f}/{latency['max_us']:.0f}",
              f"p99 <= {TARGETS['sensor_to_valve_p99_us'][plant]}"),
