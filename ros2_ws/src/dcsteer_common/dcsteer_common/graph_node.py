@@ -12,7 +12,9 @@ from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.parameters import declare
+from dcsteer_common.qos import QOS_OF_ROLE
 from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
+from dcsteer_common.streams import NODE_STREAMS, STREAMS
 
 #: Lockstep: the longest a node holds its first answer for each of its outputs to have a reader; then it
 #: answers, and says which had none (a graph without a recorder).
@@ -40,6 +42,10 @@ class _StepOutput:
 class GraphNode(ComposableNode):
     """A node that reads ``graph.*`` and ``limits.*`` and computes once per step.
 
+    ``name`` is the node's entry of :data:`dcsteer_common.streams.NODE_STREAMS`:
+    its inputs and outputs, their types, QoS and rates come from there
+    (:meth:`subscribe_steps`, :meth:`graph_publishers`).
+
     In lockstep a repeat of the last step (the plant's, or the player's,
     while subscriptions match) makes it say that step's outputs again, so an
     answer lost on a subscription that was not yet matched cannot stall the
@@ -64,6 +70,7 @@ class GraphNode(ComposableNode):
         self.holding_first_answer = False
         self._outputs: list[_StepOutput] | None = None  # the node's own; not /parameter_events, /diagnostics
         super().__init__(name, **node_options)
+        self.streams = NODE_STREAMS[name]
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         self.diagnostics = Diagnostics(self)
@@ -93,8 +100,16 @@ class GraphNode(ComposableNode):
         for publisher, msg in list(self.step_outputs):
             publisher.publish(msg)
 
-    def subscribe_steps(self, streams: list[InputStream], on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
-        """Call ``on_step(stamp_ns, messages)`` once per step (see StepInputs)."""
+    def graph_publishers(self) -> dict[str, Any]:
+        """A publisher of each of the node's outputs, by topic."""
+        return {topic: self.create_publisher(STREAMS[topic].msg_type, topic, QOS_OF_ROLE[STREAMS[topic].role])
+                for topic in self.streams.outputs}
+
+    def subscribe_steps(self, on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
+        """Call ``on_step(stamp_ns, messages)`` once per step with the node's inputs by name (see StepInputs)."""
+        streams = [InputStream(name, STREAMS[topic].msg_type, topic, QOS_OF_ROLE[STREAMS[topic].role],
+                               STREAMS[topic].period_steps(self.timing.vehicle_period_steps))
+                   for name, topic in self.streams.inputs]
 
         def step(stamp: int, messages: Mapping[str, Any]) -> None:
             self.step_outputs.clear()

@@ -2,6 +2,8 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dcsteer_common.streams import COMMAND, SENSOR, STATUS
+
 #: Reliable delivery holds only within the writer's history: a sample lost in transport is
 #: resent from it. 10,000 samples are 10 s at 1 kHz, room for a recorder stalled by a loaded
 #: machine (measured: depth 100 lost 2 of 20,000 messages at the graph's full rate; depth 1000
@@ -26,6 +28,8 @@ STATUS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+#: The QoS of each role of a graph stream (dcsteer_common.streams).
+QOS_OF_ROLE = {SENSOR: SENSOR_QOS, COMMAND: COMMAND_QOS, STATUS: STATUS_QOS}
 #: /diagnostics, as diagnostic_aggregator expects it.
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,

@@ -12,15 +12,10 @@ from typing import Any
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
-from dcsteer_common.step_inputs import InputStream
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
 from dcsteer_msgs.msg import (
-    ActuatorState,
-    HandwheelState,
     HandwheelTorqueCommand,
     SteeringSetpoint,
-    VehicleState,
 )
 
 
@@ -30,13 +25,10 @@ class HandwheelFeedbackNode(GraphNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("handwheel_feedback", **node_options)
         self.core = HandwheelFeedback(declare(self, HandwheelFeedbackParameters), self.limits)
-        self.setpoint_pub = self.create_publisher(SteeringSetpoint, "steering/setpoint", COMMAND_QOS)
-        self.torque_pub = self.create_publisher(HandwheelTorqueCommand, "handwheel/torque_command", COMMAND_QOS)
-        self.subscribe_steps([
-            InputStream("handwheel", HandwheelState, "handwheel/state", SENSOR_QOS),
-            InputStream("actuator", ActuatorState, "actuator/state", SENSOR_QOS),
-            InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, self.timing.vehicle_period_steps),
-        ], self.on_step)
+        publishers = self.graph_publishers()
+        self.setpoint_pub = publishers["steering/setpoint"]
+        self.torque_pub = publishers["handwheel/torque_command"]
+        self.subscribe_steps(self.on_step)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: setpoint and feel torque."""

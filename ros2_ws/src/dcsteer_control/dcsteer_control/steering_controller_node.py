@@ -13,14 +13,9 @@ from dcsteer_common.diagnostics import WARN
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
-from dcsteer_common.step_inputs import InputStream
 from dcsteer_control.steering import SteeringController, SteeringControllerParameters, SteeringInputs
 from dcsteer_msgs.msg import (
-    ActuatorState,
     ControllerState,
-    PumpState,
-    SteeringSetpoint,
     SwashPlateCommand,
 )
 
@@ -33,13 +28,10 @@ class SteeringControllerNode(GraphNode):
         self.parameters = declare(self, SteeringControllerParameters)
         self.core = SteeringController(self.parameters, self.limits)
         self.diagnostics.set_value("controller", self.parameters.controller)
-        self.beta_pub = self.create_publisher(SwashPlateCommand, "pump/swash_plate_command", COMMAND_QOS)
-        self.state_pub = self.create_publisher(ControllerState, "steering/controller_state", SENSOR_QOS)
-        self.subscribe_steps([
-            InputStream("setpoint", SteeringSetpoint, "steering/setpoint", COMMAND_QOS),
-            InputStream("actuator", ActuatorState, "actuator/state", SENSOR_QOS),
-            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
-        ], self.on_step)
+        publishers = self.graph_publishers()
+        self.beta_pub = publishers["pump/swash_plate_command"]
+        self.state_pub = publishers["steering/controller_state"]
+        self.subscribe_steps(self.on_step)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: beta and the controller state."""

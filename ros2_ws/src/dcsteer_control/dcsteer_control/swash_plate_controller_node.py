@@ -12,13 +12,9 @@ from typing import Any
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
-from dcsteer_common.step_inputs import InputStream
 from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
 from dcsteer_msgs.msg import (
     ChargePumpCommand,
-    PumpState,
-    SwashPlateCommand,
     ValveCommand,
 )
 
@@ -29,12 +25,10 @@ class SwashPlateControllerNode(GraphNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("swash_plate_controller", **node_options)
         self.core = SwashPlateController(declare(self, SwashPlateParameters), self.limits)
-        self.valve_pub = self.create_publisher(ValveCommand, "pump/valve_command", COMMAND_QOS)
-        self.charge_pub = self.create_publisher(ChargePumpCommand, "pump/charge_pump_command", COMMAND_QOS)
-        self.subscribe_steps([
-            InputStream("command", SwashPlateCommand, "pump/swash_plate_command", COMMAND_QOS),
-            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
-        ], self.on_step)
+        publishers = self.graph_publishers()
+        self.valve_pub = publishers["pump/valve_command"]
+        self.charge_pub = publishers["pump/charge_pump_command"]
+        self.subscribe_steps(self.on_step)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: valve voltage and charge pump speed."""

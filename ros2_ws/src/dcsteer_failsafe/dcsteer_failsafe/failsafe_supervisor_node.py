@@ -20,8 +20,6 @@ from dcsteer_common.diagnostics import ERROR, WARN
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
-from dcsteer_common.step_inputs import InputStream
 from dcsteer_failsafe.supervisor import (
     FailSafeSupervisor,
     Mode,
@@ -31,14 +29,8 @@ from dcsteer_failsafe.supervisor import (
 )
 from dcsteer_msgs.msg import (
     ClutchCommand,
-    ControllerState,
     FailSafeStatus,
-    PumpState,
     RearAxleCommand,
-    RearAxleState,
-    SteeringSetpoint,
-    ValveCommand,
-    VehicleState,
     YawMomentRequest,
 )
 
@@ -56,27 +48,21 @@ class FailSafeSupervisorNode(GraphNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("failsafe_supervisor", **node_options)
         self.core = FailSafeSupervisor(declare(self, SupervisorParameters), self.limits)
-        self.rear_pub = self.create_publisher(RearAxleCommand, "rear_axle/command", COMMAND_QOS)
-        self.clutch_pub = self.create_publisher(ClutchCommand, "clutch/command", COMMAND_QOS)
-        self.brake_pub = self.create_publisher(YawMomentRequest, "brake/yaw_request", COMMAND_QOS)
-        self.status_pub = self.create_publisher(FailSafeStatus, "failsafe/status", STATUS_QOS)
+        publishers = self.graph_publishers()
+        self.rear_pub = publishers["rear_axle/command"]
+        self.clutch_pub = publishers["clutch/command"]
+        self.brake_pub = publishers["brake/yaw_request"]
+        self.status_pub = publishers["failsafe/status"]
         self._calls = 0
         self._sends = 0
         self._last_step_ns: int | None = None  # steady clock; the watchdog waits for the first controller state
+        self._last_stamp_ns: int | None = None  # lockstep: the stamp of the last step computed
         self._silent = False
         self._last_status: tuple[Mode, tuple[str, ...], str] | None = None
         self._mode = Mode.NORMAL
         self.diagnostics.set_value("failsafe mode", self._mode.name)
-        slow = self.timing.vehicle_period_steps
-        self.subscribe_steps([
-            InputStream("controller_state", ControllerState, "steering/controller_state", SENSOR_QOS),
-            InputStream("valve", ValveCommand, "pump/valve_command", COMMAND_QOS),
-            InputStream("pump", PumpState, "pump/state", SENSOR_QOS),
-            InputStream("setpoint", SteeringSetpoint, "steering/setpoint", COMMAND_QOS),
-            InputStream("vehicle", VehicleState, "vehicle/state", SENSOR_QOS, slow),
-            InputStream("rear_axle", RearAxleState, "rear_axle/state", SENSOR_QOS, slow),
-        ], self.on_step)
-        self._watchdog_period_s = self.timing.control_period_s * slow
+        self.subscribe_steps(self.on_step)
+        self._watchdog_period_s = self.timing.control_period_s * self.timing.vehicle_period_steps
         if self.timing.mode == "realtime":
             self.create_timer(self._watchdog_period_s, self._watchdog)
 
@@ -86,7 +72,11 @@ class FailSafeSupervisorNode(GraphNode):
         dt_s = self.timing.control_period_s
         if self.timing.mode == "realtime" and self._last_step_ns is not None:
             dt_s = self._elapsed_s(now, self._last_step_ns)
+        elif self.timing.mode == "lockstep" and self._last_stamp_ns is not None:
+            # Simulated time since the last step computed: steps skipped (never complete) count too.
+            dt_s = (stamp - self._last_stamp_ns) * 1e-9
         self._last_step_ns = now
+        self._last_stamp_ns = stamp
         self._silent = False
         out = self.core.update(SupervisorInputs.from_messages(messages), dt_s)
         self._calls += 1

@@ -1,4 +1,4 @@
-"""What each control node reads and writes: the part of the topic contract a replay needs."""
+"""The control nodes a replay can run, and the steps a lockstep bag holds (topics: dcsteer_common.streams)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,14 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
+from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, streams_at
 from dcsteer_tools.bag import header_stamp_ns, mcap_file
 
 
 @dataclass(frozen=True)
 class NodeIO:
-    """A node of the graph, its package and executable, its input and output topics."""
+    """A control node of the graph: package, executable and parameter file, input and output topics (absolute,
+    as in a bag)."""
 
     package: str
     executable: str
@@ -21,28 +23,18 @@ class NodeIO:
     outputs: tuple[str, ...]
 
 
+def _node_io(name: str, package: str, config: str) -> NodeIO:
+    """Node ``name``'s entry, its topics from dcsteer_common.streams."""
+    streams = NODE_STREAMS[name]
+    return NodeIO(package, name, f"package://{package}/config/{config}",
+                  tuple(f"/{topic}" for _, topic in streams.inputs), tuple(f"/{topic}" for topic in streams.outputs))
+
+
 CONTROL_NODES = {
-    "handwheel_feedback": NodeIO(
-        "dcsteer_control", "handwheel_feedback", "package://dcsteer_control/config/handwheel_feedback.yaml",
-        ("/handwheel/state", "/actuator/state", "/vehicle/state"),
-        ("/steering/setpoint", "/handwheel/torque_command"),
-    ),
-    "steering_controller": NodeIO(
-        "dcsteer_control", "steering_controller", "package://dcsteer_control/config/arc_controller.yaml",
-        ("/steering/setpoint", "/actuator/state", "/pump/state"),
-        ("/pump/swash_plate_command", "/steering/controller_state"),
-    ),
-    "swash_plate_controller": NodeIO(
-        "dcsteer_control", "swash_plate_controller", "package://dcsteer_control/config/swash_plate_controller.yaml",
-        ("/pump/swash_plate_command", "/pump/state"),
-        ("/pump/valve_command", "/pump/charge_pump_command"),
-    ),
-    "failsafe_supervisor": NodeIO(
-        "dcsteer_failsafe", "failsafe_supervisor", "package://dcsteer_failsafe/config/failsafe_supervisor.yaml",
-        ("/steering/controller_state", "/pump/valve_command", "/pump/state", "/steering/setpoint", "/vehicle/state",
-         "/rear_axle/state"),
-        ("/rear_axle/command", "/clutch/command", "/brake/yaw_request", "/failsafe/status"),
-    ),
+    "handwheel_feedback": _node_io("handwheel_feedback", "dcsteer_control", "handwheel_feedback.yaml"),
+    "steering_controller": _node_io("steering_controller", "dcsteer_control", "arc_controller.yaml"),
+    "swash_plate_controller": _node_io("swash_plate_controller", "dcsteer_control", "swash_plate_controller.yaml"),
+    "failsafe_supervisor": _node_io("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor.yaml"),
 }
 
 
@@ -56,12 +48,9 @@ def replay_topics(nodes: list[str]) -> tuple[list[str], list[str]]:
     return feeds, outputs
 
 
-#: Streams with one message a step (1 kHz) and one every ten steps, as the lockstep graph sends them.
-EVERY_STEP = ("/actuator/state", "/pump/state", "/handwheel/state", "/steering/setpoint", "/steering/controller_state",
-              "/pump/swash_plate_command", "/pump/valve_command", "/pump/charge_pump_command",
-              "/handwheel/torque_command")
-EVERY_TENTH_STEP = ("/vehicle/state", "/rear_axle/state", "/sim/ground_truth", "/rear_axle/command", "/clutch/command",
-                    "/brake/yaw_request")
+#: Streams with one message a step (1 kHz) and one every vehicle period, as the lockstep graph sends them.
+EVERY_STEP = tuple(f"/{topic}" for topic in streams_at(PER_STEP))
+EVERY_TENTH_STEP = tuple(f"/{topic}" for topic in streams_at(PER_VEHICLE_PERIOD))
 
 
 def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_steps: int = 10) -> int:

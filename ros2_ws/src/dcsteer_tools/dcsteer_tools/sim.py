@@ -16,7 +16,7 @@ ACTUATORS = ("single_rack", "linear")
 MODES = ("lockstep", "realtime")
 PLANTS = ("sim", "can")
 #: The 1 kHz chain: the three control nodes and the node that speaks the plant's topics.
-CONTROL_NODES = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
+CHAIN_CONTROLLERS = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
 #: How the chain shares processes. The fail-safe supervisor and the recorder are processes of their own in
 #: every layout: the fallback must outlive the front (section 6.2), and a recorder must not slow what it records.
 LAYOUTS = {
@@ -65,7 +65,7 @@ def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> l
     ``can_bridge``) is built last in its process, after the controllers it serves."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout {layout!r} is not one of {', '.join(LAYOUTS)}")
-    shared = {"composed": (*CONTROL_NODES, plant_side), "controllers": CONTROL_NODES, "isolated": ()}[layout]
+    shared = {"composed": (*CHAIN_CONTROLLERS, plant_side), "controllers": CHAIN_CONTROLLERS, "isolated": ()}[layout]
     process = SHARED_PROCESS.get(layout)
     # Where the plant outlives the front, a lost front leaves the rest running (section 6.2's fallback).
     on_exit = {"on_exit": "continue"} if layout == "controllers" else {}

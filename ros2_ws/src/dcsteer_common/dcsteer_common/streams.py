@@ -1,0 +1,134 @@
+"""The streams of the steering graph and what each node reads and writes of them: one description (no rclpy).
+
+Every topic the graph steps on is here once, with its message type, its
+role (which QoS it travels with, :mod:`dcsteer_common.qos`) and its rate:
+every control step, every ``graph.vehicle_period_steps`` (the 100 Hz vehicle
+data and the supervisor's commands), or on change (the fail-safe status).
+Each node's inputs, by the names its core reads them under, and its outputs
+are named here once too. The nodes subscribe and publish from it
+(:meth:`dcsteer_common.graph_node.GraphNode.subscribe_steps`), the plant and
+the CAN bridge take their topics and types from it, a replay feeds a node's
+inputs from a bag and awaits its outputs by it (``dcsteer_tools.contract``),
+and a bag is checked against the rates (``contract.missing_steps``).
+Topics are relative, as a node names them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from dcsteer_msgs.msg import (
+    ActuatorState,
+    ChargePumpCommand,
+    ClutchCommand,
+    ControllerState,
+    FailSafeStatus,
+    GroundTruth,
+    HandwheelState,
+    HandwheelTorqueCommand,
+    PumpState,
+    RearAxleCommand,
+    RearAxleState,
+    SteeringSetpoint,
+    SwashPlateCommand,
+    ValveCommand,
+    VehicleState,
+    YawMomentRequest,
+)
+
+#: Rates: once a control step; once every ``graph.vehicle_period_steps``; when the value changes.
+PER_STEP = "per_step"
+PER_VEHICLE_PERIOD = "per_vehicle_period"
+ON_CHANGE = "on_change"
+#: Roles, each with its QoS (dcsteer_common.qos.QOS_OF_ROLE).
+SENSOR = "sensor"
+COMMAND = "command"
+STATUS = "status"
+
+
+@dataclass(frozen=True)
+class Stream:
+    """A topic of the graph: its message type, role and rate."""
+
+    topic: str
+    msg_type: Any
+    role: str
+    rate: str
+
+    def period_steps(self, vehicle_period_steps: int) -> int:
+        """Steps between two messages (1 or the vehicle period); ValueError for an on-change stream."""
+        if self.rate == ON_CHANGE:
+            raise ValueError(f"/{self.topic} comes on change, not every so many steps")
+        return vehicle_period_steps if self.rate == PER_VEHICLE_PERIOD else 1
+
+
+STREAMS: dict[str, Stream] = {s.topic: s for s in (
+    Stream("actuator/state", ActuatorState, SENSOR, PER_STEP),
+    Stream("pump/state", PumpState, SENSOR, PER_STEP),
+    Stream("handwheel/state", HandwheelState, SENSOR, PER_STEP),
+    Stream("vehicle/state", VehicleState, SENSOR, PER_VEHICLE_PERIOD),
+    Stream("rear_axle/state", RearAxleState, SENSOR, PER_VEHICLE_PERIOD),
+    Stream("sim/ground_truth", GroundTruth, SENSOR, PER_VEHICLE_PERIOD),
+    Stream("steering/setpoint", SteeringSetpoint, COMMAND, PER_STEP),
+    Stream("handwheel/torque_command", HandwheelTorqueCommand, COMMAND, PER_STEP),
+    Stream("pump/swash_plate_command", SwashPlateCommand, COMMAND, PER_STEP),
+    Stream("steering/controller_state", ControllerState, SENSOR, PER_STEP),
+    Stream("pump/valve_command", ValveCommand, COMMAND, PER_STEP),
+    Stream("pump/charge_pump_command", ChargePumpCommand, COMMAND, PER_STEP),
+    Stream("rear_axle/command", RearAxleCommand, COMMAND, PER_VEHICLE_PERIOD),
+    Stream("clutch/command", ClutchCommand, COMMAND, PER_VEHICLE_PERIOD),
+    Stream("brake/yaw_request", YawMomentRequest, COMMAND, PER_VEHICLE_PERIOD),
+    Stream("failsafe/status", FailSafeStatus, STATUS, ON_CHANGE),
+)}
+
+
+@dataclass(frozen=True)
+class NodeStreams:
+    """A node's inputs (the name its core reads each under, and the topic) and its output topics."""
+
+    inputs: tuple[tuple[str, str], ...]
+    outputs: tuple[str, ...]
+
+    def input_topic(self, name: str) -> str:
+        """The topic of input ``name``; KeyError naming the inputs there are."""
+        for input_name, topic in self.inputs:
+            if input_name == name:
+                return topic
+        raise KeyError(f"no input {name!r}; the inputs are {', '.join(n for n, _ in self.inputs)}")
+
+
+#: What a truck's sensors give, from the simulated plant or through the CAN bridge.
+TRUCK_SENSORS = ("actuator/state", "pump/state", "handwheel/state", "vehicle/state", "rear_axle/state")
+#: The commands a truck takes, by the names ``sim.lockstep_inputs`` uses, from the plant or the bridge.
+TRUCK_COMMANDS = (("valve", "pump/valve_command"), ("charge_pump", "pump/charge_pump_command"),
+                  ("handwheel_torque", "handwheel/torque_command"), ("rear_axle", "rear_axle/command"),
+                  ("clutch", "clutch/command"), ("yaw_request", "brake/yaw_request"))
+
+#: The simulated plant also says the truth (never on a bus).
+NODE_STREAMS: dict[str, NodeStreams] = {
+    "plant": NodeStreams(TRUCK_COMMANDS, (*TRUCK_SENSORS, "sim/ground_truth")),
+    "handwheel_feedback": NodeStreams(
+        (("handwheel", "handwheel/state"), ("actuator", "actuator/state"), ("vehicle", "vehicle/state")),
+        ("steering/setpoint", "handwheel/torque_command"),
+    ),
+    "steering_controller": NodeStreams(
+        (("setpoint", "steering/setpoint"), ("actuator", "actuator/state"), ("pump", "pump/state")),
+        ("pump/swash_plate_command", "steering/controller_state"),
+    ),
+    "swash_plate_controller": NodeStreams(
+        (("command", "pump/swash_plate_command"), ("pump", "pump/state")),
+        ("pump/valve_command", "pump/charge_pump_command"),
+    ),
+    "failsafe_supervisor": NodeStreams(
+        (("controller_state", "steering/controller_state"), ("valve", "pump/valve_command"),
+         ("pump", "pump/state"), ("setpoint", "steering/setpoint"), ("vehicle", "vehicle/state"),
+         ("rear_axle", "rear_axle/state")),
+        ("rear_axle/command", "clutch/command", "brake/yaw_request", "failsafe/status"),
+    ),
+}
+
+
+def streams_at(rate: str) -> tuple[str, ...]:
+    """The topics of one rate, in the order above."""
+    return tuple(t for t, s in STREAMS.items() if s.rate == rate)
