@@ -70,7 +70,7 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.graph
-def test_profile_starts_separate_processes_and_stops_on_sigint_within_5_s() -> None:
+def test_profile_starts_separate_processes_and_stops_on_sigint_without_a_kill() -> None:
     launcher = _launch("relay_chain")
     try:
         output = _read_until(launcher, "ready: 3 node(s) up", 30)
@@ -78,11 +78,9 @@ def test_profile_starts_separate_processes_and_stops_on_sigint_within_5_s() -> N
         assert len(pids) == 3, output
         assert len(set(pids)) == 3
         assert "ROS_DOMAIN_ID=" in output
-        started = time.monotonic()
         launcher.send_signal(signal.SIGINT)
-        rest = launcher.communicate(timeout=10)[0]
-        assert time.monotonic() - started < 5.0
-        assert launcher.returncode == 0, rest
+        rest = launcher.communicate(timeout=30)[0]
+        assert launcher.returncode == 0, rest  # with "stopped cleanly": no process needed the kill after 5 s
         assert "stopped cleanly" in rest
         assert not [pid for pid in pids if _alive(pid)]
     finally:
@@ -288,3 +286,35 @@ def test_a_node_that_raises_in_a_shared_process_is_named_and_its_policy_applies(
     assert {"node": "faulty", "event": "failed", "code": 1} in events
     assert {"node": "steady", "event": "stopped", "code": 0} in events
     assert ("steady still ticking" in output) == (policy == "continue")
+
+
+_STUCK = """
+import time
+from dcsteer_common.node_main import install_stop_signal
+install_stop_signal()
+print("waiting", flush=True)
+def stuck_in_teardown():
+    while True:
+        time.sleep(0.05)
+stuck_in_teardown()
+"""
+
+
+def test_a_process_that_does_not_stop_shows_where_it_is_then_is_killed(tmp_path: Path) -> None:
+    import io
+
+    from dcsteer_tools.launcher import STOP_GRACE_S, Graph, NodeProcess
+    from dcsteer_tools.profile import Profile
+
+    stuck = subprocess.Popen([sys.executable, "-c", _STUCK], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             text=True, start_new_session=True)
+    assert stuck.stdout is not None and stuck.stdout.readline().strip() == "waiting"
+    said = io.StringIO()
+    graph = Graph(Profile(tmp_path / "profile.yaml", "", ()), domain_id=int(os.environ["ROS_DOMAIN_ID"]), output=said)
+    graph.nodes = [NodeProcess("stuck", (), stuck)]
+    graph.stop()
+    assert f"process stuck did not stop within {STOP_GRACE_S:g} s after SIGINT; its threads' stacks follow" \
+        in said.getvalue()
+    assert stuck.returncode == -signal.SIGKILL
+    stacks = stuck.stdout.read()
+    assert "(most recent call first)" in stacks and "stuck_in_teardown" in stacks, stacks

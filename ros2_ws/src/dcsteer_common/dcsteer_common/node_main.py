@@ -11,6 +11,7 @@ spinning it.
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -31,7 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from dcsteer_common.graph import GRAPH_PREFIX
 from dcsteer_common.limits import LIMITS_PREFIX
 from dcsteer_common.parameters import refuse_undeclared
-from dcsteer_common.spec import REFUSED_EXIT_CODE, ParameterError
+from dcsteer_common.spec import REFUSED_EXIT_CODE, STACKS_SIGNAL, ParameterError
 
 N = TypeVar("N", bound=Node)
 
@@ -61,6 +62,8 @@ class _StopSignal:
         self.event.clear()
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, self._handle)
+        # A process that does not stop in time shows where it is before it is killed (the launcher asks).
+        faulthandler.register(STACKS_SIGNAL, all_threads=True)
 
     def _handle(self, *_: object) -> None:
         if self.event.is_set():

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import signal
 import typing
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -65,6 +66,9 @@ NODE_PARAMETERS = frozenset({"use_sim_time"})
 #: The exit code of a node that refused its parameters (it never ran), and of a launch whose only failures
 #: were such refusals; a crash is 1.
 REFUSED_EXIT_CODE = 2
+#: The signal on which a node's process writes every thread's Python stack to stderr (faulthandler): the
+#: launcher sends it to a process that did not stop in time, before it kills it.
+STACKS_SIGNAL = signal.SIGUSR1
 
 
 class ParameterError(ValueError):

@@ -32,20 +32,10 @@ from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
+from dcsteer_common.streams import PER_VEHICLE_PERIOD, STREAMS, TRUCK_COMMANDS, TRUCK_SENSORS
 from dcsteer_msgs.msg import (
-    ActuatorState,
-    ChargePumpCommand,
-    ClutchCommand,
     FaultInjection,
     GroundTruth,
-    HandwheelState,
-    HandwheelTorqueCommand,
-    PumpState,
-    RearAxleCommand,
-    RearAxleState,
-    ValveCommand,
-    VehicleState,
-    YawMomentRequest,
 )
 from dcsteer_plant import driver
 from dcsteer_plant.fault_schedule import parse_schedule
@@ -63,6 +53,8 @@ SUBSCRIPTION_SETTLE_S = 0.3
 MAX_CATCH_UP_STEPS = 10
 #: Wall time between two looks of the lockstep watch (resend, lost command): far below its 0.2 s and 0.5 s.
 TICK_S = 0.01
+#: Lockstep: steps one callback computes at most, so that a stop signal or a command is seen between them.
+MAX_STEPS_PER_CALL = 100
 
 
 @dataclass(frozen=True)
@@ -88,14 +80,13 @@ class SimulationParameters:
     startup_timeout_s: float = quantity(0.5, 600.0, "s", "lockstep: wall time the graph has to answer step 0 "
                                         "before the run ends with an error naming the silent streams")
     lockstep_inputs: str = text(
-        "command streams waited for each step: "
-        + ", ".join(("valve", "charge_pump", "handwheel_torque", "rear_axle", "clutch", "yaw_request"))
+        "command streams waited for each step: " + ", ".join(name for name, _ in TRUCK_COMMANDS)
     )
 
 
 @dataclass(frozen=True)
 class CommandStream:
-    """A command topic of the plant and how its message sets the truck's commands."""
+    """A command topic of the truck (dcsteer_common.streams.TRUCK_COMMANDS) and how it sets the commands."""
 
     name: str
     msg_type: Any
@@ -104,50 +95,19 @@ class CommandStream:
     apply: Callable[[TruckCommands, Any], TruckCommands]
 
 
-COMMAND_STREAMS = (
-    CommandStream(
-        "valve", ValveCommand, "pump/valve_command", False, lambda c, m: replace(c, valve_voltage_v=m.voltage_v)
-    ),
-    CommandStream(
-        "charge_pump",
-        ChargePumpCommand,
-        "pump/charge_pump_command",
-        False,
-        lambda c, m: replace(c, charge_pump_speed_rpm=m.speed_rpm),
-    ),
-    CommandStream(
-        "handwheel_torque",
-        HandwheelTorqueCommand,
-        "handwheel/torque_command",
-        False,
-        lambda c, m: replace(c, handwheel_torque_command_nm=m.torque_nm),
-    ),
-    CommandStream(
-        "rear_axle",
-        RearAxleCommand,
-        "rear_axle/command",
-        True,
-        lambda c, m: replace(c, rear_wheel_angle_command_rad=m.angle_rad, rear_axle_active=m.active),
-    ),
-    CommandStream("clutch", ClutchCommand, "clutch/command", True, lambda c, m: replace(c, clutch_engaged=m.engaged)),
-    CommandStream(
-        "yaw_request",
-        YawMomentRequest,
-        "brake/yaw_request",
-        True,
-        lambda c, m: replace(c, yaw_moment_request_nm=m.yaw_moment_nm if m.active else 0.0),
-    ),
-)
-
-
-#: The truck's sensor topics and their message types.
-SENSOR_TOPICS: dict[str, Any] = {
-    "actuator/state": ActuatorState,
-    "pump/state": PumpState,
-    "handwheel/state": HandwheelState,
-    "vehicle/state": VehicleState,
-    "rear_axle/state": RearAxleState,
+#: How each command the truck takes sets its commands.
+_APPLY: dict[str, Callable[[TruckCommands, Any], TruckCommands]] = {
+    "valve": lambda c, m: replace(c, valve_voltage_v=m.voltage_v),
+    "charge_pump": lambda c, m: replace(c, charge_pump_speed_rpm=m.speed_rpm),
+    "handwheel_torque": lambda c, m: replace(c, handwheel_torque_command_nm=m.torque_nm),
+    "rear_axle": lambda c, m: replace(c, rear_wheel_angle_command_rad=m.angle_rad, rear_axle_active=m.active),
+    "clutch": lambda c, m: replace(c, clutch_engaged=m.engaged),
+    "yaw_request": lambda c, m: replace(c, yaw_moment_request_nm=m.yaw_moment_nm if m.active else 0.0),
 }
+COMMAND_STREAMS = tuple(CommandStream(name, STREAMS[topic].msg_type, topic, STREAMS[topic].rate == PER_VEHICLE_PERIOD,
+                                      _APPLY[name]) for name, topic in TRUCK_COMMANDS)
+#: The truck's sensor topics and their message types.
+SENSOR_TOPICS: dict[str, Any] = {topic: STREAMS[topic].msg_type for topic in TRUCK_SENSORS}
 
 
 class TruckSimNode(ComposableNode):
@@ -360,10 +320,13 @@ class TruckSimNode(ComposableNode):
         self.step_while_complete()
 
     def step_while_complete(self) -> None:
-        """Lockstep: advance through every step whose commands are all in."""
+        """Lockstep: advance through the steps whose commands are all in, at most MAX_STEPS_PER_CALL of
+        them (a graph whose waited streams are all lost leaves every step complete: the watch goes on)."""
         if not self.producer.started:
             return
-        while self.producer.complete():
+        for _ in range(MAX_STEPS_PER_CALL):
+            if not self.producer.complete():
+                break
             if self.step >= self.total_steps:
                 self.finish_lockstep()
                 return
@@ -373,8 +336,12 @@ class TruckSimNode(ComposableNode):
         self._progress()
 
     def _watch_lockstep(self) -> None:
-        """Wall-clock watch of a waiting step: resend step 0, give up at start, hold a lost command."""
+        """Wall-clock watch of a waiting step: resend step 0, give up at start, hold a lost command; step on
+        where a call stopped at MAX_STEPS_PER_CALL."""
         now = time.monotonic()
+        if self.producer.started and self.producer.complete():
+            self.step_while_complete()
+            return
         action = self.producer.poll(now)
         if action == StepWait.RESEND:
             self.publish_step(0)  # subscriptions may still be matching: say step 0 again

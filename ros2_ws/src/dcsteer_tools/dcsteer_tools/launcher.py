@@ -26,14 +26,16 @@ from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
-from dcsteer_common.domain import DomainReservation, reserve_domain_id
-from dcsteer_common.spec import REFUSED_EXIT_CODE
+from dcsteer_common.domain import DomainInUseError, DomainReservation, hold_domain_id, reserve_domain_id
+from dcsteer_common.spec import REFUSED_EXIT_CODE, STACKS_SIGNAL
 from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
 
 #: Seconds a node has to end after SIGINT before it is killed: its 2 s of waiting for acknowledgements
 #: (node_main.STOPPED_ACKNOWLEDGE_WAIT_S) and a teardown that took over 1 s on this loaded two-core
 #: machine (a fresh-clone test run killed a swash_plate_controller at the 3 s this was).
 STOP_GRACE_S = 5.0
+#: Wall time a process that did not stop has to write its stacks (spec.STACKS_SIGNAL) before SIGKILL.
+STACKS_WAIT_S = 1.0
 _CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 #: Seconds between two CPU samples of the processes (the last one before a process ends is what it is
 #: charged with: a short period keeps that close).
@@ -104,6 +106,10 @@ def group_cpu_s(group_id: int) -> float:
     return total
 
 
+#: The largest ROS_DOMAIN_ID Fast DDS maps to ports on Linux.
+MAX_DOMAIN_ID = 232
+
+
 class GraphError(RuntimeError):
     """The graph could not be started or a node failed."""
 
@@ -118,8 +124,15 @@ class Graph:
         self._reservation: DomainReservation | None = None
         if domain_id is None and "ROS_DOMAIN_ID" not in os.environ:
             self._reservation = reserve_domain_id()
-            domain_id = self._reservation.domain_id
-        self.domain_id = int(domain_id if domain_id is not None else os.environ["ROS_DOMAIN_ID"])
+        else:
+            chosen = domain_id if domain_id is not None else os.environ["ROS_DOMAIN_ID"]
+            if not str(chosen).isdigit() or int(chosen) > MAX_DOMAIN_ID:
+                raise GraphError(f"ROS_DOMAIN_ID={chosen!r} refused: allowed a whole number 0..{MAX_DOMAIN_ID}")
+            try:
+                self._reservation = hold_domain_id(int(chosen))
+            except DomainInUseError as exc:
+                raise GraphError(str(exc)) from None
+        self.domain_id = self._reservation.domain_id
         self.nodes: list[NodeProcess] = []
         self._readers: list[threading.Thread] = []
         self._stop_requested = threading.Event()
@@ -337,7 +350,12 @@ class Graph:
                 node.exit_code = node.process.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 node.killed = True
-                self.say(f"process {node.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; killing it")
+                self.say(f"process {node.name} did not stop within {STOP_GRACE_S:g} s after SIGINT; "
+                         "its threads' stacks follow, then it is killed")
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    node.process.send_signal(STACKS_SIGNAL)
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    node.process.wait(timeout=STACKS_WAIT_S)
                 _signal_group(node.process, signal.SIGKILL)
                 node.exit_code = node.process.wait()
 
@@ -378,7 +396,11 @@ def launch(profile: Profile, domain_id: int | None = None, duration_s: float | N
 
     ``figures_path``: write :meth:`Graph.process_figures` there as JSON.
     """
-    graph = Graph(profile, domain_id)
+    try:
+        graph = Graph(profile, domain_id)
+    except GraphError as exc:
+        print(f"[dcsteer launch] failed: {exc}", flush=True)
+        return 1
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
         graph.say(f"{signal.Signals(signum).name} received; stopping the graph")
