@@ -152,6 +152,23 @@ def test_a_lost_command_is_held_after_the_timeout_never_before() -> None:
     assert producer.poll(5.0) == StepWait.WAIT  # complete: nothing to hold
 
 
+def test_a_hold_loses_only_the_streams_that_did_not_come_even_once_the_step_was_taken() -> None:
+    """The plant takes the step's commands to advance the truck, then holds: the valve came, the rear did not."""
+    producer: LockstepProducer[str] = LockstepProducer(
+        STEP_NS, [StepInput("valve"), StepInput("rear")], command_timeout_s=0.5, startup_timeout_s=2.0, resend_s=0.2)
+    producer.published(0.0)
+    producer.offer("valve", 0, "v0")
+    assert producer.poll(0.5) == StepWait.RESEND  # step 0 is said again, never held
+    producer.offer("rear", 0, "r0")
+    producer.advance(0.5)
+    producer.offer("valve", STEP_NS, "v1")
+    assert producer.poll(1.0) == StepWait.HOLD
+    assert producer.take("valve") == "v1" and producer.take("rear") is None
+    assert producer.hold(1.0) == ["rear"]
+    assert producer.lost == {"rear"} and producer.step == 2
+    assert producer.take("valve") is None  # step 1's command went with the step
+
+
 def test_a_held_stream_is_not_waited_for_until_it_speaks_again() -> None:
     producer = _producer_at_step_1(0.0)
     assert producer.poll(0.5) == StepWait.HOLD

@@ -193,6 +193,29 @@ def _controller_files(tmp_path: Path, name: str, bad: dict[str, Any] | None = No
     return files
 
 
+def test_check_shows_each_process_and_each_node_with_its_exit_policy(tmp_path: Path) -> None:
+    profile = _write(tmp_path, {
+        "nodes": [
+            {"name": "spc_a", **CONTROLLER, "process": "chain", "parameters": _controller_files(tmp_path, "spc_a")},
+            {"name": "spc_b", **CONTROLLER, "process": "chain", "on_exit": "continue"},
+            {"name": "relay", **RELAY, "stop_last": True},
+        ],
+        "processes": {"chain": {"gc_freeze": True}},
+    })
+    launcher = _launch(str(profile), "--check")
+    output = launcher.communicate(timeout=60)[0]
+    assert launcher.returncode == 0, output
+    files = len(_controller_files(tmp_path, "spc_a"))
+    assert output.splitlines()[1:] == [
+        "process chain (gc_freeze=True)",
+        f"  /spc_a: dcsteer_control/swash_plate_controller, on exit stop, {files} parameter file(s)",
+        "  /spc_b: dcsteer_control/swash_plate_controller, on exit continue, 0 parameter file(s)",
+        "process relay",
+        "  /relay: dcsteer_tools/topic_relay, on exit stop, stopped last, 0 parameter file(s)",
+    ], output
+    assert "started" not in output  # nothing ran
+
+
 @pytest.mark.graph
 def test_nodes_sharing_a_process_are_each_in_the_graph_and_every_refusal_is_named(tmp_path: Path) -> None:
     profile = _write(tmp_path, {"nodes": [

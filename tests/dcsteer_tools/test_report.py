@@ -83,6 +83,25 @@ def test_metrics_of_known_series() -> None:
     assert figures["measured_tracking_error_max_m"] == pytest.approx(2e-4)
     assert figures["true_tracking_error_rms_m"] == pytest.approx(1e-4)
     assert figures["feedforward_share"] == pytest.approx(0.75)
+    assert "measured_error_dropout_s" not in figures
+
+
+def test_a_sensor_dropout_ends_the_measured_error_and_says_n_a_after_it() -> None:
+    import numpy as np
+
+    from dcsteer_tools.report import metrics, summary_table
+
+    t = np.arange(0.0, 1.0, 0.001)
+    measured = np.full_like(t, 3e-4)
+    measured[600:] = np.nan  # the piston position sensor drops out at 0.6 s
+    figures = metrics({"setpoint_m": (t, np.zeros_like(t)), "position_measured_m": (t, measured)}, {})
+    assert figures["measured_tracking_error_max_m"] == pytest.approx(3e-4)
+    assert figures["measured_tracking_error_rms_m"] == pytest.approx(3e-4)
+    assert figures["measured_error_dropout_s"] == pytest.approx(0.6)
+    table = summary_table(figures)
+    assert f"{'measured_tracking_error_max_m':40s} 0.3000 mm until the sensor dropout at 0.600 s, n/a after it" \
+        in table
+    assert "nan" not in table
 
 
 def test_the_report_draws_the_fail_safe_timeline_with_the_faults_marked(tmp_path: Path) -> None:
@@ -146,3 +165,16 @@ def test_streams_stamped_by_different_processes_are_compared_at_the_same_time() 
     figures = metrics(series, {})
     assert figures["true_tracking_error_max_m"] == pytest.approx(3e-4, rel=1e-6)
     assert figures["true_tracking_error_rms_m"] == pytest.approx(3e-4, rel=1e-6)
+
+
+def test_a_node_whose_outputs_end_before_the_plant_is_named_with_its_last_stamp() -> None:
+    import numpy as np
+
+    from dcsteer_tools.report import metrics
+
+    t = np.arange(0.0, 4.0, 0.001)
+    alive = {"position_measured_m": (t, np.zeros_like(t)), "setpoint_m": (t, np.zeros_like(t)),
+             "rear_command_rad": (t[::10], np.zeros(t[::10].size))}
+    assert "silent_from_s" not in metrics(alive, {})
+    dead = {**alive, "rear_command_rad": (t[:1360:10], np.zeros(136))}  # the supervisor's last command at 1.35 s
+    assert metrics(dead, {})["silent_from_s"] == {"failsafe_supervisor": pytest.approx(1.35)}

@@ -472,6 +472,34 @@ def _stamp_s(msg: Any) -> float:
     return float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
 
+def test_a_dead_supervisor_leaves_the_front_steering_and_the_report_and_diagnostics_say_so(tmp_path: Path) -> None:
+    from dcsteer_tools.contract import EVERY_STEP
+
+    run = tmp_path / "run"
+    output, killed_at_s, code = _sim_killing(run, "dcsteer_failsafe/failsafe_supervisor")
+    assert code == 1, output  # a node died: not a clean stop
+    steps: dict[str, set[int]] = defaultdict(set)
+    plant_said = []
+    with AnyReader([run / "bag"]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic in EVERY_STEP:
+                steps[connection.topic].add(round(_stamp_s(msg) * 1000))
+            if connection.topic == "/diagnostics":
+                plant_said += [v.key for st in msg.status if st.hardware_id == "plant" for v in st.values]
+    # The front steered on to the end: every step of every 1 kHz stream is in the bag.
+    for topic in EVERY_STEP:
+        assert steps[topic] == set(range(4001)), (topic, sorted(set(range(4001)) - steps[topic])[:5])
+    # The plant held the supervisor's commands and said so; the report names the node and when it went silent.
+    assert any(k.startswith("command timeout (rear_axle, clutch, yaw_request)") for k in plant_said), plant_said
+    silent = json.loads((run / "report/metrics.json").read_text())["silent_from_s"]
+    assert set(silent) == {"failsafe_supervisor"}, silent
+    assert killed_at_s - 0.05 <= silent["failsafe_supervisor"] <= killed_at_s + 0.5, (killed_at_s, silent)
+    assert "silent_from_s" in output and "failsafe_supervisor" in output.split("silent_from_s", 1)[1]
+
+
+
+
 @pytest.mark.parametrize(("node", "output"), [
     ("steering_controller", "/steering/controller_state"), ("swash_plate_controller", "/pump/valve_command"),
     ("handwheel_feedback", "/steering/setpoint"),

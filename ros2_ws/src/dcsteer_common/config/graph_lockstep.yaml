@@ -9,6 +9,9 @@
       control_period_s: 0.001
       # Assumption: J1939 vehicle speed and yaw rate come at 100 Hz.
       vehicle_period_steps: 10
-      # A lost command is held after this much wall time (a lost frame on a
-      # bus); 0.5 s is far above a step's ~1 ms so it only fires on real loss.
-      command_timeout_s: 0.5
+      # A lost command is held (a lost frame on a bus), and the supervisor steps
+      # without a lost input, after this much wall time. It only delays a dead
+      # node's detection in wall time: simulated time waits meanwhile. 0.5 s
+      # was too short beside the test suite (a stalled process made a replay
+      # differ in 4 of 31 status messages); 2 s is far above any stall measured.
+      command_timeout_s: 2.0

@@ -226,15 +226,15 @@ class LockstepProducer(Generic[T]):
         return not self.missing()
 
     def take(self, name: str) -> T | None:
-        """The command of the current step on stream ``name`` (None if it did not come); older ones go."""
-        buffer = self._buffers[name]
-        value = buffer.pop(self.step, None)
-        for old in [s for s in buffer if s < self.step]:
-            del buffer[old]
-        return value
+        """The command of the current step on stream ``name`` (None if it did not come). It stays in until
+        :meth:`advance`, so a step whose commands were taken still knows which came (:meth:`hold`)."""
+        return self._buffers[name].get(self.step)
 
     def advance(self, now_s: float) -> None:
-        """The current step was computed: on to the next."""
+        """The current step was computed: on to the next (its commands and older ones go)."""
+        for buffer in self._buffers.values():
+            for old in [s for s in buffer if s <= self.step]:
+                del buffer[old]
         self.step += 1
         self._due_now = self.due(self.step)
         self._step_since_s = now_s

@@ -19,6 +19,7 @@ def _launch(args: argparse.Namespace) -> int:
         return 2
     if args.check:
         print(f"dcsteer launch: {profile.path}: {len(profile.nodes)} node(s), all found")
+        print("\n".join(profile.plan()))
         return 0
     return launch(profile, domain_id=args.domain_id, duration_s=args.duration)
 

@@ -113,6 +113,20 @@ class Profile:
             units.setdefault(node.process or node.name, []).append(node)
         return [(name, tuple(specs), self.processes.get(name, {})) for name, specs in units.items()]
 
+    def plan(self) -> list[str]:
+        """What ``launch`` would start: each process, its options, and each node with its executable, its
+        exit policy (``stop``: its end stops the graph; ``continue``: the rest keeps running) and its
+        parameter files."""
+        lines = []
+        for name, specs, options in self.units():
+            shown = ", ".join(f"{k}={v}" for k, v in sorted(options.items()))
+            lines.append(f"process {name}" + (f" ({shown})" if shown else ""))
+            for spec in specs:
+                stop = ", stopped last" if spec.stop_last else ""
+                lines.append(f"  {spec.full_name}: {spec.package}/{spec.executable}, on exit {spec.on_exit}{stop}, "
+                             f"{len(spec.parameter_files)} parameter file(s)")
+        return lines
+
 
 def package_prefix(package: str) -> Path:
     """The install prefix of a ROS package (ament index); ProfileError if unknown."""

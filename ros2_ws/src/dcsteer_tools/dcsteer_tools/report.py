@@ -99,8 +99,12 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
         out["true_tracking_error_rms_m"] = float(np.sqrt(np.mean(error**2))) if error.size else math.nan
     if "position_measured_m" in series and "setpoint_m" in series:
         # From the sensor and the setpoint themselves: a controller that holds its output also holds its report.
-        _, measured, desired = _aligned(series, "position_measured_m", "setpoint_m")
+        t, measured, desired = _aligned(series, "position_measured_m", "setpoint_m")
         e = measured - desired
+        dropped = ~np.isfinite(e)
+        if dropped.any():  # a sensor that dropped out measures nothing from then on: the error up to it
+            out["measured_error_dropout_s"] = float(t[np.argmax(dropped)])
+            e = e[:np.argmax(dropped)]
         out["measured_tracking_error_max_m"] = float(np.max(np.abs(e))) if e.size else math.nan
         out["measured_tracking_error_rms_m"] = float(np.sqrt(np.mean(e**2))) if e.size else math.nan
     if "beta_feedforward" in series and "beta_feedback" in series:
@@ -116,7 +120,28 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
         out["pressure_peak_pa"] = float(max(np.max(series["pressure_a_pa"][1]), np.max(series["pressure_b_pa"][1])))
     if "failsafe_mode" in series:
         out["failsafe_modes_seen"] = sorted({int(m) for m in series["failsafe_mode"][1]})
+    silent = silent_nodes(series)
+    if silent:
+        out["silent_from_s"] = silent
     return out
+
+
+#: A node's output the report reads, to tell when the node went silent.
+NODE_OUTPUT_SERIES = {"handwheel_feedback": "setpoint_m", "steering_controller": "beta_command",
+                      "swash_plate_controller": "valve_voltage_v", "failsafe_supervisor": "rear_command_rad"}
+#: How much earlier than the plant's last step a node's last output may be stamped (a vehicle period and a
+#: margin for the last messages of a stop).
+SILENT_MARGIN_S = 0.05
+
+
+def silent_nodes(series: Series) -> dict[str, float]:
+    """The nodes whose outputs ended before the plant's last step (a node that died), and their last stamp."""
+    if "position_measured_m" not in series or not series["position_measured_m"][0].size:
+        return {}
+    end_s = float(series["position_measured_m"][0].max())
+    last = {node: float(series[name][0].max()) for node, name in NODE_OUTPUT_SERIES.items()
+            if name in series and series[name][0].size}
+    return {node: round(t, 6) for node, t in last.items() if t < end_s - SILENT_MARGIN_S}
 
 
 def _mode_names() -> dict[int, str]:
@@ -215,12 +240,15 @@ def _html(plots: list[Path], figures: dict[str, Any], bag: Path) -> str:
 def summary_table(figures: dict[str, Any]) -> str:
     """The headline figures as a printable table."""
     lines = ["figure                                   value"]
+    dropout = figures.get("measured_error_dropout_s")
     for key, value in figures.items():
-        if key == "message_counts":
+        if key in ("message_counts", "measured_error_dropout_s"):
             continue
         shown = f"{value * 1e3:.4f} mm" if key.endswith("_m") and isinstance(value, float) else str(value)
         if isinstance(value, float) and not key.endswith("_m"):
             shown = f"{value:.4g}"
+        if dropout is not None and key.startswith("measured_tracking_error"):
+            shown += f" until the sensor dropout at {dropout:.3f} s, n/a after it"
         lines.append(f"{key:40s} {shown}")
     return "\n".join(lines)
 
