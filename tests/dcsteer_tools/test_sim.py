@@ -468,6 +468,21 @@ def test_a_killed_recorder_leaves_the_steering_running_and_its_bag_is_repaired(t
     assert (run / "report" / "report.html").is_file()
 
 
+def test_every_step_is_recorded_while_cpu_hogs_keep_both_cores_busy(tmp_path: Path) -> None:
+    """Two busy loops at the graph's own priority, one a core: lockstep slows, and the bag still holds every step
+    (the writers keep 10 s of every stream for a stalled recorder: dcsteer_common/qos.py)."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 2)]
+    try:
+        result = _sim(tmp_path / "run", "--duration", "3")
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert "steps of the lockstep streams missing from the bag: 0 (steps 0..3000)" in result.stdout
+    assert missing_steps(tmp_path / "run/bag", 3000) == 0
+
+
 def _stamp_s(msg: Any) -> float:
     return float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 

@@ -1,7 +1,9 @@
 """Fault schedules as users write them: ``KIND[:TARGET[:MAGNITUDE]]@SECONDS``.
 
 ``pump_loss@5`` switches the pump off at 5 s; ``sensor_drift:piston_position:0.001@3``
-drifts the position sensor by 1 mm/s from 3 s; several are separated by ``;``.
+drifts the position sensor by 0.001 of its unit a second from 3 s (1 mm/s on the linear cylinder,
+1 mrad/s of the Pitman arm on the single rack: :data:`dcsteer_plant.faults.SENSOR_UNITS`); several
+are separated by ``;``.
 A ``-`` before the kind clears the fault at that time (``-sensor_stuck:beta@9``).
 """
 
@@ -9,13 +11,19 @@ from __future__ import annotations
 
 import math
 
-from dcsteer_plant.faults import KINDS, SENSOR_DRIFT, SENSOR_NOISE, Fault
+from dcsteer_plant.faults import KINDS, SENSOR_DRIFT, SENSOR_NOISE, SENSOR_UNITS, Fault
 
-#: The kinds that do nothing without a magnitude, and what it is.
+#: The kinds that do nothing without a magnitude, and what it is (in the unit of a sensor's reading).
 MAGNITUDE_MEANS = {
-    SENSOR_DRIFT: "the drift rate in the sensor's unit per second (m/s for piston_position)",
-    SENSOR_NOISE: "the extra noise's standard deviation in the sensor's unit (m for piston_position)",
+    SENSOR_DRIFT: "the drift rate, per second, in the unit of the sensor's reading",
+    SENSOR_NOISE: "the extra noise's standard deviation in the unit of the sensor's reading",
 }
+
+
+def magnitude_meaning(kind: str, target: str) -> str:
+    """What the magnitude of ``kind`` on ``target`` is, with the target's unit where it has one."""
+    unit = SENSOR_UNITS.get(target)
+    return MAGNITUDE_MEANS[kind] + (f" ({target}: {unit})" if unit else "")
 
 
 def parse_fault(spec: str) -> Fault:
@@ -36,7 +44,7 @@ def parse_fault(spec: str) -> Fault:
     if kind not in KINDS:
         raise ValueError(f"fault {spec!r}: kind {kind!r} is not one of {', '.join(KINDS)}")
     if active and kind in MAGNITUDE_MEANS and not magnitude_text:
-        raise ValueError(f"fault {spec!r}: {kind} needs a magnitude, {MAGNITUDE_MEANS[kind]}: write "
+        raise ValueError(f"fault {spec!r}: {kind} needs a magnitude, {magnitude_meaning(kind, target)}: write "
                          f"{kind}:{target or 'TARGET'}:MAGNITUDE@{when}")
     try:
         magnitude = float(magnitude_text) if magnitude_text else 0.0

@@ -31,20 +31,24 @@ KINDS = (
     REAR_ACTUATOR_UNAVAILABLE,
 )
 SENSOR_KINDS = (SENSOR_STUCK, SENSOR_DRIFT, SENSOR_NOISE, SENSOR_DROPOUT)
-SENSOR_TARGETS = (
-    "piston_position",
-    "beta",
-    "pressure_a",
-    "pressure_b",
-    "charge_pressure",
-    "pump_speed",
-    "vehicle_speed",
-    "yaw_rate",
-    "lateral_acceleration",
-    "rear_wheel_angle",
-    "handwheel_angle",
-    "handwheel_torque",
-)
+#: Each sensor a fault can target, and the unit of its reading: a sensor fault's magnitude is in it (a drift's
+#: per second). The position sensor is the Pitman arm's tilt sensor on the single rack (section 7.1.4), the
+#: cylinder's position sensor on the linear actuator.
+SENSOR_UNITS = {
+    "piston_position": "rad on the single rack (the Pitman arm's tilt sensor), m on the linear cylinder",
+    "beta": "1 (the normalized swash-plate angle)",
+    "pressure_a": "Pa",
+    "pressure_b": "Pa",
+    "charge_pressure": "Pa",
+    "pump_speed": "rev/min",
+    "vehicle_speed": "m/s",
+    "yaw_rate": "rad/s",
+    "lateral_acceleration": "m/s^2",
+    "rear_wheel_angle": "rad",
+    "handwheel_angle": "rad",
+    "handwheel_torque": "N m",
+}
+SENSOR_TARGETS = tuple(SENSOR_UNITS)
 HOSE_TARGETS = ("a", "b", "ab")
 
 

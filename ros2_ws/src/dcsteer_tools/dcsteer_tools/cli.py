@@ -131,6 +131,11 @@ def _scenarios(_args: argparse.Namespace) -> int:
     print("faults (--fault KIND[:TARGET[:MAGNITUDE]]@SECONDS):")
     for kind, meaning in fault_kinds():
         print(f"  {kind:28s} {meaning}")
+    from dcsteer_plant.faults import SENSOR_UNITS
+
+    print("sensor targets (TARGET of the sensor faults) and the unit of their readings and magnitudes:")
+    for target, unit in SENSOR_UNITS.items():
+        print(f"  {target:28s} {unit}")
     return 0
 
 
