@@ -17,6 +17,11 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- From PyPI only (no rosdep key): mcap, mcap-ros2-support, rosbags - pinned in requirements/lock.txt, which scripts/dcsteer installs. -->
 
   <export>
     <build_type>ament_python</build_type>
