@@ -141,25 +141,28 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     valve.publish(_now(ros_node, ValveCommand(voltage_v=55.0)))
     assert spin(ros_node, lambda: any("refused /pump/valve_command: CAN frame ValveCommand: voltage_v = 55.0 "
                                       "refused, allowed -10..10" in r for r in reports), 10.0), reports[-5:]
-    # Stale: 4 V that answers sensor data of 100 s ago is dropped by name (once a loaded bridge's backlog of
-    # older commands has drained), no valve frame goes out, and the plate does not move.
+    # Stale: 4 V that answers sensor data of 100 s ago is dropped and counted by topic, no valve frame goes out,
+    # and the plate does not move.
     def stale() -> None:
         late = _now(ros_node, ValveCommand(voltage_v=4.0))
         late.header.stamp.sec -= 100
         valve.publish(late)
 
+    def dropped() -> int:
+        return max(_values(reports, "/can_bridge", "stale /pump/valve_command dropped"), default=0)
+
+    def valve_frames() -> list[int]:
+        return _values(reports, "/can_bridge", "frames sent (ValveCommand)")
+
+    # The baseline: two reports alike, so no frame of before is still on its way.
+    assert spin(ros_node, lambda: len(valve_frames()) >= 2 and valve_frames()[-1] == valve_frames()[-2], 20.0)
+    sent_before = valve_frames()[-1]
     stale_timer = ros_node.create_timer(0.001, stale)
-    assert spin(ros_node, lambda: any("stale /pump/valve_command dropped: stamped 100.0" in r
-                                      and "allowed 0.005 s (limits.input_timeout_s)" in r for r in reports), 20.0), \
+    before, count, dropped_before = betas[-1], len(betas), dropped()
+    assert spin(ros_node, lambda: len(betas) > count + 500 and dropped() > dropped_before + 100, 20.0), \
         [r for r in reports if r.startswith("/can_bridge")][-3:]
-    before = betas[-1]
-    count = len(betas)
-    reported = len(_values(reports, "/can_bridge", "frames sent (ValveCommand)"))
-    assert spin(ros_node, lambda: len(betas) > count + 500
-                and len(_values(reports, "/can_bridge", "frames sent (ValveCommand)")) > reported + 1, 10.0)
     stale_timer.cancel()
-    sent = _values(reports, "/can_bridge", "frames sent (ValveCommand)")[reported - 1:]
-    assert len(set(sent)) == 1, sent
+    assert valve_frames()[-1] == sent_before
     assert max(betas[count:]) < before + 0.02, (before, max(betas[count:]))
 
     # Malformed frames from a third node on the bus: both ends count them and keep going.

@@ -139,17 +139,10 @@ class CanBridgeNode(ComposableNode):
 
         def send(msg: Any) -> None:
             now = time.monotonic()
-            if not self.lockstep:
-                # Stamped with the receipt of the sensor frames it answers, on the same wall clock.
-                age_ns = time.time_ns() - stamp_ns(msg)
-                if frame_name == VALVE_FRAME:
-                    self.valve_latency.add(age_ns)
-                if abs(age_ns) > self._max_command_age_ns:
-                    self.diagnostics.count(
-                        f"stale /{group.topic} dropped", level=WARN,
-                        message=f"stale /{group.topic} dropped: stamped {age_ns * 1e-9:.3f} s ago, allowed "
-                                f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
-                    return
+            # Real time: stamped with the receipt of the sensor frames it answers, on the same wall clock.
+            age_ns = 0 if self.lockstep else time.time_ns() - stamp_ns(msg)
+            if frame_name == VALVE_FRAME and not self.lockstep:
+                self.valve_latency.add(age_ns)
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
                 return
             try:
@@ -162,6 +155,12 @@ class CanBridgeNode(ComposableNode):
                     frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": float(step)}))
             except FrameError as exc:
                 self.diagnostics.count(f"refused /{group.topic}", level=ERROR, message=f"refused /{group.topic}: {exc}")
+                return
+            if abs(age_ns) > self._max_command_age_ns:  # it answers sensor data the controllers would refuse
+                self.diagnostics.count(
+                    f"stale /{group.topic} dropped", level=WARN,
+                    message=f"stale /{group.topic} dropped: stamped {age_ns * 1e-9:.3f} s ago, allowed "
+                            f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
                 return
             bus = self.bus  # the step frame and its command go on one bus, even if it is reopened meanwhile
             if not self._bus_up.is_set():
