@@ -55,8 +55,6 @@ def test_a_replay_feeds_what_the_nodes_read_and_awaits_what_they_write() -> None
     assert outputs == ["/pump/swash_plate_command", "/steering/controller_state", "/pump/valve_command",
                        "/pump/charge_pump_command"]
     assert CONTROL_NODES["failsafe_supervisor"].inputs[1] == "/pump/valve_command"
-    with pytest.raises(KeyError, match="no input 'pmp'; the inputs are command, pump"):
-        NODE_STREAMS["swash_plate_controller"].input_topic("pmp")
 
 
 def test_the_architecture_page_shows_the_streams_as_they_are() -> None:

@@ -22,7 +22,7 @@ import struct
 import sys
 from array import array
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from rosidl_parser.definition import (
@@ -77,11 +77,10 @@ class _Elements:
     counted: bool
     code: str = ""
     plan: list[_Part] | None = None
+    size: int = field(init=False)  # bytes of one number: read for every sequence packed, so computed once
 
-    @property
-    def size(self) -> int:
-        """Bytes of one number."""
-        return struct.calcsize("<" + self.code)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "size", struct.calcsize("<" + self.code))
 
 
 _Part = _NumberRun | _Text | _Elements

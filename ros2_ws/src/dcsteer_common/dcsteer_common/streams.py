@@ -90,13 +90,6 @@ class NodeStreams:
     inputs: tuple[tuple[str, str], ...]
     outputs: tuple[str, ...]
 
-    def input_topic(self, name: str) -> str:
-        """The topic of input ``name``; KeyError naming the inputs there are."""
-        for input_name, topic in self.inputs:
-            if input_name == name:
-                return topic
-        raise KeyError(f"no input {name!r}; the inputs are {', '.join(n for n, _ in self.inputs)}")
-
 
 #: What a truck's sensors give, from the simulated plant or through the CAN bridge.
 TRUCK_SENSORS = ("actuator/state", "pump/state", "handwheel/state", "vehicle/state", "rear_axle/state")
