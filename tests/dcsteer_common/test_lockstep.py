@@ -134,6 +134,30 @@ def test_step_0_is_resent_until_answered_then_abandoned() -> None:
     assert producer.elapsed_s(12.5) == pytest.approx(2.5)
 
 
+def test_a_stream_with_due_steps_is_awaited_at_those_steps_only_from_the_first_step_on() -> None:
+    """The lockstep player's case: a bag from step 5, its status recorded at steps 5 and 7 only."""
+    producer: LockstepProducer[str] = LockstepProducer(
+        STEP_NS, [StepInput("valve"), StepInput("status")], command_timeout_s=0.5, startup_timeout_s=2.0,
+        resend_s=0.2, first_step=5, due_steps={"status": {5, 7}})
+    producer.published(0.0)
+    assert producer.step == 5 and producer.missing() == ["valve", "status"]
+    assert producer.poll(0.3) == StepWait.RESEND  # the first step is resent, whatever its number
+    producer.offer("valve", 5 * STEP_NS, "v5")
+    producer.offer("status", 5 * STEP_NS, "s5")
+    producer.advance(0.3)
+    assert producer.missing() == ["valve"]  # no status at step 6
+    producer.offer("valve", 6 * STEP_NS, "v6")
+    producer.advance(0.4)
+    assert producer.missing() == ["valve", "status"]
+    assert producer.poll(0.9) == StepWait.HOLD  # after the first step a missing answer is held, not resent
+
+
+def test_due_steps_of_a_stream_not_waited_for_are_refused_by_name() -> None:
+    with pytest.raises(ValueError, match=r"due_steps names \['status'\], which are not among the waited \['valve'\]"):
+        LockstepProducer(STEP_NS, [StepInput("valve")], command_timeout_s=0.5, startup_timeout_s=2.0,
+                         resend_s=0.2, due_steps={"status": {0}})
+
+
 def _producer_at_step_1(now_s: float) -> LockstepProducer[str]:
     """A producer whose step 0 was answered in full, on step 1 since ``now_s``."""
     producer = _producer()

@@ -15,6 +15,7 @@ from dcsteer_common.streams import (
     STREAMS,
     TRUCK_COMMANDS,
     TRUCK_SENSORS,
+    step_order,
     streams_at,
 )
 from dcsteer_plant.can_codec import STEERING_TO_TRUCK, TRUCK_TO_STEERING
@@ -74,3 +75,19 @@ def test_the_architecture_page_shows_the_streams_as_they_are() -> None:
         for name, io in NODE_STREAMS.items():
             if name != "plant" and topic in {t for _, t in io.inputs}:
                 assert name in readers, (topic, name, readers)
+
+
+def test_a_step_computes_each_node_after_the_nodes_whose_outputs_it_reads() -> None:
+    order = step_order()
+    assert order == ("plant", "handwheel_feedback", "steering_controller", "swash_plate_controller",
+                     "failsafe_supervisor")
+    writer = {topic: name for name, node in NODE_STREAMS.items() for topic in node.outputs}
+    for position, name in enumerate(order[1:], start=1):
+        assert all(order.index(writer[topic]) < position for _, topic in NODE_STREAMS[name].inputs), name
+
+
+def test_a_stream_is_due_at_the_steps_of_its_rate_and_an_on_change_one_at_none_in_particular() -> None:
+    assert [s for s in range(25) if STREAMS["vehicle/state"].due_at(s, 10)] == [0, 10, 20]
+    assert all(STREAMS["actuator/state"].due_at(s, 10) for s in range(25))
+    with pytest.raises(ValueError, match="/failsafe/status comes on change"):
+        STREAMS["failsafe/status"].due_at(0, 10)

@@ -145,6 +145,10 @@ def test_without_clutch_differential_braking_then_safe_stop(
     last = outputs[-1]
     assert last.mode is Mode.SAFE_STOP
     assert not (last.rear_active or last.clutch_engaged or last.yaw_moment_active)
+    # Only SAFE_STOP asks the service brakes to stop the truck, at the configured deceleration.
+    assert {o.deceleration_m_s2 for o in outputs if o.mode is Mode.SAFE_STOP} == {
+        no_clutch.safe_stop_deceleration_m_s2}
+    assert all(o.deceleration_m_s2 == 0.0 for o in outputs if o.mode is not Mode.SAFE_STOP)
 
 
 def test_a_slow_truck_uses_the_clutch(supervisor: FailSafeSupervisor,
@@ -230,6 +234,7 @@ def test_standing_without_clutch_or_rear_axle_is_a_safe_stop_with_no_braking(
     assert _run(supervisor, no_rear, 0.5)[-1].mode is Mode.DIFFERENTIAL_BRAKING
     out = _run(supervisor, dataclasses.replace(no_rear, speed_m_s=0.0), 0.2)[-1]
     assert out.mode is Mode.SAFE_STOP and not out.yaw_moment_active
+    assert out.deceleration_m_s2 > 0.0, "standing at SAFE_STOP, the brakes hold the truck"
 
 
 def test_bad_time_step_is_refused_by_name(supervisor: FailSafeSupervisor) -> None:

@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dcsteer_plant.can_bridge_node import TOPIC_TYPES, check_topics
+from dcsteer_common.streams import STREAMS
+from dcsteer_plant.can_bridge_node import check_topics
 from dcsteer_plant.can_bus import close_bus
 from dcsteer_plant.can_codec import (
     FD_LENGTHS,
@@ -59,7 +60,7 @@ def test_every_frame_round_trips_within_half_a_bit(frame_name: str, data: st.Dat
 def test_the_database_carries_exactly_the_fields_of_every_topic() -> None:
     check_topics(CODEC)  # raises naming the frame and the topic otherwise
     for group in GROUPS:
-        assert group.topic in TOPIC_TYPES
+        assert group.topic in STREAMS
 
 
 def test_fd_frames_have_fd_lengths_and_classic_frames_at_most_8_bytes() -> None:

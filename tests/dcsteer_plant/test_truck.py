@@ -98,6 +98,8 @@ def test_reset_repeats_the_run() -> None:
         {"rear_wheel_angle_command_rad": 1.0},
         {"yaw_moment_request_nm": math.nan},
         {"handwheel_torque_command_nm": 1e3},
+        {"deceleration_request_m_s2": -1.0},
+        {"deceleration_request_m_s2": 9.0},
     ],
 )
 def test_bad_commands_are_refused_held_and_counted(bad: dict[str, float]) -> None:
@@ -114,6 +116,22 @@ def test_bad_commands_are_refused_held_and_counted(bad: dict[str, float]) -> Non
     state = truck.true_state()
     assert state.rejected_commands == 200
     assert finite(state)
+
+
+def test_the_brakes_slow_the_truck_at_the_requested_rate_to_a_stand_and_hold_it() -> None:
+    params = parameters("single_rack")
+    truck = Truck(params, SINE, seed=1)  # at 20 m/s
+    braking = replace(IDLE_COMMANDS, charge_pump_speed_rpm=4562.0, deceleration_request_m_s2=2.0)
+    for _ in range(1000):
+        truck.step(braking, DT_S)
+    assert truck.true_state().speed_m_s == pytest.approx(SINE.speed_m_s - 2.0, abs=1e-9)
+    assert not truck.stands_braked
+    for _ in range(9500):
+        truck.step(braking, DT_S)
+    assert truck.true_state().speed_m_s == 0.0 and truck.stands_braked  # stands; never rolls back
+    assert truck.measure().vehicle_speed_m_s == pytest.approx(0.0, abs=0.05)
+    truck.step(replace(braking, deceleration_request_m_s2=0.0), DT_S)
+    assert not truck.stands_braked, "standing without a stop request is no braked stand"
 
 
 def test_one_bad_command_does_not_freeze_the_others() -> None:

@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from dcsteer_common.streams import NODE_STREAMS, STREAMS, TRUCK_SENSORS, step_order
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_plant.truck import Truck
+from dcsteer_plant.truck_io import readings
 from dcsteer_tools.batch_sim import (
     PlantPerturbation,
     controller_parameters,
+    node_cores,
     perturb_plant,
     run_closed_loop,
     sweep_engine,
@@ -103,3 +108,21 @@ def test_controllers_keep_their_nominal_parameters_and_switch_law() -> None:
     single = controller_parameters("single_rack")
     assert arc2.steering.actuator.piston_area_a_m2 < single.steering.actuator.piston_area_a_m2
     assert not arc2.handwheel.linkage.rotary_output and single.handwheel.linkage.rotary_output
+
+
+def test_each_core_gives_exactly_its_nodes_outputs_with_exactly_their_messages_fields() -> None:
+    """The loop hands on what the nodes publish: one core step of each node, from the plant's first readings."""
+    params = fl60_parameters("single_rack")
+    truck = Truck(params, STEP, seed=2)
+    latest = {topic: SimpleNamespace(**values) for topic, values in readings(
+        truck.measure(), params.actuator.piston_per_wheel_m_rad, TRUCK_SENSORS).items()}
+    cores = node_cores(controller_parameters("single_rack", "arc2"))
+    assert tuple(cores) == step_order()[1:]
+    for name, (core, inputs_type) in cores.items():
+        inputs = inputs_type.from_messages({n: latest.get(t) for n, t in NODE_STREAMS[name].inputs}, 0.0)
+        messages = core.output_messages(inputs, core.update(inputs, 1e-3))
+        assert tuple(messages) == NODE_STREAMS[name].outputs, name
+        for topic, values in messages.items():
+            assert set(values) == set(STREAMS[topic].msg_type.get_fields_and_field_types()) - {"header"}, topic
+            STREAMS[topic].msg_type(**values)
+            latest[topic] = SimpleNamespace(**values)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -139,6 +140,9 @@ def test_the_composed_and_isolated_layouts_give_identical_streams(two_runs: tupl
         (("--process-option", "process_tap=maybe"), "process_tap 'maybe' must be true or false"),
         (("--process-option", "gc_freez=true"), "unknown option(s) gc_freez"),
         (("--layout", "isolated", "--process-option", "gc_freeze=true"), "needs a layout with a shared process"),
+        (("--set", "supervisor.clutch_installed=false"),
+         "refused --set 'supervisor.clutch_installed=false': write NODE.PARAMETER=VALUE with NODE one of recorder, "),
+        (("--set", "plant.sim.seed.x=1"), "seed is a parameter of plant, not a group of them"),
     ],
 )
 def test_bad_options_are_refused_before_anything_starts(tmp_path: Path, options: tuple[str, ...], message: str) -> None:
@@ -543,3 +547,34 @@ def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs
     # Lost 0.1 s (failsafe_supervisor.yaml: controller_hold_confirm_s) after the front's last message.
     assert _stamp_s(lost[0]) - front_stopped_s <= 0.1 + 1e-6, (front_stopped_s, _stamp_s(lost[0]), lost[0].reason)
     assert lost[-1].mode_name in ("REAR_AXLE", "CLUTCH") and _stamp_s(lost[-1]) == pytest.approx(4.0)
+
+
+def test_at_safe_stop_the_brakes_stop_the_truck_and_the_run_ends_once_it_stands(tmp_path: Path) -> None:
+    """No steering path left (pump lost, rear axle out, no clutch, differential braking spent): the supervisor
+    asks the brakes for its SAFE_STOP deceleration, the truck stands, and the graph ends there, cleanly."""
+    run = tmp_path / "run"
+    result = _sim(run, "--speed", "10", "--duration", "30", "--fault", "rear_actuator_unavailable@0.3",
+                  "--fault", "pump_loss@0.5", "--set", "failsafe_supervisor.clutch_installed=false",
+                  "--set", "failsafe_supervisor.differential_braking_max_s=0.5")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "missing from the bag: 0 " in result.stdout, result.stdout
+    modes, speeds, requests = [], [], []
+    with AnyReader([run / "bag"]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == "/failsafe/status":
+                modes.append((_stamp_s(msg), msg.mode_name))
+            elif connection.topic == "/sim/ground_truth":
+                speeds.append((_stamp_s(msg), msg.speed_m_s))
+            elif connection.topic == "/brake/yaw_request":
+                requests.append((_stamp_s(msg), msg.deceleration_m_s2))
+    safe_stop_s = min(t for t, mode in modes if mode == "SAFE_STOP")
+    assert 0.5 < safe_stop_s < 2.0, modes
+    # Nothing is asked of the brakes before SAFE_STOP; from then on 2 m/s^2 (failsafe_supervisor.yaml).
+    assert all(d == 0.0 for t, d in requests if t < safe_stop_s)
+    assert {d for t, d in requests if t > safe_stop_s + 0.011} == {2.0}
+    # From 10 m/s at 2 m/s^2 the truck stands 5 s later, and the run ends there rather than at 30 s.
+    end_s = speeds[-1][0]
+    assert speeds[-1][1] < 0.05 and safe_stop_s + 4.9 < end_s < safe_stop_s + 5.2, (safe_stop_s, speeds[-3:])
+    assert all(later <= earlier for (_, earlier), (_, later) in itertools.pairwise(speeds))
+    assert "the truck stands on the fail-safe's stop request" in result.stdout + result.stderr

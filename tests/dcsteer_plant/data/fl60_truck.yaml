@@ -146,6 +146,8 @@ plant:
       low_speed_limit_m_s: 0.5
       # Assumption: differential braking of 0.1 g on one side of a 2 m track, 11 t: 10 kN m.
       yaw_moment_max_nm: 10000.0
+      # Added after the reference was recorded; its runs never brake.
+      deceleration_max_m_s2: 4.0
     rear_axle:
       # Assumption: the tag axle steers up to 9 degrees (limits use 8 degrees, inside).
       angle_max_rad: 0.16

@@ -21,6 +21,11 @@ from dcsteer_common.streams import NODE_STREAMS, STREAMS
 FIRST_ANSWER_HOLD_MAX_S = 10.0
 
 
+def _qos_of(topic: str) -> Any:
+    """The QoS a stream travels with, by its role."""
+    return QOS_OF_ROLE[STREAMS[topic].role]
+
+
 class _StepOutput:
     """A publisher whose messages of the step being computed are kept, to be said again on a repeat."""
 
@@ -101,13 +106,19 @@ class GraphNode(ComposableNode):
             publisher.publish(msg)
 
     def graph_publishers(self) -> dict[str, Any]:
-        """A publisher of each of the node's outputs, by topic."""
-        return {topic: self.create_publisher(STREAMS[topic].msg_type, topic, QOS_OF_ROLE[STREAMS[topic].role])
-                for topic in self.streams.outputs}
+        """A publisher of each of the node's outputs, by topic (:meth:`publish_messages` sends on them)."""
+        self._graph_pubs = {topic: self.create_publisher(STREAMS[topic].msg_type, topic, _qos_of(topic))
+                            for topic in self.streams.outputs}
+        return self._graph_pubs
+
+    def publish_messages(self, stamp: int, messages: Mapping[str, Mapping[str, Any]]) -> None:
+        """Each output's message built from its fields (a core's ``output_messages``), stamped ``stamp``."""
+        for topic, fields in messages.items():
+            self._graph_pubs[topic].publish(self.stamped(STREAMS[topic].msg_type(**fields), stamp))
 
     def subscribe_steps(self, on_step: Callable[[int, Mapping[str, Any]], None]) -> None:
         """Call ``on_step(stamp_ns, messages)`` once per step with the node's inputs by name (see StepInputs)."""
-        streams = [InputStream(name, STREAMS[topic].msg_type, topic, QOS_OF_ROLE[STREAMS[topic].role],
+        streams = [InputStream(name, STREAMS[topic].msg_type, topic, _qos_of(topic),
                                STREAMS[topic].period_steps(self.timing.vehicle_period_steps))
                    for name, topic in self.streams.inputs]
 

@@ -12,7 +12,7 @@ for bit however loaded the machine is.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Container, Mapping
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
@@ -145,9 +145,9 @@ class StepWait:
     """What a lockstep producer (the plant, the CAN truck) is to do while step ``step`` is not answered."""
 
     WAIT = "wait"
-    RESEND = "resend"  # step 0 again: the graph's subscriptions may still be matching
+    RESEND = "resend"  # the first step again: the graph's subscriptions may still be matching
     HOLD = "hold"  # a command of the step is lost: advance on the last ones (as a bus does)
-    STARTUP_TIMEOUT = "startup_timeout"  # nothing answered step 0: the graph is not there
+    STARTUP_TIMEOUT = "startup_timeout"  # nothing answered the first step: the graph is not there
 
 
 class LockstepProducer(Generic[T]):
@@ -157,34 +157,43 @@ class LockstepProducer(Generic[T]):
     and advances once :meth:`complete` (the commands of step k of every
     stream due at k are in; a stream of ``period_steps`` p is due at
     k % p == 0) or once :meth:`poll` says HOLD (``command_timeout_s`` of
-    wall time without them). Step 0 is resent every ``resend_s`` until
-    answered, and abandoned after ``startup_timeout_s``. ``take(k)`` hands
-    out the commands of step k (older ones are dropped). A stream whose
+    wall time without them). A stream named in ``due_steps`` is due at
+    exactly the steps given there instead (a recorded on-change stream, as
+    the lockstep player awaits it). The run begins at ``first_step`` (0 for
+    a simulation), which is resent every ``resend_s`` until answered, and
+    abandoned after ``startup_timeout_s``. ``take(name)`` hands out the
+    command of the current step (older ones are dropped). A stream whose
     command was held is ``lost``, as a silent node on a bus: later steps do
     not wait for it, until a command of it comes again. Times are wall
     seconds of one monotonic clock.
     """
 
     def __init__(self, step_ns: int, waited: list[StepInput], *, command_timeout_s: float,
-                 startup_timeout_s: float, resend_s: float) -> None:
+                 startup_timeout_s: float, resend_s: float, first_step: int = 0,
+                 due_steps: Mapping[str, Container[int]] | None = None) -> None:
         if step_ns <= 0:
             raise ValueError(f"step_ns = {step_ns} must be > 0")
         self.step_ns = step_ns
         self.waited = {w.name: w for w in waited}
+        self.due_steps = dict(due_steps or {})
+        unknown = sorted(set(self.due_steps) - set(self.waited))
+        if unknown:
+            raise ValueError(f"due_steps names {unknown}, which are not among the waited {sorted(self.waited)}")
         self.command_timeout_s = command_timeout_s
         self.startup_timeout_s = startup_timeout_s
         self.resend_s = resend_s
         self._buffers: dict[str, dict[int, T]] = {w.name: {} for w in waited}
-        self.step = 0
+        self.first_step = first_step
+        self.step = first_step
         self.lost: set[str] = set()
-        self._due_now = self.due(0)  # the streams due at the current step, asked for at every command
+        self._due_now = self.due(first_step)  # the streams due at the current step, asked for at every command
         self._started_s: float | None = None
         self._step_since_s = 0.0
         self._last_send_s = 0.0
 
     @property
     def started(self) -> bool:
-        """True once step 0 was published."""
+        """True once the first step was published."""
         return self._started_s is not None
 
     def published(self, now_s: float) -> None:
@@ -207,7 +216,8 @@ class LockstepProducer(Generic[T]):
 
     def due(self, step: int) -> list[str]:
         """The waited streams, but lost ones, that carry a command at ``step``."""
-        return [n for n, w in self.waited.items() if step % w.period_steps == 0 and n not in self.lost]
+        return [n for n, w in self.waited.items() if n not in self.lost
+                and (step in self.due_steps[n] if n in self.due_steps else step % w.period_steps == 0)]
 
     def hold(self, now_s: float) -> list[str]:
         """Give up on the current step's missing commands (after :meth:`poll` said HOLD): their streams are
@@ -243,12 +253,12 @@ class LockstepProducer(Generic[T]):
         """What to do at ``now_s`` while the current step is not complete (a StepWait value)."""
         if self._started_s is None or self.complete():
             return StepWait.WAIT
-        if self.step == 0:
+        if self.step == self.first_step:
             if now_s - self._started_s > self.startup_timeout_s:
                 return StepWait.STARTUP_TIMEOUT
             return StepWait.RESEND if now_s - self._last_send_s >= self.resend_s else StepWait.WAIT
         return StepWait.HOLD if now_s - self._step_since_s >= self.command_timeout_s else StepWait.WAIT
 
     def elapsed_s(self, now_s: float) -> float:
-        """Wall time since step 0 was first published."""
+        """Wall time since the first step was first published."""
         return 0.0 if self._started_s is None else now_s - self._started_s

@@ -62,6 +62,10 @@ class Stream:
             raise ValueError(f"/{self.topic} comes on change, not every so many steps")
         return vehicle_period_steps if self.rate == PER_VEHICLE_PERIOD else 1
 
+    def due_at(self, step: int, vehicle_period_steps: int) -> bool:
+        """True if the stream carries a message of ``step`` (a slow one at k mod N = 0); ValueError on change."""
+        return step % self.period_steps(vehicle_period_steps) == 0
+
 
 STREAMS: dict[str, Stream] = {s.topic: s for s in (
     Stream("actuator/state", ActuatorState, SENSOR, PER_STEP),
@@ -120,6 +124,21 @@ NODE_STREAMS: dict[str, NodeStreams] = {
         ("rear_axle/command", "clutch/command", "brake/yaw_request", "failsafe/status"),
     ),
 }
+
+
+def step_order() -> tuple[str, ...]:
+    """The nodes in the order one control step computes them: the plant's readings first, then each node
+    after every node whose outputs it reads (the plant reads the step's commands only to go to the next)."""
+    producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+    order = ["plant"]
+    waiting = [name for name in NODE_STREAMS if name != "plant"]
+    while waiting:
+        ready = [n for n in waiting if all(producer[t] in order for _, t in NODE_STREAMS[n].inputs)]
+        if not ready:
+            raise ValueError(f"nodes {waiting} read each other's outputs in a cycle within one step")
+        order += ready
+        waiting = [n for n in waiting if n not in ready]
+    return tuple(order)
 
 
 def streams_at(rate: str) -> tuple[str, ...]:

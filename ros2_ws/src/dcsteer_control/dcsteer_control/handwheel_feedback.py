@@ -11,6 +11,7 @@ the steering arm, piston travel per road wheel radian.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -107,8 +108,10 @@ class HandwheelInputs:
     input_age_s: float
 
     @classmethod
-    def from_messages(cls, handwheel: Any, actuator: Any, vehicle: Any, input_age_s: float) -> HandwheelInputs:
-        """From /handwheel/state, /actuator/state, /vehicle/state (or objects with their fields); NaN for a None."""
+    def from_messages(cls, messages: Mapping[str, Any], input_age_s: float) -> HandwheelInputs:
+        """From the messages (or objects with their fields) of the node's inputs by their names in
+        dcsteer_common.streams.NODE_STREAMS: handwheel, actuator, vehicle; NaN for a None."""
+        handwheel, actuator, vehicle = messages["handwheel"], messages["actuator"], messages["vehicle"]
         return cls(
             handwheel_angle_rad=handwheel.angle_rad if handwheel else math.nan,
             handwheel_rate_rad_s=handwheel.rate_rad_s if handwheel else math.nan,
@@ -226,6 +229,19 @@ class HandwheelFeedback:
         self._pressure_filter.reset()
         self._speed_filter.reset()
         self._last.reset()
+
+    @staticmethod
+    def output_messages(inputs: HandwheelInputs, out: HandwheelOutput) -> dict[str, dict[str, Any]]:
+        """The fields of the node's output messages of one step, by topic (the node publishes them, the
+        ROS-free loop hands them on)."""
+        return {
+            "steering/setpoint": {
+                "position_m": out.position_m, "velocity_m_s": out.velocity_m_s,
+                "output_angle_rad": out.output_angle_rad, "road_wheel_angle_rad": out.road_wheel_angle_rad,
+                "steering_ratio": out.steering_ratio, "limited": out.limited,
+            },
+            "handwheel/torque_command": {"torque_nm": out.feel_torque_nm, "saturated": out.torque_saturated},
+        }
 
     def update(self, inputs: HandwheelInputs, dt_s: float) -> HandwheelOutput:
         """One step of ``dt_s`` seconds."""

@@ -51,8 +51,10 @@ class SteeringInputs:
 
 
     @classmethod
-    def from_messages(cls, setpoint: Any, actuator: Any, pump: Any, input_age_s: float) -> SteeringInputs:
-        """From /steering/setpoint, /actuator/state, /pump/state (or objects with their fields); NaN for a None."""
+    def from_messages(cls, messages: Mapping[str, Any], input_age_s: float) -> SteeringInputs:
+        """From the messages (or objects with their fields) of the node's inputs by their names in
+        dcsteer_common.streams.NODE_STREAMS: setpoint, actuator, pump; NaN for a None."""
+        setpoint, actuator, pump = messages["setpoint"], messages["actuator"], messages["pump"]
         return cls(
             position_desired_m=setpoint.position_m if setpoint else math.nan,
             velocity_desired_m_s=setpoint.velocity_m_s if setpoint else math.nan,
@@ -127,6 +129,27 @@ class SteeringController:
         """Reset the law and forget the held output."""
         self._law.reset()
         self._last.reset()
+
+    def output_messages(self, inputs: SteeringInputs, out: SteeringOutput) -> dict[str, dict[str, Any]]:
+        """The fields of the node's output messages of one step, by topic: the command and the ARC's internals
+        (the estimates as two sorted, aligned lists)."""
+        names = sorted(out.parameter_estimates)
+        return {
+            "pump/swash_plate_command": {"beta": out.beta_command},
+            "steering/controller_state": {
+                "controller": self._parameters.controller,
+                "position_desired_m": out.position_desired_m,
+                "position_measured_m": inputs.position_measured_m,
+                "tracking_error_m": out.tracking_error_m,
+                "beta_feedforward": out.beta_feedforward,
+                "beta_feedback": out.beta_feedback,
+                "beta_command": out.beta_command,
+                "parameter_names": names,
+                "parameter_estimates": [out.parameter_estimates[n] for n in names],
+                "saturated": out.saturated,
+                "inputs_valid": out.inputs_valid,
+            },
+        }
 
     def update(self, inputs: SteeringInputs, dt_s: float) -> SteeringOutput:
         """One control step of ``dt_s`` seconds."""

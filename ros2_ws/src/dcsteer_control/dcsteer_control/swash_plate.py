@@ -20,6 +20,7 @@ sizing (A.4) takes the whole volume :math:`\frac{\pi}{4}D_c^2 H_c` for a
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -116,8 +117,10 @@ class SwashPlateInputs:
     input_age_s: float  # age of the older of the two messages
 
     @classmethod
-    def from_messages(cls, command: Any, pump: Any, input_age_s: float) -> SwashPlateInputs:
-        """From /pump/swash_plate_command and /pump/state (or objects with their fields); NaN for a None."""
+    def from_messages(cls, messages: Mapping[str, Any], input_age_s: float) -> SwashPlateInputs:
+        """From the messages (or objects with their fields) of the node's inputs by their names in
+        dcsteer_common.streams.NODE_STREAMS: command, pump; NaN for a None."""
+        command, pump = messages["command"], messages["pump"]
         return cls(
             beta_command=command.beta if command else math.nan,
             beta_measured=pump.beta if pump else math.nan,
@@ -192,6 +195,12 @@ class SwashPlateController:
         self._reference = None
         self._integral_v = 0.0
         self._last.reset()
+
+    @staticmethod
+    def output_messages(inputs: SwashPlateInputs, out: SwashPlateOutput) -> dict[str, dict[str, Any]]:
+        """The fields of the node's output messages of one step, by topic."""
+        return {"pump/valve_command": {"voltage_v": out.valve_voltage_v},
+                "pump/charge_pump_command": {"speed_rpm": out.charge_pump_speed_rpm}}
 
     def update(self, inputs: SwashPlateInputs, dt_s: float) -> SwashPlateOutput:
         """One control step of ``dt_s`` seconds."""

@@ -13,10 +13,6 @@ from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
 from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
-from dcsteer_msgs.msg import (
-    ChargePumpCommand,
-    ValveCommand,
-)
 
 
 class SwashPlateControllerNode(GraphNode):
@@ -25,20 +21,16 @@ class SwashPlateControllerNode(GraphNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("swash_plate_controller", **node_options)
         self.core = SwashPlateController(declare(self, SwashPlateParameters), self.limits)
-        publishers = self.graph_publishers()
-        self.valve_pub = publishers["pump/valve_command"]
-        self.charge_pub = publishers["pump/charge_pump_command"]
+        self.graph_publishers()
         self.subscribe_steps(self.on_step)
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: valve voltage and charge pump speed."""
-        cmd, pump = messages["command"], messages["pump"]
-        inputs = SwashPlateInputs.from_messages(cmd, pump, self.input_age_s(messages))
+        inputs = SwashPlateInputs.from_messages(messages, self.input_age_s(messages))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)
-        self.valve_pub.publish(self.stamped(ValveCommand(voltage_v=out.valve_voltage_v), stamp))
-        self.charge_pub.publish(self.stamped(ChargePumpCommand(speed_rpm=out.charge_pump_speed_rpm), stamp))
+        self.publish_messages(stamp, self.core.output_messages(inputs, out))
 
 
 #: The class a process that hosts several nodes builds (dcsteer_tools.container).

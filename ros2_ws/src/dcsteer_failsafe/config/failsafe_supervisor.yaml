@@ -60,6 +60,10 @@ failsafe_supervisor:
     yaw_moment_gain_1_s: 5.0
     # Assumption: section 6.3 says "only temporarily"; 10 s to leave the road.
     differential_braking_max_s: 10.0
+    # Assumption: 2 m/s^2 (0.2 g), a firm stop that a load and the traffic behind tolerate, half
+    # the FL60's service-brake limit (fl60_truck.yaml); from 25 m/s it stands after 12.5 s and
+    # 156 m. The seed names the stop (section 6.3), not its deceleration.
+    safe_stop_deceleration_m_s2: 2.0
     vehicle:
       # The supervisor's model is the nominal truck of dcsteer_plant's fl60_truck.yaml, as
       # if identified on it (section 6.2.2 fits I_v and the C_i to measured yaw rates).

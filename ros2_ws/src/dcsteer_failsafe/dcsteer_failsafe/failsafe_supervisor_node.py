@@ -27,12 +27,6 @@ from dcsteer_failsafe.supervisor import (
     SupervisorOutput,
     SupervisorParameters,
 )
-from dcsteer_msgs.msg import (
-    ClutchCommand,
-    FailSafeStatus,
-    RearAxleCommand,
-    YawMomentRequest,
-)
 
 #: Sends between two unchanged /failsafe/status messages (10 Hz at the 100 Hz vehicle rate).
 STATUS_EVERY = 10
@@ -48,11 +42,7 @@ class FailSafeSupervisorNode(GraphNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("failsafe_supervisor", **node_options)
         self.core = FailSafeSupervisor(declare(self, SupervisorParameters), self.limits)
-        publishers = self.graph_publishers()
-        self.rear_pub = publishers["rear_axle/command"]
-        self.clutch_pub = publishers["clutch/command"]
-        self.brake_pub = publishers["brake/yaw_request"]
-        self.status_pub = publishers["failsafe/status"]
+        self.graph_publishers()
         self._calls = 0
         self._sends = 0
         self._last_step_ns: int | None = None  # steady clock; the watchdog waits for the first controller state
@@ -78,14 +68,15 @@ class FailSafeSupervisorNode(GraphNode):
         self._last_step_ns = now
         self._last_stamp_ns = stamp
         self._silent = False
-        out = self.core.update(SupervisorInputs.from_messages(messages), dt_s)
+        inputs = SupervisorInputs.from_messages(messages)
+        out = self.core.update(inputs, dt_s)
         self._calls += 1
         period = self.timing.vehicle_period_steps
         if self.timing.mode == "lockstep":
             sends = (stamp // self.timing.step_ns) % period == 0
         else:
             sends = self._calls % period == 1 or period == 1
-        self._report(out, stamp, sends)
+        self._report(inputs, out, stamp, sends)
 
     def _watchdog(self) -> None:
         """Real time: no controller state for a vehicle period and the timeout; decide from what is left."""
@@ -100,8 +91,9 @@ class FailSafeSupervisorNode(GraphNode):
         self.diagnostics.count("no steering controller state: watchdog decides")
         dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
-        out = self.core.update(SupervisorInputs.from_messages(self.fresh_inputs()), dt_s)
-        self._report(out, self.get_clock().now().nanoseconds, sends=True)
+        inputs = SupervisorInputs.from_messages(self.fresh_inputs())
+        out = self.core.update(inputs, dt_s)
+        self._report(inputs, out, self.get_clock().now().nanoseconds, sends=True)
 
     def _elapsed_s(self, now_ns: int, last_ns: int) -> float:
         """Real time: the steady time since the last update, at most a watchdog period.
@@ -111,7 +103,7 @@ class FailSafeSupervisorNode(GraphNode):
         """
         return min(max((now_ns - last_ns) * 1e-9, 1e-6), self._watchdog_period_s)
 
-    def _report(self, out: SupervisorOutput, stamp: int, sends: bool) -> None:
+    def _report(self, inputs: SupervisorInputs, out: SupervisorOutput, stamp: int, sends: bool) -> None:
         """A changed mode logged and counted, a changed status sent, at any step; the commands if ``sends``."""
         if out.mode is not self._mode:
             level = ERROR if out.mode >= Mode.REAR_AXLE else WARN
@@ -119,28 +111,17 @@ class FailSafeSupervisorNode(GraphNode):
             self.get_logger().warning(f"fail-safe mode {self._mode.name} -> {out.mode.name}: {out.reason}")
             self._mode = out.mode
             self.diagnostics.set_value("failsafe mode", out.mode.name)
+        commands = self.core.output_messages(inputs, out)
+        status_fields = commands.pop("failsafe/status")
         status = (out.mode, out.active_faults, out.reason)
         if status != self._last_status or (sends and self._sends % STATUS_EVERY == 0):
             if out.mode is not Mode.NORMAL:
                 self.diagnostics.raise_level(ERROR if out.mode >= Mode.REAR_AXLE else WARN, out.reason)
-            self.status_pub.publish(self.stamped(FailSafeStatus(
-                mode=int(out.mode),
-                mode_name=out.mode.name,
-                active_faults=list(out.active_faults),
-                reason=out.reason,
-            ), stamp))
+            self.publish_messages(stamp, {"failsafe/status": status_fields})
             self._last_status = status
         if not sends:
             return
-        self.rear_pub.publish(self.stamped(RearAxleCommand(
-            angle_rad=out.rear_angle_rad,
-            feedforward_rad=out.rear_feedforward_rad,
-            feedback_rad=out.rear_feedback_rad,
-            active=out.rear_active,
-        ), stamp))
-        self.clutch_pub.publish(self.stamped(ClutchCommand(engaged=out.clutch_engaged), stamp))
-        self.brake_pub.publish(self.stamped(
-            YawMomentRequest(yaw_moment_nm=out.yaw_moment_nm, active=out.yaw_moment_active), stamp))
+        self.publish_messages(stamp, commands)
         self._sends += 1
 
 

@@ -22,7 +22,10 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
     most ``differential_braking_max_s`` in all (section 6.3: only temporarily).
 ``SAFE_STOP``
     No steering path left, or standing without the clutch path: everything
-    neutral; the status tells the driver (and any stopping function) to stop.
+    neutral but the service brakes, asked for ``safe_stop_deceleration_m_s2``
+    (on /brake/yaw_request) until the truck stands, and held there; the
+    status tells the driver. The simulated truck ends its run once it stands
+    on that request.
 
 **Front faults**, each confirmed when it lasts its time:
 
@@ -124,6 +127,8 @@ class SupervisorParameters:
     clutch_installed: bool = flag("true: the mechanical steering gear and its clutch are fitted (section 6.1)")
     yaw_moment_gain_1_s: float = quantity(0.0, 50.0, "1/s", "differential braking: I_v times this per rad/s of error")
     differential_braking_max_s: float = quantity(0.0, 120.0, "s", "longest differential braking before SAFE_STOP")
+    safe_stop_deceleration_m_s2: float = quantity(0.0, 10.0, "m/s^2", "SAFE_STOP: deceleration asked of the "
+                                                  "service brakes, until the truck stands and while it stands")
 
 
 @dataclass(frozen=True)
@@ -145,10 +150,10 @@ class SupervisorInputs:
     rear_axle_available: bool  # /rear_axle/state
 
     @classmethod
-    def from_messages(cls, messages: Mapping[str, Any]) -> SupervisorInputs:
+    def from_messages(cls, messages: Mapping[str, Any], input_age_s: float = 0.0) -> SupervisorInputs:
         """From the messages (or objects with their fields) of the six inputs, by the names of
         FailSafeSupervisorNode's streams: controller_state, valve, pump, setpoint, vehicle, rear_axle;
-        NaN or False for a None."""
+        NaN or False for a None. ``input_age_s`` is not used: the supervisor judges silence by its timers."""
         nan = math.nan
         state, valve, pump = messages["controller_state"], messages["valve"], messages["pump"]
         setpoint, vehicle, rear_axle = messages["setpoint"], messages["vehicle"], messages["rear_axle"]
@@ -185,6 +190,7 @@ class SupervisorOutput:
     yaw_moment_nm: float
     yaw_moment_active: bool
     desired_yaw_rate_rad_s: float
+    deceleration_m_s2: float  # of the service brakes (SAFE_STOP), else 0
 
 
 class _Timers:
@@ -286,6 +292,20 @@ class FailSafeSupervisor:
             return Mode.DIFFERENTIAL_BRAKING, f"{why}, no clutch: differential braking"
         return Mode.SAFE_STOP, f"{why}, no clutch, no differential braking: stop"
 
+    @staticmethod
+    def output_messages(inputs: SupervisorInputs, out: SupervisorOutput) -> dict[str, dict[str, Any]]:
+        """The fields of the node's output messages of one step, by topic (the node sends the commands every
+        vehicle period and the status when it changes)."""
+        return {
+            "rear_axle/command": {"angle_rad": out.rear_angle_rad, "feedforward_rad": out.rear_feedforward_rad,
+                                  "feedback_rad": out.rear_feedback_rad, "active": out.rear_active},
+            "clutch/command": {"engaged": out.clutch_engaged},
+            "brake/yaw_request": {"yaw_moment_nm": out.yaw_moment_nm, "active": out.yaw_moment_active,
+                                  "deceleration_m_s2": out.deceleration_m_s2},
+            "failsafe/status": {"mode": int(out.mode), "mode_name": out.mode.name,
+                                "active_faults": list(out.active_faults), "reason": out.reason},
+        }
+
     def update(self, inputs: SupervisorInputs, dt_s: float) -> SupervisorOutput:
         """One control step of ``dt_s`` seconds: the mode, then its commands."""
         if not (math.isfinite(dt_s) and dt_s > 0.0):
@@ -384,4 +404,5 @@ class FailSafeSupervisor:
             yaw_moment_nm=moment,
             yaw_moment_active=braking,
             desired_yaw_rate_rad_s=desired_yaw,
+            deceleration_m_s2=p.safe_stop_deceleration_m_s2 if mode is Mode.SAFE_STOP else 0.0,
         )

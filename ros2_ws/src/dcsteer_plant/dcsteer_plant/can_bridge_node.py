@@ -36,11 +36,13 @@ from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.latency import TimingSamples
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
+from dcsteer_common.lockstep_node import SUBSCRIPTION_SETTLE_S
 from dcsteer_common.node_main import run, running, wait_unless_stopped
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
+from dcsteer_common.streams import STREAMS
 from dcsteer_plant.can_bus import (
     OPEN_RETRY_S,
     CanBusParameters,
@@ -61,10 +63,6 @@ from dcsteer_plant.can_codec import (
     IncompleteMessageError,
     default_dbc_path,
 )
-from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, SENSOR_TOPICS, SUBSCRIPTION_SETTLE_S
-
-#: The message type of every topic the bus carries: the simulated truck's, which the bridge stands in for.
-TOPIC_TYPES: dict[str, Any] = {**SENSOR_TOPICS, **{s.topic: s.msg_type for s in COMMAND_STREAMS}}
 
 #: The valve's frame: the end of the 1 kHz chain, whose latency from the sensors the bridge measures.
 VALVE_FRAME = "ValveCommand"
@@ -75,7 +73,7 @@ RECEIVE_POLL_S = 0.1
 def check_topics(codec: CanCodec) -> None:
     """Refuse a database whose frames do not carry exactly the fields of the topics (ParameterError)."""
     for group in (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK):
-        fields = set(TOPIC_TYPES[group.topic].get_fields_and_field_types()) - {"header"}
+        fields = set(STREAMS[group.topic].msg_type.get_fields_and_field_types()) - {"header"}
         signals = {s.name for name in group.frames for s in codec.message(name).signals}
         if signals != fields:
             raise ParameterError(
@@ -102,7 +100,7 @@ class CanBridgeNode(ComposableNode):
         self.assembler = GroupAssembler(
             TRUCK_TO_STEERING, {g.topic: self.codec.cycle_time_s(g.frames[-1]) for g in TRUCK_TO_STEERING})
         self.publishers_by_topic = {
-            g.topic: self.create_publisher(TOPIC_TYPES[g.topic], g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
+            g.topic: self.create_publisher(STREAMS[g.topic].msg_type, g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
         }
         self._last_sent_s: dict[str, float] = {}
         self._max_command_age_ns = round(self.limits.input_timeout_s * 1e9)
@@ -124,7 +122,7 @@ class CanBridgeNode(ComposableNode):
         self.bus = self._open_bus()
         self._bus_up.set()
         for group in STEERING_TO_TRUCK:
-            self.create_subscription(TOPIC_TYPES[group.topic], group.topic, self._sender(group), COMMAND_QOS)
+            self.create_subscription(STREAMS[group.topic].msg_type, group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
         self.frames_received = 0
         self.frames_sent: Counter[str] = Counter()  # by command frame: a test sees when one stream has gone quiet
@@ -267,7 +265,7 @@ class CanBridgeNode(ComposableNode):
         if completed is None:
             return
         group, fields = completed
-        out = TOPIC_TYPES[group.topic](**fields)
+        out = STREAMS[group.topic].msg_type(**fields)
         # Real time: the receipt; lockstep: the step, so the controllers answer it as they answer the plant.
         out.header.stamp = (to_time_msg(self._step_ns) if self._step_ns is not None
                             else self.get_clock().now().to_msg())

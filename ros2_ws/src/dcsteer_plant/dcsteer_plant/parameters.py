@@ -161,6 +161,7 @@ class VehicleParameters:
     road_friction_coefficient: float = quantity(0.1, 1.5, "1", "mu, where the lateral force saturates")
     low_speed_limit_m_s: float = quantity(0.01, 5.0, "m/s", "slip angles use max(v_x, this) as the speed")
     yaw_moment_max_nm: float = quantity(0.0, 1e6, "N m", "largest differential-braking yaw moment")
+    deceleration_max_m_s2: float = quantity(0.0, 10.0, "m/s^2", "largest deceleration the service brakes take")
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ class TruckCommands:
     clutch_engaged: bool
     yaw_moment_request_nm: float
     handwheel_torque_command_nm: float
+    deceleration_request_m_s2: float = 0.0  # the service brakes' (the supervisor's SAFE_STOP); 0: none
 
 
 IDLE_COMMANDS = TruckCommands(
@@ -233,6 +234,7 @@ class Truck:
         self.cylinder.reset(0.0)
         self.load.reset()
         self.vehicle.reset(0.0, 0.0, 0.0)
+        self.speed_m_s = self.scenario.speed_m_s
         self.rear_axle.angle_rad = 0.0
         self.driver.reset()
         self.handwheel_angle_rad = 0.0
@@ -267,6 +269,7 @@ class Truck:
             ("charge_pump_speed_rpm", 0.0, p.charge.max_speed_rpm),
             ("rear_wheel_angle_command_rad", -p.rear_axle.angle_max_rad, p.rear_axle.angle_max_rad),
             ("yaw_moment_request_nm", -p.vehicle.yaw_moment_max_nm, p.vehicle.yaw_moment_max_nm),
+            ("deceleration_request_m_s2", 0.0, p.vehicle.deceleration_max_m_s2),
             ("handwheel_torque_command_nm", -p.handwheel.device_torque_max_nm, p.handwheel.device_torque_max_nm),
         )
         refused = [
@@ -305,6 +308,11 @@ class Truck:
         for _ in range(substeps):
             self._apply_due_faults()
             self._advance(h)
+
+    @property
+    def stands_braked(self) -> bool:
+        """True when the truck stands with the service brakes asked to stop it (the supervisor's SAFE_STOP)."""
+        return self.speed_m_s == 0.0 and self.commands.deceleration_request_m_s2 > 0.0
 
     def _apply_due_faults(self) -> None:
         while self._pending and self._pending[0].time_s <= self.time_s + 1e-12:
@@ -400,7 +408,7 @@ class Truck:
             bypass_conductance_m3_s_pa=p.circuit.clutch_bypass_conductance_m3_s_pa if cmd.clutch_engaged else 0.0,
         )
         new_wheel_angle = cyl.position_m / lever
-        self.load.update_twist(new_wheel_angle - wheel_angle, scenario.speed_m_s, h)
+        self.load.update_twist(new_wheel_angle - wheel_angle, self.speed_m_s, h)
 
         self._advance_handwheel(h, new_wheel_angle, cyl.velocity_m_s / lever)
         self.rear_axle.step(
@@ -410,7 +418,9 @@ class Truck:
             self._rear_axle_available,
         )
         yaw_moment = cmd.yaw_moment_request_nm
-        veh.step(h, new_wheel_angle, self.rear_axle.angle_rad, yaw_moment, scenario.speed_m_s)
+        veh.step(h, new_wheel_angle, self.rear_axle.angle_rad, yaw_moment, self.speed_m_s)
+        # The service brakes slow the truck at the requested rate, down to a stand (no rolling back).
+        self.speed_m_s = max(0.0, self.speed_m_s - cmd.deceleration_request_m_s2 * h)
 
         # Energy bookkeeping for the power balance check.
         dp_new = cyl.pressure_b_pa - cyl.pressure_a_pa
@@ -433,7 +443,7 @@ class Truck:
         p = self.params
         hw = p.handwheel
         v = self.vehicle
-        target = self.driver.handwheel_target_rad(self.time_s, v.x_m, v.y_m, v.heading_rad, self.scenario.speed_m_s)
+        target = self.driver.handwheel_target_rad(self.time_s, v.x_m, v.y_m, v.heading_rad, self.speed_m_s)
         hands = (
             hw.hands_stiffness_nm_rad * (target - self.handwheel_angle_rad)
             - hw.hands_damping_nm_s_rad * self.handwheel_rate_rad_s
@@ -494,7 +504,7 @@ class Truck:
             kingpin_moment_nm=self.load.moment_nm,
             front_wheel_angle_rad=cyl.position_m / self._lever_m,
             rear_wheel_angle_rad=self.rear_axle.angle_rad,
-            speed_m_s=self.scenario.speed_m_s,
+            speed_m_s=self.speed_m_s,
             lateral_velocity_m_s=veh.lateral_velocity_m_s,
             yaw_rate_rad_s=veh.yaw_rate_rad_s,
             lateral_acceleration_m_s2=veh.lateral_acceleration_m_s2,
@@ -542,7 +552,7 @@ class Truck:
             pressure_b_pa=ch["pressure_b"].read(cyl.pressure_b_pa, t),
             charge_pressure_pa=ch["charge_pressure"].read(cyl.pressure_charge_pa, t),
             pump_speed_rpm=ch["pump_speed"].read(self.pump_speed_rev_s * 60.0, t),
-            vehicle_speed_m_s=ch["vehicle_speed"].read(self.scenario.speed_m_s, t),
+            vehicle_speed_m_s=ch["vehicle_speed"].read(self.speed_m_s, t),
             yaw_rate_rad_s=ch["yaw_rate"].read(veh.yaw_rate_rad_s, t),
             lateral_acceleration_m_s2=ch["lateral_acceleration"].read(veh.lateral_acceleration_m_s2, t),
             rear_wheel_angle_rad=ch["rear_wheel_angle"].read(self.rear_axle.angle_rad, t),

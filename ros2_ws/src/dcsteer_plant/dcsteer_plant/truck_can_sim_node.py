@@ -31,6 +31,7 @@ from dcsteer_common.diagnostics import WARN
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
 from dcsteer_common.spec import ParameterError
+from dcsteer_common.streams import STREAMS
 from dcsteer_plant.can_bus import (
     BusServer,
     SimulatedBusParameters,
@@ -67,10 +68,9 @@ class TruckCanSimNode(TruckSimNode):
             self.codec = CanCodec(self.bus_params.dbc_file or default_dbc_path())
         except FrameError as exc:
             raise ParameterError(f"parameter 'can_server.dbc_file': {exc}") from None
-        step_s = self.timing.control_period_s
-        slow_topics = {"vehicle/state", "rear_axle/state"}
         for group in TRUCK_TO_STEERING:
-            period_s = step_s * (self.timing.vehicle_period_steps if group.topic in slow_topics else 1)
+            steps = STREAMS[group.topic].period_steps(self.timing.vehicle_period_steps)
+            period_s = self.timing.control_period_s * steps
             for name in group.frames:
                 if abs(self.codec.cycle_time_s(name) - period_s) > 1e-9:
                     raise ParameterError(

@@ -15,18 +15,16 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
-from rclpy.clock import Clock as RosClock
-from rclpy.clock import ClockType
 from rosgraph_msgs.msg import Clock
 
-from dcsteer_common.composition import ComposableNode
 from dcsteer_common.diagnostics import ERROR, WARN, Diagnostics
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.latency import TimingSamples
-from dcsteer_common.lockstep import LockstepProducer, StepInput, StepWait
+from dcsteer_common.lockstep import LockstepProducer, StepInput
+from dcsteer_common.lockstep_node import STARTUP_RESEND_S, LockstepProducerNode
 from dcsteer_common.node_main import end_node, run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
@@ -42,19 +40,10 @@ from dcsteer_plant.fault_schedule import parse_schedule
 from dcsteer_plant.faults import Fault
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Measurements, Truck, TruckCommands
+from dcsteer_plant.truck_io import apply_commands, readings, sensor_topics_at
 
-#: Wall time between resends of step 0 while the graph's subscriptions are still matching.
-STARTUP_RESEND_S = 0.2
-#: Wall time between two progress lines of a lockstep run.
-PROGRESS_PERIOD_S = 2.0
-#: Wall time given to the last subscriptions to match once every output has one.
-SUBSCRIPTION_SETTLE_S = 0.3
 #: Real time: steps a late tick makes up at most; a longer stall is dropped (counted as real time lost).
 MAX_CATCH_UP_STEPS = 10
-#: Wall time between two looks of the lockstep watch (resend, lost command): far below its 0.2 s and 0.5 s.
-TICK_S = 0.01
-#: Lockstep: steps one callback computes at most, so that a stop signal or a command is seen between them.
-MAX_STEPS_PER_CALL = 100
 
 
 @dataclass(frozen=True)
@@ -86,32 +75,24 @@ class SimulationParameters:
 
 @dataclass(frozen=True)
 class CommandStream:
-    """A command topic of the truck (dcsteer_common.streams.TRUCK_COMMANDS) and how it sets the commands."""
+    """A command topic of the truck (dcsteer_common.streams.TRUCK_COMMANDS; what it sets: truck_io.APPLY)."""
 
     name: str
     msg_type: Any
     topic: str
     slow: bool  # once per vehicle period (from the supervisor), else every step
-    apply: Callable[[TruckCommands, Any], TruckCommands]
 
 
-#: How each command the truck takes sets its commands.
-_APPLY: dict[str, Callable[[TruckCommands, Any], TruckCommands]] = {
-    "valve": lambda c, m: replace(c, valve_voltage_v=m.voltage_v),
-    "charge_pump": lambda c, m: replace(c, charge_pump_speed_rpm=m.speed_rpm),
-    "handwheel_torque": lambda c, m: replace(c, handwheel_torque_command_nm=m.torque_nm),
-    "rear_axle": lambda c, m: replace(c, rear_wheel_angle_command_rad=m.angle_rad, rear_axle_active=m.active),
-    "clutch": lambda c, m: replace(c, clutch_engaged=m.engaged),
-    "yaw_request": lambda c, m: replace(c, yaw_moment_request_nm=m.yaw_moment_nm if m.active else 0.0),
-}
-COMMAND_STREAMS = tuple(CommandStream(name, STREAMS[topic].msg_type, topic, STREAMS[topic].rate == PER_VEHICLE_PERIOD,
-                                      _APPLY[name]) for name, topic in TRUCK_COMMANDS)
+COMMAND_STREAMS = tuple(CommandStream(name, STREAMS[topic].msg_type, topic, STREAMS[topic].rate == PER_VEHICLE_PERIOD)
+                        for name, topic in TRUCK_COMMANDS)
 #: The truck's sensor topics and their message types.
 SENSOR_TOPICS: dict[str, Any] = {topic: STREAMS[topic].msg_type for topic in TRUCK_SENSORS}
 
 
-class TruckSimNode(ComposableNode):
+class TruckSimNode(LockstepProducerNode):
     """The simulated FL60 on the graph's topics."""
+
+    held_answer_is = "command"
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__("plant", **node_options)
@@ -153,7 +134,7 @@ class TruckSimNode(ComposableNode):
             self.truck.inject(fault)
         self.diagnostics = Diagnostics(self)
         self.step = 0
-        self.total_steps = round(self.sim.duration_s / self.timing.control_period_s)
+        self.end_step = round(self.sim.duration_s / self.timing.control_period_s)
         self._latest: dict[str, Any] = {}
         self.overruns = 0  # real time: steps begun more than a period late
         self.dropped_steps = 0  # real time: steps of a stall too long to make up, never computed
@@ -167,7 +148,7 @@ class TruckSimNode(ComposableNode):
         self.truth_pub = self.create_publisher(GroundTruth, "sim/ground_truth", SENSOR_QOS)
         self.create_subscription(FaultInjection, "sim/fault", self._on_fault, COMMAND_QOS)
         self.connect_io()
-        self.start_stepping()
+        self.await_graph(self.sim.wait_for_subscribers_s)
 
     def connect_io(self) -> None:
         """The truck's sensors and commands as topics (the CAN-wired truck overrides this)."""
@@ -193,15 +174,10 @@ class TruckSimNode(ComposableNode):
 
     def commands_for(self, step: int) -> TruckCommands:
         """The truck's commands for ``step``: the step's own where waited for, else the latest."""
-        commands = self.truck.commands
-        for stream in COMMAND_STREAMS:
-            if stream.name in self.producer.waited:
-                msg = self.producer.take(stream.name) if step == self.producer.step else None
-            else:
-                msg = self._latest.get(stream.name)
-            if msg is not None:
-                commands = stream.apply(commands, msg)
-        return commands
+        waited, current = self.producer.waited, step == self.producer.step
+        return apply_commands(self.truck.commands, {
+            s.name: (self.producer.take(s.name) if current else None) if s.name in waited else self._latest.get(s.name)
+            for s in COMMAND_STREAMS})
 
     # ---- outputs
     def publish_step(self, stamp: int) -> None:
@@ -209,19 +185,10 @@ class TruckSimNode(ComposableNode):
         stamp_msg = to_time_msg(stamp)
         if self.timing.mode == "lockstep":
             self.clock_pub.publish(Clock(clock=stamp_msg))
-        m = self._step_measurement()
-        lever = self.truck_params.actuator.piston_per_wheel_m_rad
-        slow = self.step % self.timing.vehicle_period_steps == 0
-        readings: dict[str, dict[str, Any]] = {
-            "actuator/state": m.actuator_fields(lever),
-            "pump/state": m.pump_fields(),
-            "handwheel/state": m.handwheel_fields(),
-        }
-        if slow:
-            readings["vehicle/state"] = m.vehicle_fields(lever)
-            readings["rear_axle/state"] = {"angle_rad": m.rear_wheel_angle_rad, "available": m.rear_axle_available}
-        self.send_sensors(stamp_msg, readings)
-        if not slow:
+        lever_m_rad = self.truck_params.actuator.piston_per_wheel_m_rad
+        topics = sensor_topics_at(self.step, self.timing.vehicle_period_steps)
+        self.send_sensors(stamp_msg, readings(self._step_measurement(), lever_m_rad, topics))
+        if not STREAMS["sim/ground_truth"].due_at(self.step, self.timing.vehicle_period_steps):
             return
         s = self.truck.true_state()
         truth = GroundTruth(
@@ -258,48 +225,35 @@ class TruckSimNode(ComposableNode):
         return self._measurement[1]
 
     def advance(self, commands: TruckCommands) -> None:
-        """One control step of the core, counting refused commands."""
+        """One control step of the core, counting refused commands; the run ends early once the truck stands
+        on the fail-safe's stop request (SAFE_STOP and standstill: nothing is left to simulate)."""
         self.truck.step(commands, self.timing.control_period_s)
         if self.truck.rejected_commands != self._rejected_seen:
             self.diagnostics.count("refused command", level=ERROR,
                                    message=f"refused command: {self.truck.last_refusal}; last valid held (valve: 0 V)")
             self._rejected_seen = self.truck.rejected_commands
         self.step += 1
+        if self.truck.stands_braked and self.step < self.end_step:
+            self.end_step = self.step
+            message = f"the truck stands on the fail-safe's stop request at {self.truck.time_s:.3f} s: the run ends"
+            self.diagnostics.set_value("ended", message)
+            self.get_logger().warning(message)
 
     # ---- stepping (callbacks only: the node runs alone or beside others on one executor)
-    def start_stepping(self) -> None:
-        """Wait for the graph on a wall-clock timer, then step in the configured mode."""
-        self._wall = RosClock(clock_type=ClockType.STEADY_TIME)
-        self._wait_until_s = time.monotonic() + self.sim.wait_for_subscribers_s
-        self._settle_until_s: float | None = None
-        self._next_progress_s = 0.0
-        self._ticker = self.create_timer(TICK_S, self._await_graph, clock=self._wall)
-
-    def _await_graph(self) -> None:
-        """Hold step 0 until every output has a subscriber, so the recorder misses nothing."""
-        now = time.monotonic()
-        if self.sim.wait_for_subscribers_s > 0.0 and self._settle_until_s is None:
-            outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
-            if all(p.get_subscription_count() > 0 for p in outputs) and self.commands_connected():
-                self._settle_until_s = now + SUBSCRIPTION_SETTLE_S  # matching of the last ones completes
-            elif now >= self._wait_until_s:
-                lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
-                lonely += [] if self.commands_connected() else ["the command bus"]
-                self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
-                self._settle_until_s = now
-            else:
-                return
-        if self._settle_until_s is not None and now < self._settle_until_s:
-            return
-        self.destroy_timer(self._ticker)
-        self._next_progress_s = now + PROGRESS_PERIOD_S
+    def on_graph_connected(self, now_s: float) -> None:
+        """Lockstep begins, or the wall-clock timer of real time."""
         if self.timing.mode == "lockstep":
-            self.publish_step(0)
-            self.producer.published(now)
-            self._ticker = self.create_timer(TICK_S, self._watch_lockstep, clock=self._wall)
-        else:
-            self._realtime_start_s = now
-            self._ticker = self.create_timer(self.timing.control_period_s, self._realtime_step, clock=self._wall)
+            super().on_graph_connected(now_s)
+            return
+        self._realtime_start_s = now_s
+        self._ticker = self.create_timer(self.timing.control_period_s, self._realtime_step, clock=self._wall_clock)
+
+    def lockstep_unconnected(self) -> list[str]:
+        """Outputs nobody reads yet, and the command bus while the bridge is not on it."""
+        outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
+        lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
+        lacking = [f"subscribers on {', '.join(lonely)}"] if lonely else []
+        return lacking + ([] if self.commands_connected() else ["the command bus"])
 
     def commands_connected(self) -> bool:
         """True when commands can reach the truck: on topics always (the CAN-wired truck overrides this)."""
@@ -310,84 +264,32 @@ class TruckSimNode(ComposableNode):
         self._latest[stream.name] = msg
         if stream.name == "valve" and self.timing.mode == "realtime" and stamp:
             self.valve_latency.add(time.time_ns() - stamp)  # stamped with the sensors' wall time it answers
-        if stream.name not in self.producer.waited:
-            return
-        try:
-            self.producer.offer(stream.name, stamp, msg)
-        except ValueError:
-            self.diagnostics.count(f"off-step stamp on {stream.topic}")
-            return
-        self.step_while_complete()
+        if stream.name in self.producer.waited:
+            self.offer_answer(stream.name, stamp, msg)
 
-    def step_while_complete(self) -> None:
-        """Lockstep: advance through the steps whose commands are all in, at most MAX_STEPS_PER_CALL of
-        them (a graph whose waited streams are all lost leaves every step complete: the watch goes on)."""
-        if not self.producer.started:
-            return
-        for _ in range(MAX_STEPS_PER_CALL):
-            if not self.producer.complete():
-                break
-            if self.step >= self.total_steps:
-                self.finish_lockstep()
-                return
-            self.advance(self.commands_for(self.step))
-            self.producer.advance(time.monotonic())
-            self.publish_step(self.step * self.timing.step_ns)
-        self._progress()
+    def publish_lockstep_step(self, step: int) -> None:
+        """The sensors of ``step`` (the truck is at it), stamped with its simulated time."""
+        self.publish_step(step * self.timing.step_ns)
 
-    def _watch_lockstep(self) -> None:
-        """Wall-clock watch of a waiting step: resend step 0, give up at start, hold a lost command; step on
-        where a call stopped at MAX_STEPS_PER_CALL."""
-        now = time.monotonic()
-        if self.producer.started and self.producer.complete():
-            self.step_while_complete()
-            return
-        action = self.producer.poll(now)
-        if action == StepWait.RESEND:
-            self.publish_step(0)  # subscriptions may still be matching: say step 0 again
-            self.producer.published(now)
-        elif action == StepWait.STARTUP_TIMEOUT:
-            silent = ", ".join(self.waited_topics(self.producer.missing()))
-            message = f"no answer to step 0 on {silent} after {self.sim.startup_timeout_s:g} s"
-            self.diagnostics.count("startup timeout", level=ERROR, message=message)
-            self.diagnostics.publish()
-            self.get_logger().error(message)
-            self.destroy_timer(self._ticker)
-            end_node(self, 4)
-        elif action == StepWait.HOLD:
-            if self.step >= self.total_steps:
-                self.finish_lockstep()
-                return
-            self.advance(self.commands_for(self.step))
-            lost = ", ".join(self.producer.hold(now))
-            # Held as a bus holds a silent node's last frame; not waited for again until it speaks.
-            self.diagnostics.count(f"command timeout ({lost}); last held, not waited for until it comes again",
-                                   level=WARN)
-            self.publish_step(self.step * self.timing.step_ns)
-            self.step_while_complete()
+    def compute_lockstep_step(self, step: int) -> None:
+        """The truck goes on with the step's commands."""
+        self.advance(self.commands_for(step))
 
-    def waited_topics(self, names: list[str]) -> list[str]:
+    def lockstep_topics(self, names: list[str]) -> list[str]:
         """The topics of the command streams ``names``."""
         by_name = {s.name: s.topic for s in COMMAND_STREAMS}
         return [by_name[n] for n in names]
 
-    def _progress(self) -> None:
-        now = time.monotonic()
-        if now >= self._next_progress_s:
-            self.get_logger().info(f"simulated {self.step * self.timing.control_period_s:.1f} of "
-                                   f"{self.sim.duration_s:g} s")
-            self._next_progress_s = now + PROGRESS_PERIOD_S
+    def lockstep_progress(self) -> str:
+        """Simulated seconds so far."""
+        return f"simulated {self.step * self.timing.control_period_s:.1f} of {self.sim.duration_s:g} s"
 
-    def finish_lockstep(self) -> None:
-        """The duration is simulated (and its last step answered, or given up): report and end."""
-        self.destroy_timer(self._ticker)
+    def lockstep_finished(self, wall_s: float) -> None:
+        """The duration is simulated (and its last step answered, or given up): the real-time factor."""
         simulated_s = self.step * self.timing.control_period_s
-        wall_s = self.producer.elapsed_s(time.monotonic())
         self.diagnostics.set_value("lockstep real-time factor", f"{simulated_s / wall_s:.3f}")
         self.get_logger().info(f"simulated {simulated_s:.3f} s in {wall_s:.3f} s of wall time "
                                f"(real-time factor {simulated_s / wall_s:.3f})")
-        self.diagnostics.publish()
-        end_node(self)
 
     def _realtime_step(self) -> None:
         """The steps due on the wall clock, with the latest commands.
@@ -406,7 +308,7 @@ class TruckSimNode(ComposableNode):
             self.dropped_steps += due - self.step - 1
             self._realtime_start_s = now - self.step * period
             due = self.step + 1
-        while self.step < min(due, self.total_steps):
+        while self.step < min(due, self.end_step):
             late_s = time.monotonic() - (self._realtime_start_s + self.step * period)
             self.step_lateness.add(max(0, int(late_s * 1e9)))
             if late_s > period:
@@ -414,7 +316,7 @@ class TruckSimNode(ComposableNode):
             self.advance(self.commands_for(self.step))
             self.publish_step(self.get_clock().now().nanoseconds)
         self.diagnostics.set_value("overruns", self.overruns + self.dropped_steps)
-        if self.step >= self.total_steps:
+        if self.step >= self.end_step:
             self.destroy_timer(self._ticker)
             self.report_realtime()
             end_node(self)

@@ -1,32 +1,30 @@
 r"""ROS-free closed loop: the real control cores on the real plant core, in lockstep at 1 kHz.
 
 :func:`run_closed_loop` computes, step by step, what the graph computes in
-lockstep mode (``graph_lockstep.yaml``). At step :math:`k`:
+lockstep mode (``graph_lockstep.yaml``), from the graph's own description
+(:mod:`dcsteer_common.streams`) rather than a copy of it. At step :math:`k`:
 
-1. the plant's readings ``truck.measure()`` of step :math:`k`, turned into the
-   fields of /actuator/state, /pump/state, /handwheel/state and (every
-   ``graph.vehicle_period_steps``) /vehicle/state by the same functions the
-   plant node uses (:class:`dcsteer_plant.truck.Measurements`);
-2. handwheel feedback from the handwheel and actuator state of step :math:`k`
-   and the vehicle state of step :math:`k - k \bmod N_{veh}` (the lockstep
-   alignment of a slow stream, :mod:`dcsteer_common.lockstep`);
-3. the steering controller from the setpoint, actuator and pump state of :math:`k`;
-4. the swash-plate controller from the beta command and pump state of :math:`k`;
-5. the fail-safe supervisor from the controller state, pump state and
-   setpoint of :math:`k` and the vehicle and rear-axle state of
-   :math:`k - k \bmod N_{veh}` (``SupervisorInputs.from_messages``, as the
-   node); its rear-axle, clutch and yaw-moment commands of the steps
-   :math:`k \bmod N_{veh} = 0` reach the truck and are held between, as the
-   plant node holds a slow stream's;
-6. ``truck.step`` with the valve voltage, charge pump speed and feel torque of
-   :math:`k` and the supervisor's commands.
+1. the plant's readings of step :math:`k` on the sensor topics due at
+   :math:`k` (the vehicle's every ``graph.vehicle_period_steps``), field by
+   field as the plant node publishes them (:mod:`dcsteer_plant.truck_io`);
+2. each node's core in :func:`dcsteer_common.streams.step_order` (handwheel
+   feedback, steering controller, swash-plate controller, fail-safe
+   supervisor), from its inputs by the names of ``NODE_STREAMS`` (the
+   newest message of each topic: a slow stream's is that of step
+   :math:`k - k \bmod N_{veh}`, the lockstep alignment of
+   :mod:`dcsteer_common.lockstep`), through the core's own
+   ``from_messages`` and ``output_messages`` as the node does, with
+   ``input_age_s = 0`` as in lockstep; an output reaches the others at the
+   steps its stream is due at (the supervisor's commands every vehicle
+   period);
+3. ``truck.step`` with the commands of the streams due at :math:`k`, applied
+   as the plant node applies them (:data:`dcsteer_plant.truck_io.APPLY`);
+   the others are held.
 
-The inputs of each core are built by the cores' own ``from_messages`` (the
-nodes call the same), with ``input_age_s = 0`` as in lockstep.
-
-The robustness runs of issue 4 perturb the plant, never the controllers:
-:func:`perturb_plant` (bulk modulus, pump leakage, equivalent mass, viscous
-damping) and :func:`sweep_engine` (the pump speed ramp).
+A new field of a message, or a new node in ``NODE_STREAMS`` with its core
+here, is one edit. The robustness runs perturb the plant, never the
+controllers: :func:`perturb_plant` (bulk modulus, pump leakage, equivalent
+mass, viscous damping) and :func:`sweep_engine` (the pump speed ramp).
 """
 
 from __future__ import annotations
@@ -45,6 +43,7 @@ from dcsteer_common.config import share_path
 from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
 from dcsteer_common.limits import ACTUATORS, LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.spec import build, load_yaml, quantity, read_parameter_file
+from dcsteer_common.streams import NODE_STREAMS, ON_CHANGE, STREAMS, TRUCK_COMMANDS, step_order
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
 from dcsteer_control.steering import CONTROLLERS, SteeringController, SteeringControllerParameters, SteeringInputs
 from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
@@ -53,6 +52,7 @@ from dcsteer_plant.driver import Scenario
 from dcsteer_plant.faults import Fault
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Truck
+from dcsteer_plant.truck_io import apply_commands, readings, sensor_topics_at
 
 T = TypeVar("T")
 
@@ -228,6 +228,24 @@ class ClosedLoopRun:
 
 
 _SERIES = [f.name for f in dataclasses.fields(ClosedLoopRun) if f.name != "estimates"]
+#: The nodes whose cores the loop computes, in the graph's order within a step (the plant's readings first).
+_CHAIN = step_order()[1:]
+#: What the supervisor commands (held at the start commands when it does not supervise).
+_SUPERVISOR_OUTPUTS = frozenset(NODE_STREAMS["failsafe_supervisor"].outputs)
+
+
+def node_cores(controllers: ControllerParameters) -> dict[str, tuple[Any, Any]]:
+    """Each node's core, built from ``controllers``, and the type its inputs are read into."""
+    cores = {
+        "handwheel_feedback": (HandwheelFeedback(controllers.handwheel, controllers.limits), HandwheelInputs),
+        "steering_controller": (SteeringController(controllers.steering, controllers.limits), SteeringInputs),
+        "swash_plate_controller": (SwashPlateController(controllers.swash_plate, controllers.limits),
+                                   SwashPlateInputs),
+        "failsafe_supervisor": (FailSafeSupervisor(controllers.failsafe, controllers.limits), SupervisorInputs),
+    }
+    if set(cores) != set(_CHAIN):
+        raise RuntimeError(f"the loop has cores of {sorted(cores)}, the graph's nodes are {sorted(_CHAIN)}")
+    return cores
 
 
 def run_closed_loop(
@@ -269,48 +287,35 @@ def run_closed_loop(
     """
     timing = timing if timing is not None else lockstep_timing()
     dt_s = timing.control_period_s
+    period = timing.vehicle_period_steps
     truck = Truck(truck_params, scenario, seed)
-    handwheel = HandwheelFeedback(controllers.handwheel, controllers.limits)
-    steering = SteeringController(controllers.steering, controllers.limits)
-    swash_plate = SwashPlateController(controllers.swash_plate, controllers.limits)
-    supervisor = FailSafeSupervisor(controllers.failsafe, controllers.limits)
+    cores = node_cores(controllers)
     for fault in faults:
         truck.inject(fault)
-    lever_m = truck_params.actuator.piston_per_wheel_m_rad
+    lever_m_rad = truck_params.actuator.piston_per_wheel_m_rad
     rows: dict[str, list[Any]] = {name: [] for name in _SERIES}
     estimates: dict[str, list[float]] = {}
-    vehicle: SimpleNamespace | None = None
-    rear_axle: SimpleNamespace | None = None
+    latest: dict[str, SimpleNamespace] = {}  # the newest message of each topic
+    # Steps between two messages of each stream (an on-change one is passed on whenever it is computed).
+    every = {topic: 1 if s.rate == ON_CHANGE else s.period_steps(period) for topic, s in STREAMS.items()}
     for k in range(round(duration_s / dt_s)):
         m = truck.measure()
-        actuator = SimpleNamespace(**m.actuator_fields(lever_m))
-        pump = SimpleNamespace(**m.pump_fields())
-        if k % timing.vehicle_period_steps == 0:
-            vehicle = SimpleNamespace(**m.vehicle_fields(lever_m))
-            rear_axle = SimpleNamespace(available=m.rear_axle_available)
-        setpoint = handwheel.update(
-            HandwheelInputs.from_messages(SimpleNamespace(**m.handwheel_fields()), actuator, vehicle, 0.0), dt_s
-        )
-        steer = steering.update(SteeringInputs.from_messages(setpoint, actuator, pump, 0.0), dt_s)
-        valve = swash_plate.update(
-            SwashPlateInputs.from_messages(SimpleNamespace(beta=steer.beta_command), pump, 0.0), dt_s
-        )
-        failsafe = supervisor.update(SupervisorInputs.from_messages({
-            "controller_state": SimpleNamespace(
-                tracking_error_m=steer.tracking_error_m, inputs_valid=steer.inputs_valid, saturated=steer.saturated,
-                beta_command=steer.beta_command),
-            "valve": SimpleNamespace(voltage_v=valve.valve_voltage_v), "pump": pump, "setpoint": setpoint,
-            "vehicle": vehicle, "rear_axle": rear_axle,
-        }), dt_s)
-        commands = truck.commands
-        if supervise and k % timing.vehicle_period_steps == 0:
-            commands = replace(
-                commands,
-                rear_wheel_angle_command_rad=failsafe.rear_angle_rad,
-                rear_axle_active=failsafe.rear_active,
-                clutch_engaged=failsafe.clutch_engaged,
-                yaw_moment_request_nm=failsafe.yaw_moment_nm,
-            )
+        for topic, fields in readings(m, lever_m_rad, sensor_topics_at(k, period)).items():
+            latest[topic] = SimpleNamespace(**fields)
+        outs: dict[str, Any] = {}
+        for name in _CHAIN:
+            core, inputs_type = cores[name]
+            inputs = inputs_type.from_messages({n: latest.get(t) for n, t in NODE_STREAMS[name].inputs}, 0.0)
+            outs[name] = out = core.update(inputs, dt_s)
+            for topic, fields in core.output_messages(inputs, out).items():
+                if k % every[topic] == 0:
+                    latest[topic] = SimpleNamespace(**fields)
+        commands = apply_commands(truck.commands, {
+            name: latest[topic] for name, topic in TRUCK_COMMANDS
+            if k % every[topic] == 0 and (supervise or topic not in _SUPERVISOR_OUTPUTS)
+        })
+        setpoint, steer = outs["handwheel_feedback"], outs["steering_controller"]
+        valve, failsafe = outs["swash_plate_controller"], outs["failsafe_supervisor"]
         truth = truck.true_state()
         for name, value in (
             ("time_s", truth.time_s),
@@ -343,15 +348,7 @@ def run_closed_loop(
         for name in estimates.keys() | steer.parameter_estimates.keys():
             # A held step before the first good one has no estimates: NaN keeps the series aligned.
             estimates.setdefault(name, [math.nan] * k).append(steer.parameter_estimates.get(name, math.nan))
-        truck.step(
-            replace(
-                commands,
-                valve_voltage_v=valve.valve_voltage_v,
-                charge_pump_speed_rpm=valve.charge_pump_speed_rpm,
-                handwheel_torque_command_nm=setpoint.feel_torque_nm,
-            ),
-            dt_s,
-        )
+        truck.step(commands, dt_s)
     return ClosedLoopRun(
         **{name: np.asarray(values) for name, values in rows.items()},
         estimates={name: np.asarray(values) for name, values in estimates.items()},

@@ -133,8 +133,8 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
     from rclpy.signals import SignalHandlerOptions
 
     from dcsteer_common.qos import SENSOR_QOS
+    from dcsteer_common.streams import STREAMS
     from dcsteer_msgs.msg import GroundTruth
-    from dcsteer_plant.can_bridge_node import TOPIC_TYPES
     from dcsteer_plant.can_bus import free_port
     from dcsteer_tools.launcher import Graph
     from dcsteer_tools.profile import load_profile
@@ -176,7 +176,7 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
                 return receive
 
             for topic in BRIDGE_RATES_HZ:
-                probe.create_subscription(TOPIC_TYPES[topic.lstrip("/")], topic, receiver(topic), SENSOR_QOS)
+                probe.create_subscription(STREAMS[topic.lstrip("/")].msg_type, topic, receiver(topic), SENSOR_QOS)
             # The truck's own rate: its ground truth comes straight from its loop on ROS, not through the bus.
             probe.create_subscription(GroundTruth, TRUTH_TOPIC, receiver(TRUTH_TOPIC), SENSOR_QOS)
             executor = rclpy.executors.SingleThreadedExecutor(context=context)

@@ -3,26 +3,28 @@
 For each step of the bag (the header stamps of the fed topics) it publishes
 /clock and every fed message of that step, then waits until each awaited
 output topic has answered with that step's stamp, as the plant does in a
-lockstep simulation; a topic is awaited at the steps the bag recorded it at
-(the fail-safe supervisor answers every vehicle step, its status on change).
-The controllers therefore see exactly the inputs they saw when the bag was
+lockstep simulation (the same engine: :mod:`dcsteer_common.lockstep_node`);
+a topic is awaited at the steps the bag recorded it at (the fail-safe
+supervisor answers every vehicle step, its status on change). The
+controllers therefore see exactly the inputs they saw when the bag was
 recorded, and the same controller version gives the same outputs, bit for
 bit.
 """
 
 from __future__ import annotations
 
-import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from dcsteer_common.diagnostics import WARN, Diagnostics
-from dcsteer_common.node_main import make_executor, run, running
+from dcsteer_common.diagnostics import Diagnostics
+from dcsteer_common.graph import GRAPH_PREFIX, GraphTiming
+from dcsteer_common.lockstep import LockstepProducer, StepInput
+from dcsteer_common.lockstep_node import STARTUP_RESEND_S, LockstepProducerNode
+from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, quantity, text
@@ -30,8 +32,6 @@ from dcsteer_common.step_inputs import to_time_msg
 from dcsteer_tools.bag import header_stamp_ns, read_messages
 from dcsteer_tools.message_types import message_class
 
-#: Wall time between resends of the first step while its answer has not come (as the plant's).
-STARTUP_RESEND_S = 0.2
 
 @dataclass(frozen=True)
 class LockstepPlayerParams:
@@ -44,97 +44,98 @@ class LockstepPlayerParams:
     startup_timeout_s: float = quantity(0.1, 600.0, "s", "wall time the controllers have to subscribe")
 
 
-class LockstepPlayer(Node):
+class LockstepPlayer(LockstepProducerNode):
     """Feeds a bag's steps and waits for the answers."""
 
-    def __init__(self) -> None:
-        super().__init__("lockstep_player")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("lockstep_player", **node_options)
         self.params = declare(self, LockstepPlayerParams)
+        self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.diagnostics = Diagnostics(self)
         feeds = [t.strip() for t in self.params.feed_topics.split(",") if t.strip()]
         awaited = [t.strip() for t in self.params.await_topics.split(",") if t.strip()]
         self.steps: dict[int, list[tuple[str, bytes]]] = defaultdict(list)
-        publishers: dict[str, Any] = {}
+        self.fed_pubs: dict[str, Any] = {}
         types: dict[str, str] = {}
         seen: set[tuple[str, int]] = set()
-        self.expected: dict[str, set[int]] = {t: set() for t in awaited}
+        expected: dict[str, set[int]] = {t: set() for t in awaited}
         for schema, channel, message in read_messages(Path(self.params.bag_path)):
-            types.setdefault(channel.topic, schema.name if schema else "")
-            if channel.topic in self.expected:
-                self.expected[channel.topic].add(header_stamp_ns(message.data))
-            if channel.topic not in feeds:
+            topic = channel.topic
+            types.setdefault(topic, schema.name if schema else "")
+            if topic not in expected and topic not in feeds:
                 continue
-            if channel.topic not in publishers:
-                publishers[channel.topic] = self.create_publisher(message_class(types[channel.topic]),
-                                                                  channel.topic, SENSOR_QOS)
-            stamp = header_stamp_ns(message.data)
-            if (channel.topic, stamp) not in seen:  # a resent step is fed once
-                seen.add((channel.topic, stamp))
-                self.steps[stamp].append((channel.topic, message.data))
-        self.publishers_by_topic = publishers
-        self.answers: dict[str, set[int]] = {t: set() for t in awaited}
+            step = self._step_of(topic, header_stamp_ns(message.data))
+            if topic in expected:
+                expected[topic].add(step)
+                continue
+            if topic not in self.fed_pubs:
+                self.fed_pubs[topic] = self.create_publisher(message_class(types[topic]), topic, SENSOR_QOS)
+            if (topic, step) not in seen:  # a resent step is fed once
+                seen.add((topic, step))
+                self.steps[step].append((topic, message.data))
         missing = [t for t in awaited if t not in types]
         if missing:
             raise ParameterError(f"parameter 'await_topics': {', '.join(missing)} not in the bag")
+        if not self.steps:
+            raise ParameterError(f"parameter 'feed_topics': none of {', '.join(feeds)} has a message in the bag")
+        self.producer: LockstepProducer[bool] = LockstepProducer(
+            self.timing.step_ns, [StepInput(t) for t in awaited], command_timeout_s=self.params.answer_timeout_s,
+            startup_timeout_s=self.params.startup_timeout_s, resend_s=STARTUP_RESEND_S, first_step=min(self.steps),
+            due_steps=expected)
+        self.end_step = max(self.steps) + 1
+        self.expected = expected
+        self.steps_held = 0
         for topic in awaited:
             self.create_subscription(message_class(types[topic]), topic, self._answered(topic), COMMAND_QOS, raw=True)
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.await_graph(self.params.startup_timeout_s)
 
-    def _graph_connected(self) -> bool:
-        """Every fed topic read by a controller and the recorder; every answer written and recorded."""
-        fed = all(p.get_subscription_count() >= 2 for p in self.publishers_by_topic.values())
-        answering = all(self.count_publishers(t) >= 1 and self.count_subscribers(t) >= 2 for t in self.answers)
-        return fed and answering
+    def _step_of(self, topic: str, stamp: int) -> int:
+        step, remainder = divmod(stamp, self.timing.step_ns)
+        if remainder:
+            raise ParameterError(f"parameter 'bag_path': /{topic.lstrip('/')} has a message stamped {stamp} ns, "
+                                 f"not a whole step of {self.timing.step_ns} ns: only a lockstep bag replays")
+        return step
 
     def _answered(self, topic: str) -> Any:
         def receive(data: bytes) -> None:
-            self.answers[topic].add(header_stamp_ns(data))
+            self.offer_answer(topic, header_stamp_ns(data), True)
 
         return receive
 
-    def _feed(self, stamp: int) -> None:
-        """/clock and the recorded inputs of the step stamped ``stamp``."""
-        self.clock_pub.publish(Clock(clock=to_time_msg(stamp)))
-        for topic, data in self.steps[stamp]:
-            self.publishers_by_topic[topic].publish(data)
+    def lockstep_unconnected(self) -> list[str]:
+        """Fed topics not read by a controller and the recorder; answers not written, or not recorded."""
+        unfed = [t for t, p in self.fed_pubs.items() if p.get_subscription_count() < 2]
+        silent = [t for t in self.producer.waited if self.count_publishers(t) < 1 or self.count_subscribers(t) < 2]
+        return ([f"two readers of {', '.join(unfed)}"] if unfed else []) + (
+            [f"a writer and two readers of {', '.join(silent)}"] if silent else [])
 
-    def play(self) -> int:
-        """Feed every step; return the number of steps answered in full."""
-        executor = make_executor(self, "single")
-        deadline = time.monotonic() + self.params.startup_timeout_s
-        while time.monotonic() < deadline and not self._graph_connected() and running(self):
-            executor.spin_once(timeout_sec=0.05)
-        settled = time.monotonic() + 0.3  # the last matches complete
-        while time.monotonic() < settled and running(self):
-            executor.spin_once(timeout_sec=0.01)
-        answered = 0
-        stamps = sorted(self.steps)
-        for stamp in stamps:
-            if not running(self):
-                break
-            self._feed(stamp)
-            started = time.monotonic()
-            # The first step is said again until answered, as the plant does: a subscription may still match.
-            first = stamp == stamps[0]
-            timeout = started + (self.params.startup_timeout_s if first else self.params.answer_timeout_s)
-            next_resend = started + STARTUP_RESEND_S
-            while not all(stamp in got for t, got in self.answers.items() if stamp in self.expected[t]):
-                if not running(self):
-                    break
-                now = time.monotonic()
-                if now > timeout:
-                    self.diagnostics.count("step not answered in time", level=WARN)
-                    break
-                if first and now >= next_resend:
-                    self._feed(stamp)
-                    next_resend = now + STARTUP_RESEND_S
-                executor.spin_once(timeout_sec=0.001)
-            else:
-                answered += 1
-        self.get_logger().info(f"fed {len(self.steps)} steps, {answered} answered in full")
-        return answered
+    def publish_lockstep_step(self, step: int) -> None:
+        """/clock and the recorded inputs of ``step`` (nothing after the bag's last)."""
+        if step >= self.end_step:
+            return
+        self.clock_pub.publish(Clock(clock=to_time_msg(step * self.timing.step_ns)))
+        for topic, data in self.steps.get(step, ()):
+            self.fed_pubs[topic].publish(data)
+
+    def compute_lockstep_step(self, step: int) -> None:
+        """Nothing to compute: count a step given up before every answer of it came."""
+        self.steps_held += any(self.producer.take(t) is None for t, steps in self.expected.items() if step in steps)
+
+    def lockstep_topics(self, names: list[str]) -> list[str]:
+        """The awaited streams are named by their topics."""
+        return names
+
+    def lockstep_finished(self, wall_s: float) -> None:
+        """Say how many steps were fed and how many answered in full."""
+        answered = len(self.steps) - self.steps_held
+        self.get_logger().info(f"fed {len(self.steps)} steps, {answered} answered in full ({wall_s:.1f} s)")
+
+
+#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+NODE_CLASS = LockstepPlayer
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``lockstep_player``."""
-    return run(LockstepPlayer, args, body=lambda node: node.play(), executor_kind="single")
+    return run(LockstepPlayer, args)

@@ -22,7 +22,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dcsteer_tools.bag import header_stamp_ns, mcap_file
 from dcsteer_tools.contract import CONTROL_NODES, replay_topics
-from dcsteer_tools.run_profile import launch_run, write_run_profile
+from dcsteer_tools.run_profile import apply_settings, launch_run, write_run_profile
 
 
 @dataclass
@@ -98,12 +98,7 @@ def replay_through(bag: Path, nodes: list[str], overrides: list[str], out: Path 
     if original_profile.is_file():
         original = {n["name"]: n for n in yaml.safe_load(original_profile.read_text())["nodes"]}
     run_parameters: dict[str, dict[str, Any]] = defaultdict(dict)
-    for item in overrides:
-        target, _, value = item.partition("=")
-        node, _, name = target.partition(".")
-        if node not in nodes or not name or not value:
-            raise ValueError(f"--set {item!r}: write NODE.PARAMETER=VALUE with NODE one of {', '.join(nodes)}")
-        run_parameters[node][name] = yaml.safe_load(value)
+    apply_settings(run_parameters, overrides, nodes)
     entries = []
     for name in nodes:
         io = CONTROL_NODES[name]

@@ -12,6 +12,25 @@ from dcsteer_tools.launcher import launch
 from dcsteer_tools.profile import ProfileError, load_profile
 
 
+def apply_settings(run_parameters: dict[str, dict[str, Any]], settings: list[str], nodes: list[str]) -> None:
+    """Set each ``NODE.PARAM=VALUE`` of ``settings`` (``--set``) in ``run_parameters``, the value read as
+    YAML, a dotted PARAM nested as the parameter files nest it (so it overrides what the run sets there).
+    ValueError names a malformed item or a node not among ``nodes``; the node itself refuses a parameter
+    it does not have, naming it."""
+    for item in settings:
+        target, _, value = item.partition("=")
+        node, _, name = target.partition(".")
+        if node not in nodes or not name or not value:
+            raise ValueError(f"--set {item!r}: write NODE.PARAMETER=VALUE with NODE one of {', '.join(nodes)}")
+        *groups, leaf = name.split(".")
+        where = run_parameters.setdefault(node, {})
+        for group in groups:
+            where = where.setdefault(group, {})
+            if not isinstance(where, dict):
+                raise ValueError(f"--set {item!r}: {group} is a parameter of {node}, not a group of them")
+        where[leaf] = yaml.safe_load(value)
+
+
 def write_run_profile(run_dir: Path, nodes: list[dict[str, Any]], run_parameters: dict[str, dict[str, Any]],
                       description: str, *, on_node_exit: str = "stop",
                       processes: dict[str, dict[str, Any]] | None = None) -> Path:

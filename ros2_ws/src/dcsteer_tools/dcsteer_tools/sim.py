@@ -9,7 +9,7 @@ import yaml
 
 from dcsteer_common.config import share_path
 from dcsteer_tools.contract import last_sensor_step, missing_steps
-from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
+from dcsteer_tools.run_profile import apply_settings, launch_and_report, run_directory, write_run_profile
 
 CONTROLLERS = ("arc2", "arc1", "pid")
 ACTUATORS = ("single_rack", "linear")
@@ -192,9 +192,15 @@ def run_sim(args: argparse.Namespace) -> int:
         # The bridge, like the simulated plant, holds the first step until the recorder hears it.
         overrides["can_bridge"] = {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/",
                                            "wait_for_subscribers_s": 30.0}}
+    nodes = sim_nodes(args)
+    try:
+        apply_settings(overrides, args.set, [n["name"] for n in nodes])
+    except ValueError as exc:
+        print(f"dcsteer sim: refused {exc}")
+        return 2
     profile = write_run_profile(
         run_dir,
-        sim_nodes(args),
+        nodes,
         overrides,
         f"dcsteer sim {args.scenario} ({args.controller}, {args.actuator}, {args.mode}, plant {args.plant})",
         processes=processes,
@@ -242,6 +248,9 @@ def add_parser(sub: Any) -> None:
     sim.add_argument("--layout", default="composed", choices=list(LAYOUTS),
                      help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     add_process_option(sim)
+    sim.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                     help="change a parameter of a node of the run (repeatable; the value read as YAML), "
+                          "e.g. failsafe_supervisor.clutch_installed=false")
     sim.add_argument("--seed", type=int, default=1)
     sim.add_argument("--out", help="run directory (default: runs/<time>-<scenario>)")
     sim.set_defaults(func=run_sim)
