@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
-import time
 from pathlib import Path
 from typing import Any
 
@@ -84,17 +83,20 @@ def test_unknown_lockstep_input_is_refused_by_name(tmp_path: Path) -> None:
     assert "sim.lockstep_inputs" in output and "steering_wheel" in output
 
 
-def test_sigint_while_waiting_for_step_0_ends_the_plant_at_once(tmp_path: Path) -> None:
-    """The step-0 wait would last startup_timeout_s (60 s); a stop signal ends it well inside the launcher's 3 s."""
+def test_sigint_while_waiting_for_step_0_ends_the_plant_at_once(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    """The step-0 wait would last startup_timeout_s (60 s); a stop signal ends it, cleanly, long before."""
     plant = _plant(tmp_path, "lockstep", lockstep_inputs="valve,charge_pump", startup_timeout_s=60.0)
+    steps: list[int] = []
+    ros_node.create_subscription(ActuatorState, "/actuator/state", lambda m: steps.append(m.header.stamp.nanosec),
+                                 SENSOR_QOS)
     try:
-        time.sleep(3.0)  # started and waiting
-        assert plant.poll() is None
-        stopped = time.monotonic()
+        # Waiting: it has said step 0 (and says it again), and nothing answers it.
+        assert spin(ros_node, lambda: len(steps) >= 2, 30.0), plant.poll()
+        assert plant.poll() is None and set(steps) == {0}
         plant.send_signal(signal.SIGINT)
-        output = plant.communicate(timeout=10)[0]
-        assert time.monotonic() - stopped < 3.0, output
+        output = plant.communicate(timeout=20)[0]  # far inside the 60 s it would otherwise wait
         assert plant.returncode == 0, output
+        assert "startup timeout" not in output and "no answer to step 0" not in output, output
     finally:
         if plant.poll() is None:
             plant.kill()

@@ -21,7 +21,7 @@ from dcsteer_tools.batch_sim import (
     run_closed_loop,
     sweep_engine,
 )
-from dcsteer_tools.bench_tracking import load_bench
+from dcsteer_tools.bench_tracking import holds_after_s, load_bench
 
 # Handwheel steps of +-2 rad at 1 m/s (parking ratio 12): +-25 mm of piston on the 0.15 m steering arm.
 STEP = Scenario("square", speed_m_s=1.0, engine_speed_rpm=1000.0, path_size_m=0.0, amplitude_rad=2.0, frequency_hz=0.25)
@@ -126,3 +126,33 @@ def test_each_core_gives_exactly_its_nodes_outputs_with_exactly_their_messages_f
             assert set(values) == set(STREAMS[topic].msg_type.get_fields_and_field_types()) - {"header"}, topic
             STREAMS[topic].msg_type(**values)
             latest[topic] = SimpleNamespace(**values)
+
+
+def test_a_plant_change_mid_run_changes_nothing_before_it_and_the_plant_after_it() -> None:
+    params = fl60_parameters("linear")
+    worn = perturb_plant(params, replace(PlantPerturbation(1.0, 1.0, 1.0, 1.0, 0.0, 0.0), pump_leakage_factor=3.0))
+    controllers = controller_parameters("linear", "arc2")
+    steady = run_closed_loop(params, STEP, controllers, 0.6, seed=4, supervise=False)
+    changed = run_closed_loop(params, STEP, controllers, 0.6, seed=4, supervise=False, plant_change=(0.3, worn))
+    before = steady.time_s < 0.3
+    assert np.array_equal(steady.position_true_m[before], changed.position_true_m[before])
+    assert not np.array_equal(steady.position_true_m[~before], changed.position_true_m[~before])
+
+
+def test_only_the_pump_and_the_bulk_modulus_change_while_the_truck_drives() -> None:
+    params = fl60_parameters("linear")
+    truck = Truck(params, STEP, seed=1)
+    heavier = replace(params, vehicle=replace(params.vehicle, mass_kg=20000.0))
+    with pytest.raises(ValueError, match=r"change while the truck drives, not vehicle$"):
+        truck.change_hydraulics(heavier)
+    warm = replace(params, circuit=replace(params.circuit, bulk_modulus_pa=0.6 * params.circuit.bulk_modulus_pa))
+    truck.change_hydraulics(warm)
+    assert truck.cylinder.circuit.bulk_modulus_pa == warm.circuit.bulk_modulus_pa
+
+
+def test_a_figure_holds_after_the_last_step_it_failed() -> None:
+    time_s = np.arange(10) * 0.5
+    ok = np.array([True, False, True, True, False, True, True, True, True, True])
+    assert holds_after_s(time_s, ok, 1.0) == 1.5  # failed last at 2.0 s: holds from 2.5 s, 1.5 s after 1.0 s
+    assert holds_after_s(time_s, np.ones(10, dtype=bool), 1.0) == 0.0
+    assert holds_after_s(time_s, ~np.eye(10, dtype=bool)[-1], 1.0) is None  # fails at the end: never holds

@@ -18,6 +18,7 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
+from dcsteer_tools.bag import header_stamp_ns
 from dcsteer_tools.contract import last_sensor_step, missing_steps
 from dcsteer_tools.sim import process_options
 
@@ -43,23 +44,28 @@ WALL_CLOCK_TOPICS = ("/diagnostics", "/rosout", "/parameter_events")
 
 
 def _stream_bytes(bag: Path) -> dict[str, list[bytes]]:
-    """Every recorded message's bytes by topic, in order, but those of WALL_CLOCK_TOPICS."""
-    data: dict[str, list[bytes]] = defaultdict(list)
+    """Every recorded message's bytes by topic in the order of their stamps (each stream's step order), but those
+    of WALL_CLOCK_TOPICS. Not in log-time order: a log time is when the recorder heard the message, and under
+    load a stream that reaches it by DDS rather than the process tap is heard later than its neighbours."""
+    data: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
     with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages():
             if connection.topic not in WALL_CLOCK_TOPICS:
-                data[connection.topic].append(bytes(raw))
-    return data
+                data[connection.topic].append((header_stamp_ns(bytes(raw)), bytes(raw)))
+    return {topic: [raw for _, raw in sorted(pairs, key=lambda pair: pair[0])] for topic, pairs in data.items()}
 
 
 def _log_times_follow_the_stamps(bag: Path) -> bool:
-    """True when the log times of /actuator/state are the simulation's: rising with the header stamps over the
-    run, each within 0.1 s of its stamp (a recorder whose clock missed /clock logs every message at 0)."""
+    """True when the log times of /actuator/state are the simulation's: within the run, and the typical one
+    (the median) within 0.1 s of its stamp. A recorder whose clock missed /clock logs every message at 0; one
+    that falls behind under load logs some late, which is the truth of when it heard them."""
     with AnyReader([bag]) as reader:
-        pairs = [(timestamp, reader.deserialize(raw, c.msgtype).header.stamp) for c, timestamp, raw in
+        pairs = [(timestamp, header_stamp_ns(bytes(raw))) for _, timestamp, raw in
                  reader.messages(connections=[c for c in reader.connections if c.topic == "/actuator/state"])]
-    lags = [abs(log_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)) for log_ns, stamp in pairs]
-    return len(pairs) > 1000 and max(lags) <= 100_000_000
+    lags = sorted(abs(log_ns - stamp_ns) for log_ns, stamp_ns in pairs)
+    last_ns = max(stamp for _, stamp in pairs)
+    return (len(pairs) > 1000 and lags[len(lags) // 2] <= 100_000_000
+            and all(0 <= log_ns <= last_ns + 2_000_000_000 for log_ns, _ in pairs))
 
 
 @pytest.fixture(scope="module")
@@ -107,6 +113,12 @@ def test_sim_writes_a_report_with_the_headline_figures(two_runs: tuple[Path, Pat
     for name in ("position.png", "error.png", "swash_plate.png", "pressures.png", "report.html"):
         assert (run / "report" / name).stat().st_size > 1000, name
     assert "true_tracking_error_max_m" in output
+
+
+def test_a_clean_end_is_the_plant_finishing_and_says_nothing_keeps_running(two_runs: tuple[Path, Path, str]) -> None:
+    output = two_runs[2]
+    assert "node plant finished (code 0) in process steering_chain; stopping the graph" in output, output
+    assert "the rest keeps running" not in output, output
 
 
 def test_same_seed_gives_identical_streams(two_runs: tuple[Path, Path, str]) -> None:

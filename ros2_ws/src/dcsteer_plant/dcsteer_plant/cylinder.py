@@ -30,6 +30,8 @@ load below breakaway holds the piston exactly.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from dcsteer_plant.parameters import ActuatorParameters, ChargeParameters, CircuitParameters
 
 _MAX_BRANCH_ITERATIONS = 6
@@ -74,6 +76,14 @@ class SteeringCylinder:
         self._stop_damping_n_s_m = actuator.end_stop_damping_n_s_m
         self.reset(0.0)
 
+
+    def change_bulk_modulus(self, bulk_modulus_pa: float) -> None:
+        """From now on the oil's effective bulk modulus is ``bulk_modulus_pa`` (oil that warms, air it takes
+        in); the pressures stay what they are (4.7, 4.8 take the new capacitance from the next step)."""
+        if not bulk_modulus_pa > 0.0:
+            raise ValueError(f"bulk modulus {bulk_modulus_pa!r} Pa must be > 0")
+        self.circuit = replace(self.circuit, bulk_modulus_pa=bulk_modulus_pa)
+        self.charge_capacitance_m3_pa = self.charge.line_volume_m3 / bulk_modulus_pa
     def reset(self, position_m: float) -> None:
         """Piston at rest at ``position_m``, all volumes at charge pressure."""
         self.position_m = position_m

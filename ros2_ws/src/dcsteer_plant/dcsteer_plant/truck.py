@@ -17,7 +17,7 @@ The same seed and the same commands give the same run, bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from dcsteer_plant import faults
@@ -285,6 +285,21 @@ class Truck:
     def validate(self, commands: TruckCommands) -> bool:
         """True if every command is finite and inside its physical range."""
         return not self.refusals(commands)
+
+    def change_hydraulics(self, params: TruckParameters) -> None:
+        """Go on with the pump (its losses, 4.4) and the oil's bulk modulus of ``params`` from now, the state
+        kept: a pump that wears, oil that warms. ValueError names any other parameter that differs, since
+        nothing else of a truck changes while it drives."""
+        differing = [f.name for f in fields(TruckParameters) if f.name not in ("pump", "circuit")
+                     and getattr(params, f.name) != getattr(self.params, f.name)]
+        differing += [f"circuit.{f.name}" for f in fields(params.circuit) if f.name != "bulk_modulus_pa"
+                      and getattr(params.circuit, f.name) != getattr(self.params.circuit, f.name)]
+        if differing:
+            raise ValueError(f"only the pump and circuit.bulk_modulus_pa change while the truck drives, "
+                             f"not {', '.join(differing)}")
+        self.params = params
+        self.pump = Pump(params.pump)
+        self.cylinder.change_bulk_modulus(params.circuit.bulk_modulus_pa)
 
     # ------------------------------------------------------------- stepping
 

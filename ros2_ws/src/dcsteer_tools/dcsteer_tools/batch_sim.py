@@ -258,6 +258,7 @@ def run_closed_loop(
     timing: GraphTiming | None = None,
     faults: Sequence[Fault] = (),
     supervise: bool = True,
+    plant_change: tuple[float, TruckParameters] | None = None,
 ) -> ClosedLoopRun:
     """Simulate ``duration_s`` of the truck with the three control cores, as the lockstep graph does.
 
@@ -280,6 +281,9 @@ def run_closed_loop(
     supervise : bool, optional
         False: the supervisor decides (its figures are in the run) but its commands do not reach the
         truck, which holds its start commands (rear axle straight, clutch open): a graph without it.
+    plant_change : (float, TruckParameters), optional
+        At that simulated time, s, the truck goes on with these parameters' pump and bulk modulus
+        (``Truck.change_hydraulics``): the step change of the plant that an adaptive law must follow.
 
     Returns
     -------
@@ -298,7 +302,10 @@ def run_closed_loop(
     latest: dict[str, SimpleNamespace] = {}  # the newest message of each topic
     # Steps between two messages of each stream (an on-change one is passed on whenever it is computed).
     every = {topic: 1 if s.rate == ON_CHANGE else s.period_steps(period) for topic, s in STREAMS.items()}
+    change_step = None if plant_change is None else round(plant_change[0] / dt_s)
     for k in range(round(duration_s / dt_s)):
+        if k == change_step and plant_change is not None:
+            truck.change_hydraulics(plant_change[1])
         m = truck.measure()
         for topic, fields in readings(m, lever_m_rad, sensor_topics_at(k, period)).items():
             latest[topic] = SimpleNamespace(**fields)

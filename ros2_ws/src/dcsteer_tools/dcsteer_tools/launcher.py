@@ -230,6 +230,7 @@ class Graph:
         for unit in ended:
             unit.failed = unit.exit_code != 0
             events = unit.node_events()
+            said: list[tuple[bool, str]] = []  # (stops the graph, what is said), the stopping ones said first
             for spec in unit.specs:
                 if spec.process is None:
                     failed, what = unit.failed, (f"exited with code {unit.exit_code}" if unit.failed else "finished")
@@ -245,11 +246,13 @@ class Graph:
                     unit.failed_nodes.append(spec.name)
                     if refused:
                         unit.refused_nodes.append(spec.name)
-                if spec.on_exit == "stop":
-                    self.say(f"node {spec.name} {what}; stopping the graph")
-                    must_stop = True
-                else:
-                    self.say(f"node {spec.name} {what}; the rest keeps running")
+                said.append((spec.on_exit == "stop", f"node {spec.name} {what}"))
+            stops = any(stop for stop, _ in said)
+            for stop, line in sorted(said, key=lambda item: not item[0]):
+                # A node whose process ended with a node that stops the graph does not keep anything running.
+                suffix = "; stopping the graph" if stop else "" if stops else "; the rest keeps running"
+                self.say(line + suffix)
+            must_stop = must_stop or stops
         return must_stop
 
     def wait_ready(self, timeout_s: float | None = None) -> float:
