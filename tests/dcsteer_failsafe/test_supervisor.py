@@ -237,6 +237,18 @@ def test_standing_without_clutch_or_rear_axle_is_a_safe_stop_with_no_braking(
     assert out.deceleration_m_s2 > 0.0, "standing at SAFE_STOP, the brakes hold the truck"
 
 
+def test_the_safe_stop_deceleration_is_cut_to_the_shared_limit(
+    supervisor_parameters: SupervisorParameters, limits: SteeringLimits
+) -> None:
+    hard = dataclasses.replace(supervisor_parameters, clutch_installed=False,
+                               safe_stop_deceleration_m_s2=limits.deceleration_max_m_s2 + 2.0)
+    supervisor = _armed(hard, limits)
+    no_rear = dataclasses.replace(PUMP_LOST, rear_axle_available=False)
+    _run(supervisor, no_rear, 0.5)  # lost on the move
+    out = _run(supervisor, dataclasses.replace(no_rear, speed_m_s=0.0), 0.2)[-1]
+    assert out.mode is Mode.SAFE_STOP and out.deceleration_m_s2 == limits.deceleration_max_m_s2
+
+
 def test_bad_time_step_is_refused_by_name(supervisor: FailSafeSupervisor) -> None:
     with pytest.raises(ValueError, match=r"dt_s = 0\.0 s must be finite and > 0"):
         supervisor.update(HEALTHY, 0.0)

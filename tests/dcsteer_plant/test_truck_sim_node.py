@@ -83,7 +83,8 @@ def test_unknown_lockstep_input_is_refused_by_name(tmp_path: Path) -> None:
     assert "sim.lockstep_inputs" in output and "steering_wheel" in output
 
 
-def test_sigint_while_waiting_for_step_0_ends_the_plant_at_once(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+def test_sigint_while_waiting_for_step_0_ends_the_plant_before_its_startup_timeout(
+        tmp_path: Path, ros_node: Any, spin: Any) -> None:
     """The step-0 wait would last startup_timeout_s (60 s); a stop signal ends it, cleanly, long before."""
     plant = _plant(tmp_path, "lockstep", lockstep_inputs="valve,charge_pump", startup_timeout_s=60.0)
     steps: list[int] = []

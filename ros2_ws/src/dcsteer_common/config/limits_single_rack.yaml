@@ -22,6 +22,9 @@
       # Assumption: 8 kN m, inside the 10 kN m the brakes give (0.1 g on one side of the
       # 2 m track of the 11 t truck, fl60_truck.yaml); section 6.3 keeps it temporary.
       yaw_moment_max_nm: 8000.0
+      # Assumption: 3 m/s^2, inside the 4 m/s^2 the brakes take (fl60_truck.yaml); the supervisor's
+      # SAFE_STOP request is cut to it.
+      deceleration_max_m_s2: 3.0
       # Assumption: ZF ReAX-class tactile device (section 7.2.6), 10 N m at the rim.
       handwheel_torque_max_nm: 10.0
       # Assumption: five control periods at 1 kHz.

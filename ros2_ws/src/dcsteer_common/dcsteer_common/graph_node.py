@@ -74,6 +74,7 @@ class GraphNode(ComposableNode):
         self.computing = False  # True while a step is computed
         self.holding_first_answer = False
         self._outputs: list[_StepOutput] | None = None  # the node's own; not /parameter_events, /diagnostics
+        self._graph_pubs: dict[str, Any] = {}  # graph_publishers(), by topic
         super().__init__(name, **node_options)
         self.streams = NODE_STREAMS[name]
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)

@@ -31,6 +31,7 @@ class SteeringLimits:
     rear_wheel_angle_max_rad: float = quantity(0.0, 0.5, "rad", "largest rear-axle wheel angle")
     rear_wheel_rate_max_rad_s: float = quantity(0.01, 2.0, "rad/s", "largest rear-axle steering rate")
     yaw_moment_max_nm: float = quantity(0.0, 1e5, "N m", "largest differential-braking yaw moment requested")
+    deceleration_max_m_s2: float = quantity(0.0, 10.0, "m/s^2", "largest deceleration asked of the service brakes")
     handwheel_torque_max_nm: float = quantity(0.5, 50.0, "N m", "largest feel torque of the tactile device")
     input_timeout_s: float = quantity(0.001, 1.0, "s", "age after which an input counts as missing")
 

@@ -15,7 +15,8 @@ executor:
    most MAX_STEPS_PER_CALL in one callback;
 4. after ``command_timeout_s`` without an answer, hold it: the stream is
    lost until it speaks again, and the run goes on;
-5. after the last step, report the real-time factor and end.
+5. after the last step, let the subclass report (the plant: the real-time
+   factor) and end.
 
 A subclass says what a step is: :meth:`lockstep_unconnected`,
 :meth:`publish_lockstep_step`, :meth:`compute_lockstep_step`,

@@ -128,7 +128,8 @@ class SupervisorParameters:
     yaw_moment_gain_1_s: float = quantity(0.0, 50.0, "1/s", "differential braking: I_v times this per rad/s of error")
     differential_braking_max_s: float = quantity(0.0, 120.0, "s", "longest differential braking before SAFE_STOP")
     safe_stop_deceleration_m_s2: float = quantity(0.0, 10.0, "m/s^2", "SAFE_STOP: deceleration asked of the "
-                                                  "service brakes, until the truck stands and while it stands")
+                                                  "service brakes while the truck moves and stands (at most "
+                                                  "limits.deceleration_max_m_s2)")
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,8 @@ class SupervisorInputs:
     def from_messages(cls, messages: Mapping[str, Any], input_age_s: float = 0.0) -> SupervisorInputs:
         """From the messages (or objects with their fields) of the six inputs, by the names of
         FailSafeSupervisorNode's streams: controller_state, valve, pump, setpoint, vehicle, rear_axle;
-        NaN or False for a None. ``input_age_s`` is not used: the supervisor judges silence by its timers."""
+        NaN or False for a None. ``input_age_s`` (every core's ``from_messages`` takes it, so the ROS-free loop
+        calls them alike) is not used: the supervisor judges silence by its timers."""
         nan = math.nan
         state, valve, pump = messages["controller_state"], messages["valve"], messages["pump"]
         setpoint, vehicle, rear_axle = messages["setpoint"], messages["vehicle"], messages["rear_axle"]
@@ -404,5 +406,6 @@ class FailSafeSupervisor:
             yaw_moment_nm=moment,
             yaw_moment_active=braking,
             desired_yaw_rate_rad_s=desired_yaw,
-            deceleration_m_s2=p.safe_stop_deceleration_m_s2 if mode is Mode.SAFE_STOP else 0.0,
+            deceleration_m_s2=min(p.safe_stop_deceleration_m_s2, limits.deceleration_max_m_s2)
+            if mode is Mode.SAFE_STOP else 0.0,
         )

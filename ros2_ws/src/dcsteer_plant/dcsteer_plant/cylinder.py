@@ -76,7 +76,6 @@ class SteeringCylinder:
         self._stop_damping_n_s_m = actuator.end_stop_damping_n_s_m
         self.reset(0.0)
 
-
     def change_bulk_modulus(self, bulk_modulus_pa: float) -> None:
         """From now on the oil's effective bulk modulus is ``bulk_modulus_pa`` (oil that warms, air it takes
         in); the pressures stay what they are (4.7, 4.8 take the new capacitance from the next step)."""
@@ -84,6 +83,7 @@ class SteeringCylinder:
             raise ValueError(f"bulk modulus {bulk_modulus_pa!r} Pa must be > 0")
         self.circuit = replace(self.circuit, bulk_modulus_pa=bulk_modulus_pa)
         self.charge_capacitance_m3_pa = self.charge.line_volume_m3 / bulk_modulus_pa
+
     def reset(self, position_m: float) -> None:
         """Piston at rest at ``position_m``, all volumes at charge pressure."""
         self.position_m = position_m

@@ -57,7 +57,8 @@ class SimulationParameters:
     amplitude_rad: float = quantity(0.0, 20.0, "rad", "handwheel amplitude of the open-loop profiles")
     frequency_hz: float = quantity(0.0, 10.0, "Hz", "handwheel frequency of the open-loop profiles")
     seed: int = integer(0, 2**31 - 1, "1", "seed of the sensor noise")
-    duration_s: float = quantity(0.001, 36000.0, "s", "simulated time after which the node ends (and the run)")
+    duration_s: float = quantity(0.001, 36000.0, "s", "simulated time after which the node ends (and the run); "
+                                 "earlier if the truck stands on the fail-safe's stop request")
     faults: str = text("scheduled faults, KIND[:TARGET[:MAGNITUDE]]@SECONDS separated by ';'")
     wait_for_subscribers_s: float = quantity(
         0.0,

@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from dcsteer_common.config import share_path
-from dcsteer_common.spec import build, choice, flag, flatten, integer, parse_yaml, quantity, text
+from dcsteer_common.spec import ParameterError, build, choice, flag, flatten, integer, parse_yaml, quantity, text
 from dcsteer_control.steering import CONTROLLERS
 from dcsteer_failsafe.supervisor import FRONT_LOST_MODES, Mode
 from dcsteer_plant.driver import KINDS, OPEN_LOOP, Scenario
@@ -70,7 +70,7 @@ from dcsteer_tools.batch_sim import (
 PLANTS = ("nominal", "perturbed")
 #: The step changes of the plant the adaptation runs make, by the perturbation's factor they take.
 CHANGES = ("pump_leakage_factor", "bulk_modulus_factor")
-#: Wall time before the change whose mean is an estimate's value before it, s.
+#: Simulated time before the change whose mean is an estimate's value before it, s.
 _BEFORE_WINDOW_S = 0.5
 #: The largest settling time of an estimate, and ARC II's RMS against PID's on the truck tests (perturbed).
 SETTLE_MAX_S = 2.0
@@ -88,6 +88,11 @@ class AdaptationSettings:
     duration_s: float = quantity(2.0, 600.0, "s", "simulated time of the run")
     final_window_s: float = quantity(0.1, 60.0, "s", "an estimate's final value is its mean over the last this")
     settle_band: float = quantity(0.01, 1.0, "1", "settled: within this share of the change the estimate made")
+
+    @property
+    def test_names(self) -> list[str]:
+        """The tests of ``tests``."""
+        return [t.strip() for t in self.tests.split(",") if t.strip()]
 
 
 @dataclass(frozen=True)
@@ -135,6 +140,14 @@ def load_bench(path: Path | None = None) -> tuple[BenchSettings, dict[str, Track
     document = parse_yaml((path or share_path("dcsteer_tools", "config/bench_tracking.yaml")).read_text())
     settings = build(BenchSettings, flatten(document["bench"]))
     tests = {name: build(TrackingTest, flatten(entry)) for name, entry in document["tests"].items()}
+    adaptation = settings.adaptation
+    unknown = [t for t in adaptation.test_names if t not in tests]
+    if unknown:
+        raise ParameterError(f"parameter 'bench.adaptation.tests' names {', '.join(unknown)}; "
+                             f"allowed: {', '.join(tests)}")
+    if not adaptation.change_s < adaptation.duration_s:
+        raise ParameterError(f"parameter 'bench.adaptation.change_s' = {adaptation.change_s:g} s must be before "
+                             f"the end of the run, bench.adaptation.duration_s = {adaptation.duration_s:g} s")
     return settings, tests
 
 
@@ -367,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [
         (settings, name, test, law, plant) for name, test in tests.items() for plant in PLANTS for law in CONTROLLERS
     ]
-    adaptation_tests = [t.strip() for t in settings.adaptation.tests.split(",") if t.strip() in tests]
+    adaptation_tests = [t for t in settings.adaptation.test_names if t in tests]  # --tests may leave some out
     adaptation_jobs = [(settings, name, tests[name], law, change) for name in adaptation_tests
                        for change in CHANGES for law in ("arc2", "pid")]
     start = time.perf_counter()

@@ -120,7 +120,8 @@ class LockstepPlayer(LockstepProducerNode):
 
     def compute_lockstep_step(self, step: int) -> None:
         """Nothing to compute: count a step given up before every answer of it came."""
-        self.steps_held += any(self.producer.take(t) is None for t, steps in self.expected.items() if step in steps)
+        if step in self.steps:  # a fed step (a gap in the bag feeds nothing and awaits nothing)
+            self.steps_held += any(self.producer.take(t) is None for t, steps in self.expected.items() if step in steps)
 
     def lockstep_topics(self, names: list[str]) -> list[str]:
         """The awaited streams are named by their topics."""

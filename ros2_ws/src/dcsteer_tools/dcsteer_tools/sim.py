@@ -249,8 +249,8 @@ def add_parser(sub: Any) -> None:
                      help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     add_process_option(sim)
     sim.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
-                     help="change a parameter of a node of the run (repeatable; the value read as YAML), "
-                          "e.g. failsafe_supervisor.clutch_installed=false")
+                     help="change a parameter of a node of the run (repeatable; the value read as YAML, so a "
+                          "float parameter is written 3.0), e.g. failsafe_supervisor.clutch_installed=false")
     sim.add_argument("--seed", type=int, default=1)
     sim.add_argument("--out", help="run directory (default: runs/<time>-<scenario>)")
     sim.set_defaults(func=run_sim)
