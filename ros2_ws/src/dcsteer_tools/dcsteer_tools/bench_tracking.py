@@ -90,7 +90,7 @@ class AdaptationSettings:
     settle_band: float = quantity(0.01, 1.0, "1", "settled: within this share of the change the estimate made")
 
     @property
-    def test_names(self) -> list[str]:
+    def listed_tests(self) -> list[str]:
         """The tests of ``tests``."""
         return [t.strip() for t in self.tests.split(",") if t.strip()]
 
@@ -141,7 +141,7 @@ def load_bench(path: Path | None = None) -> tuple[BenchSettings, dict[str, Track
     settings = build(BenchSettings, flatten(document["bench"]))
     tests = {name: build(TrackingTest, flatten(entry)) for name, entry in document["tests"].items()}
     adaptation = settings.adaptation
-    unknown = [t for t in adaptation.test_names if t not in tests]
+    unknown = [t for t in adaptation.listed_tests if t not in tests]
     if unknown:
         raise ParameterError(f"parameter 'bench.adaptation.tests' names {', '.join(unknown)}; "
                              f"allowed: {', '.join(tests)}")
@@ -380,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [
         (settings, name, test, law, plant) for name, test in tests.items() for plant in PLANTS for law in CONTROLLERS
     ]
-    adaptation_tests = [t for t in settings.adaptation.test_names if t in tests]  # --tests may leave some out
+    adaptation_tests = [t for t in settings.adaptation.listed_tests if t in tests]  # --tests may leave some out
     adaptation_jobs = [(settings, name, tests[name], law, change) for name in adaptation_tests
                        for change in CHANGES for law in ("arc2", "pid")]
     start = time.perf_counter()
