@@ -108,9 +108,11 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     assert spin(ros_node, lambda: len(betas) > 100 and sum(map(math.isfinite, speeds)) > 10
                 and valve.get_subscription_count() > 0, 30.0), reports[-5:]
     # Frames to topics: the truck stands (speed 0 m/s) with the swash plate centred. The speed (CCVS1, 100 ms)
-    # is NaN only in the messages before its first frame came.
+    # is NaN before its first frame came, and afterwards only while a stalled truck let it go stale (counted).
     first = next(i for i, s in enumerate(speeds) if math.isfinite(s))
-    assert all(abs(s) < 0.2 for s in speeds[first:]), [s for s in speeds[first:] if not abs(s) < 0.2][:5]
+    assert all(abs(s) < 0.2 for s in speeds[first:] if math.isfinite(s)), speeds[first:][:20]
+    if not all(map(math.isfinite, speeds[first:])):
+        assert spin(ros_node, lambda: any("stale CCVS1 in /vehicle/state" in r for r in reports), 5.0), reports[-5:]
     assert abs(betas[-1]) < 0.05
 
     # Topics to frames: a valve voltage strokes the swash plate over the bus; 1 kHz keeps the watchdog fed.
@@ -213,6 +215,23 @@ def test_a_j1939_group_passes_the_bus_filter_from_any_address_and_pinned_address
         assert all(abs(s) < 0.2 for s in speeds[count:])
     finally:
         _end(bridge, truck)
+
+
+def test_a_bus_that_never_opens_ends_the_bridge_with_the_reason_and_its_node_runs_meanwhile(
+        tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    """The bus is opened by the receive thread: the node reports while it waits, then ends with code 2."""
+    reports = _diagnostics(ros_node)
+    port = free_port()  # nothing serves it
+    bridge = _bridge(tmp_path, port, open_timeout_s=4.0, wait_for_subscribers_s=0.0)
+    try:
+        assert spin(ros_node, lambda: any(r.startswith("/can_bridge") and "frames received" in r for r in reports),
+                    30.0), reports[-5:]
+        output = bridge.communicate(timeout=30)[0]
+    finally:
+        if bridge.poll() is None:
+            bridge.kill()
+    assert bridge.returncode == 2, output[-3000:]
+    assert f"refused to start: parameters 'can.*': cannot open CAN bus remote:ws://127.0.0.1:{port}/" in output
 
 
 def test_the_bridge_reopens_a_bus_that_went_away(tmp_path: Path, ros_node: Any, spin: Any) -> None:

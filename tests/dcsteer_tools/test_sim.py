@@ -228,22 +228,25 @@ def test_ctrl_c_stops_the_graph_and_keeps_a_whole_bag(tmp_path: Path) -> None:
         [sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", "60", "--out", str(tmp_path / "run")],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
     )
+    started: list[str] = []
     try:
         assert sim.stdout is not None
         for line in sim.stdout:
+            started.append(line)
             if "ready:" in line:
                 break
+        assert "ready:" in started[-1], "".join(started)[-3000:]
         time.sleep(3.0)
         sim.send_signal(signal.SIGINT)
         output = sim.communicate(timeout=60)[0]
     finally:
         if sim.poll() is None:
             os.killpg(sim.pid, signal.SIGKILL)
-    assert "SIGINT received; stopping the graph" in output
+    assert "SIGINT received; stopping the graph" in output, "".join(started)[-2000:] + output[-3000:]
     bag = tmp_path / "run" / "bag"
     last = last_sensor_step(bag)
     assert last is not None and last > 100, output
-    assert f"steps of the lockstep streams missing from the bag: 0 (steps 0..{last - 1})" in output
+    assert f"steps of the lockstep streams missing from the bag: 0 (steps 0..{last - 1})" in output, output[-3000:]
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == meta["message_count"] > 1000

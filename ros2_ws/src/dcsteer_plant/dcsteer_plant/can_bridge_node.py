@@ -19,11 +19,18 @@ a command stamped more than ``limits.input_timeout_s`` from now is stale (it
 answers sensor data the controllers themselves would refuse as missing): it
 is dropped and counted too, so a bridge that fell behind never drives the
 truck with a backlog. A bus that fails is reported and reopened.
+
+The bus is opened by the receive thread, after the outputs have their
+subscribers (simulation: ``can.wait_for_subscribers_s``), so the bridge's
+constructor never blocks the other nodes of a shared process; a bus that
+cannot be opened within ``can.open_timeout_s`` ends the node (code 2) with
+the reason.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 from collections import Counter
@@ -38,10 +45,10 @@ from dcsteer_common.latency import TimingSamples
 from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.lockstep import step_of
 from dcsteer_common.lockstep_node import SUBSCRIPTION_SETTLE_S
-from dcsteer_common.node_main import run, running, wait_unless_stopped
+from dcsteer_common.node_main import end_node, run, running
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
-from dcsteer_common.spec import ParameterError
+from dcsteer_common.spec import REFUSED_EXIT_CODE, ParameterError
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
 from dcsteer_common.streams import STREAMS
 from dcsteer_plant.can_bus import (
@@ -124,10 +131,8 @@ class CanBridgeNode(ComposableNode):
         names = [f for g in TRUCK_TO_STEERING for f in g.frames] + ([SIMULATION_STEP] if self.lockstep else [])
         self.receive_filters = self.codec.receive_filters(names)
         self._stop_receiving = threading.Event()
-        self._bus_up = threading.Event()  # cleared while the bus is lost: commands then count as not sent
-        self._wait_for_subscribers()
-        self.bus = self._open_bus()
-        self._bus_up.set()
+        self._bus_up = threading.Event()  # clear until the bus is open, and while it is lost: commands not sent
+        self.bus: can.BusABC | None = None
         for group in STEERING_TO_TRUCK:
             self.create_subscription(STREAMS[group.topic].msg_type, group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
@@ -169,7 +174,7 @@ class CanBridgeNode(ComposableNode):
                             f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
                 return
             bus = self.bus  # the step frame and its command go on one bus, even if it is reopened meanwhile
-            if not self._bus_up.is_set():
+            if bus is None or not self._bus_up.is_set():
                 self.diagnostics.count("CAN send failed", level=ERROR, message="CAN send failed: the bus is down")
                 return
             try:
@@ -185,39 +190,56 @@ class CanBridgeNode(ComposableNode):
         return send
 
     # ---- frames to topics
-    def _wait_for_subscribers(self) -> None:
-        """Hold the bus until every output has a subscriber, so the recorder misses no step (simulation)."""
+    def _wait_for_subscribers(self) -> bool:
+        """Hold the bus until every output has a subscriber, so the recorder misses no step (simulation);
+        True when the node stopped meanwhile."""
         if self.bus_params.wait_for_subscribers_s <= 0.0:
-            return
+            return False
         deadline = time.monotonic() + self.bus_params.wait_for_subscribers_s
         publishers = list(self.publishers_by_topic.values())
         while time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in publishers):
-                self._stopped(SUBSCRIPTION_SETTLE_S)  # matching of the last ones completes
-                return
+                return self._stopped(SUBSCRIPTION_SETTLE_S)  # matching of the last ones completes
             if self._stopped(0.05):
-                raise KeyboardInterrupt  # stopped while waiting: end as on Ctrl-C
+                return True
         lonely = [p.topic_name for p in publishers if p.get_subscription_count() == 0]
         self.diagnostics.count(f"started without subscribers on {', '.join(lonely)}", level=WARN)
+        return False
 
     def _stopped(self, wait_s: float) -> bool:
-        """Wait ``wait_s``; True when the node is stopping (a signal, or destroy_node)."""
-        return self._stop_receiving.wait(wait_s) or wait_unless_stopped(0.0)
+        """Wait ``wait_s``; True when the node is stopping (a signal, end_node, or destroy_node)."""
+        return self._stop_receiving.wait(wait_s) or not running(self)
 
-    def _open_bus(self) -> can.BusABC:
-        """The bus, retried for ``can.open_timeout_s``; a stop while waiting ends the node."""
+    def _connect(self) -> bool:
+        """Wait for the subscribers, then open the bus (retried for ``can.open_timeout_s``); False when the
+        node stopped meanwhile, or could not open it: then it ends with code 2 and says why."""
+        if self._wait_for_subscribers():
+            return False
         try:
             bus = open_bus(self.bus_params, self._stopped, self.receive_filters)
         except OSError as exc:
-            raise ParameterError(f"parameters 'can.*': {exc}") from None
+            message = f"parameters 'can.*': {exc}"
+            self.get_logger().error(message)
+            print(f"[{self.get_name()}] refused to start: {message}", file=sys.stderr, flush=True)
+            end_node(self, REFUSED_EXIT_CODE)
+            return False
         if bus is None:
-            raise KeyboardInterrupt  # stopped while the bus was not up yet: end as on Ctrl-C
-        return bus
+            return False
+        if self._stop_receiving.is_set():
+            close_bus(bus)  # destroy_node came while it opened: nobody would close it
+            return False
+        self.bus = bus
+        self._bus_up.set()
+        return True
 
     def _receive_loop(self) -> None:
+        if not self._connect():
+            return
         while running(self) and not self._stop_receiving.is_set():
+            bus = self.bus
+            assert bus is not None  # _connect opened it; _reconnect replaces it before this loop goes on
             try:
-                message = self.bus.recv(RECEIVE_POLL_S)
+                message = bus.recv(RECEIVE_POLL_S)
             except Exception as exc:  # a driver's own errors too (python-can-remote: WebsocketClosed)
                 self._reconnect(exc)
                 continue
@@ -297,7 +319,8 @@ class CanBridgeNode(ComposableNode):
             self.get_logger().info(f"real-time figures {json.dumps(figures)}")
         self._stop_receiving.set()
         self._receiver.join(timeout=2 * RECEIVE_POLL_S + 1.0)
-        close_bus(self.bus)
+        if self.bus is not None:
+            close_bus(self.bus)
         super().destroy_node()
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, streams_at
+from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, STREAMS, streams_at
 from dcsteer_tools.bag import header_stamp_ns, mcap_file
 
 
@@ -53,18 +53,25 @@ EVERY_STEP = tuple(f"/{topic}" for topic in streams_at(PER_STEP))
 EVERY_TENTH_STEP = tuple(f"/{topic}" for topic in streams_at(PER_VEHICLE_PERIOD))
 
 
-def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_steps: int = 10) -> int:
+def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_steps: int = 10,
+                  stopped: bool = False) -> int:
     """Steps 0..steps of the lockstep streams that the bag does not hold (each step once is enough).
 
     ``step_ns`` and ``slow_period_steps`` are the graph's ``graph.control_period_s`` and
-    ``graph.vehicle_period_steps`` (1 ms and 10 in graph_lockstep.yaml).
+    ``graph.vehicle_period_steps`` (1 ms and 10 in graph_lockstep.yaml). In a run that was ``stopped``
+    (``steps`` from :func:`last_sensor_step`), a late stream is checked up to ``steps`` less its lag: the
+    producer waits for its answer of step k only at k + the lag (``Stream.applied_late_steps``).
     """
     stamps: dict[str, set[int]] = {t: set() for t in (*EVERY_STEP, *EVERY_TENTH_STEP)}
     with open(mcap_file(bag), "rb") as stream:
         for _, channel, message in make_reader(stream).iter_messages(topics=list(stamps)):
             stamps[channel.topic].add(header_stamp_ns(message.data) // step_ns)
-    expected = {t: set(range(steps + 1)) for t in EVERY_STEP}
-    expected.update({t: set(range(0, steps + 1, slow_period_steps)) for t in EVERY_TENTH_STEP})
+
+    def through(topic: str) -> int:
+        return steps - STREAMS[topic[1:]].applied_late_steps(slow_period_steps) if stopped else steps
+
+    expected = {t: set(range(through(t) + 1)) for t in EVERY_STEP}
+    expected.update({t: set(range(0, through(t) + 1, slow_period_steps)) for t in EVERY_TENTH_STEP})
     return sum(len(expected[t] - stamps[t]) for t in stamps)
 
 
@@ -72,7 +79,8 @@ def last_sensor_step(bag: Path, step_ns: int = 1_000_000) -> int | None:
     """The last step of the plant's sensors in the bag (None if there are none).
 
     The plant publishes the sensors of step k + 1 only once every command of
-    step k is in, so in a whole bag the streams of every step before it are complete.
+    step k is in (a late stream's: of step k less its lag), so in a whole bag the streams of every step
+    before it are complete (:func:`missing_steps` with ``stopped``).
     """
     last = None
     with open(mcap_file(bag), "rb") as stream:

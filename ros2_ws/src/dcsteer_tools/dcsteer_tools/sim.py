@@ -216,8 +216,10 @@ def run_sim(args: argparse.Namespace) -> int:
         if last is None:
             print("dcsteer sim: steps of the lockstep streams missing from the bag: not checked (no step recorded)")
         else:
-            steps = total if last >= total else max(0, last - 1)
-            print(f"dcsteer sim: steps of the lockstep streams missing from the bag: {missing_steps(bag, steps)} "
+            stopped = last < total
+            steps = max(0, last - 1) if stopped else total
+            print(f"dcsteer sim: steps of the lockstep streams missing from the bag: "
+                  f"{missing_steps(bag, steps, stopped=stopped)} "
                   f"(steps 0..{steps})")
     print(f"dcsteer sim: bag {bag}\ndcsteer sim: report {run_dir / 'report'}")
     return code
