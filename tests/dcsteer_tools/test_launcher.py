@@ -158,6 +158,11 @@ def test_crash_under_continue_policy_keeps_the_rest_and_names_the_culprit(tmp_pa
          "processes: chain: sched_fifo_priority 120 must be a whole number in 0..99"),
         ({"processes": {"chian": {}}, "nodes": [{"name": "s", **CONTROLLER, "process": "chain"}]},
          "processes: 'chian' is the process of no node (nodes name: chain)"),
+        ({"environment": {"FASTRTPS_DEFAULT_PROFILES_FILE": "/tmp/open.xml"}, "nodes": [{"name": "x", **RELAY}]},
+         "'environment' sets FASTRTPS_DEFAULT_PROFILES_FILE: the launcher sets them so that DDS stays on 127.0.0.1"),
+        ({"nodes": [{"name": "x", **RELAY, "environment": {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}}]},
+         "nodes[0] (x): 'environment' sets ROS_AUTOMATIC_DISCOVERY_RANGE: the launcher sets them"),
+        ({"discovery_range": "SUBNET", "nodes": [{"name": "x", **RELAY}]}, "unknown key(s) discovery_range"),
     ],
 )
 def test_bad_profiles_are_refused_naming_the_entry(tmp_path: Path, document: Any, message: str) -> None:

@@ -21,7 +21,7 @@ def _launch(args: argparse.Namespace) -> int:
         print(f"dcsteer launch: {profile.path}: {len(profile.nodes)} node(s), all found")
         print("\n".join(profile.plan()))
         return 0
-    return launch(profile, domain_id=args.domain_id, duration_s=args.duration)
+    return launch(profile, domain_id=args.domain_id, duration_s=args.duration, ros_interface=args.ros_interface)
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -162,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="dcsteer: the DC steer-by-wire graph. The first call sets up .venv and builds ros2_ws.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    from dcsteer_tools.run_profile import add_ros_interface_option
 
     launch = sub.add_parser("launch", help="start the nodes of a launch profile (a process each, or sharing the "
                                            "process they name)")
@@ -170,6 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="ROS_DOMAIN_ID for the graph (default: a free one, reserved for this run)")
     launch.add_argument("--duration", type=float, metavar="SECONDS", help="stop the graph after this long")
     launch.add_argument("--check", action="store_true", help="check the profile and exit without starting it")
+    add_ros_interface_option(launch)
     launch.set_defaults(func=_launch)
 
     replay = sub.add_parser("replay", help="publish a bag's messages with their original timing (and /clock)")

@@ -26,6 +26,7 @@ from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
+from dcsteer_common.dds import LOOPBACK, UNPROTECTED_WARNING, check_interface, dds_environment
 from dcsteer_common.domain import DomainInUseError, DomainReservation, hold_domain_id, reserve_domain_id
 from dcsteer_common.spec import REFUSED_EXIT_CODE, STACKS_SIGNAL
 from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
@@ -117,8 +118,13 @@ class GraphError(RuntimeError):
 class Graph:
     """A running profile: ``start()``, ``wait_ready()``, ``supervise()``, ``stop()``."""
 
-    def __init__(self, profile: Profile, domain_id: int | None = None, output: TextIO | None = None) -> None:
+    def __init__(self, profile: Profile, domain_id: int | None = None, output: TextIO | None = None,
+                 ros_interface: str = LOOPBACK) -> None:
         self.profile = profile
+        try:
+            self.ros_interface = check_interface(ros_interface)
+        except ValueError as exc:
+            raise GraphError(str(exc)) from None
         self._output = output
         self._print_lock = threading.Lock()
         self._reservation: DomainReservation | None = None
@@ -137,6 +143,17 @@ class Graph:
         self._readers: list[threading.Thread] = []
         self._stop_requested = threading.Event()
         self._spec_dir: Path | None = None
+        if self.ros_interface == LOOPBACK:
+            self.dds_environment = dds_environment()
+        else:
+            self.dds_environment = dds_environment(self.ros_interface, self._work_dir())
+            self.say(UNPROTECTED_WARNING.format(address=self.ros_interface))
+
+    def _work_dir(self) -> Path:
+        """The launcher's own files for this graph (removed when it stops)."""
+        if self._spec_dir is None:
+            self._spec_dir = Path(tempfile.mkdtemp(prefix="dcsteer-launch-"))
+        return self._spec_dir
 
     # ---- output
     def say(self, text: str) -> None:
@@ -164,7 +181,7 @@ class Graph:
         env = dict(os.environ)
         env.update(self.profile.environment)
         env["ROS_DOMAIN_ID"] = str(self.domain_id)
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.profile.discovery_range
+        env.update(self.dds_environment)
         env["PYTHONUNBUFFERED"] = "1"
         return env
 
@@ -173,9 +190,7 @@ class Graph:
         """The command line of a process, and the status file of a shared one."""
         if specs[0].process is None:
             return specs[0].command(), None
-        if self._spec_dir is None:
-            self._spec_dir = Path(tempfile.mkdtemp(prefix="dcsteer-launch-"))
-        spec_file, status_file = self._spec_dir / f"{name}.json", self._spec_dir / f"{name}.status"
+        spec_file, status_file = self._work_dir() / f"{name}.json", self._work_dir() / f"{name}.status"
         spec_file.write_text(json.dumps({"process": name, "options": dict(options), "nodes": [
             {"name": s.name, "package": s.package, "executable": s.executable, "ros_args": s.ros_arguments(),
              "on_exit": s.on_exit} for s in specs]}))
@@ -267,7 +282,7 @@ class Graph:
 
         timeout_s = self.profile.ready_timeout_s if timeout_s is None else timeout_s
         os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.profile.discovery_range
+        os.environ.update(self.dds_environment)
         context = Context()
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         started = time.monotonic()
@@ -394,13 +409,14 @@ def _signal_group(process: subprocess.Popen[str], signum: int) -> None:
 
 
 def launch(profile: Profile, domain_id: int | None = None, duration_s: float | None = None,
-           figures_path: Path | None = None) -> int:
+           figures_path: Path | None = None, ros_interface: str = LOOPBACK) -> int:
     """Run a profile in the foreground until Ctrl-C, SIGTERM or ``duration_s``; return the exit code.
 
-    ``figures_path``: write :meth:`Graph.process_figures` there as JSON.
+    ``figures_path``: write :meth:`Graph.process_figures` there as JSON. ``ros_interface``: the one
+    interface besides 127.0.0.1 that the graph's DDS may use (:mod:`dcsteer_common.dds`).
     """
     try:
-        graph = Graph(profile, domain_id)
+        graph = Graph(profile, domain_id, ros_interface=ros_interface)
     except GraphError as exc:
         print(f"[dcsteer launch] failed: {exc}", flush=True)
         return 1

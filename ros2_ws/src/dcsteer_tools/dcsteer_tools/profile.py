@@ -4,7 +4,6 @@ A profile is YAML::
 
     description: the simulated truck with every controller
     on_node_exit: stop          # or "continue" (fault tests keep the rest running)
-    discovery_range: LOCALHOST  # ROS_AUTOMATIC_DISCOVERY_RANGE, LOCALHOST unless said
     ready_timeout_s: 30
     environment: {NAME: value}  # for every node
     processes:                  # optional: options of the processes that nodes share
@@ -40,11 +39,9 @@ from typing import Any
 import yaml
 
 EXIT_POLICIES = ("stop", "continue")
-DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _NAMESPACE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)*/?$")
-_PROFILE_KEYS = {"description", "on_node_exit", "discovery_range", "ready_timeout_s", "environment", "nodes",
-                 "processes"}
+_PROFILE_KEYS = {"description", "on_node_exit", "ready_timeout_s", "environment", "nodes", "processes"}
 _NODE_KEYS = {"name", "package", "executable", "namespace", "parameters", "remappings", "arguments",
               "environment", "on_exit", "stop_last", "process"}
 #: Keys of a node entry that belong to an OS process, so a node that shares one cannot have them.
@@ -100,7 +97,6 @@ class Profile:
     path: Path
     description: str
     nodes: tuple[NodeSpec, ...]
-    discovery_range: str = "LOCALHOST"
     ready_timeout_s: float = 30.0
     environment: Mapping[str, str] = field(default_factory=dict)
     processes: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -153,6 +149,18 @@ def _string_map(value: Any, where: str) -> dict[str, str]:
     if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
         raise ProfileError(f"{where} must map names to values")
     return {k: str(v) for k, v in value.items()}
+
+
+def _environment(value: Any, where: str) -> dict[str, str]:
+    """An ``environment`` map; the launcher's DDS variables are refused (they keep the graph off the network)."""
+    from dcsteer_common.dds import DDS_VARIABLES
+
+    environment = _string_map(value, where)
+    taken = sorted(set(environment) & set(DDS_VARIABLES))
+    if taken:
+        raise ProfileError(f"{where} sets {', '.join(taken)}: the launcher sets them so that DDS stays on "
+                           f"127.0.0.1; give `launch`, `sim` or `truck` --ros-interface ADDRESS instead")
+    return environment
 
 
 def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Callable[[str], Path]) -> NodeSpec:
@@ -236,7 +244,7 @@ def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Call
         parameter_files=tuple(parameter_files),
         remappings=tuple(remappings.items()),
         arguments=tuple(str(a) for a in arguments),
-        environment=_string_map(entry.get("environment"), f"{where}: 'environment'"),
+        environment=_environment(entry.get("environment"), f"{where}: 'environment'"),
         on_exit=on_exit,
     )
 
@@ -251,9 +259,6 @@ def parse_profile(document: Any, path: Path, prefix_of: Callable[[str], Path] = 
     default_exit = document.get("on_node_exit", "stop")
     if default_exit not in EXIT_POLICIES:
         raise ProfileError(f"{path}: on_node_exit {default_exit!r} must be one of {', '.join(EXIT_POLICIES)}")
-    discovery = document.get("discovery_range", "LOCALHOST")
-    if discovery not in DISCOVERY_RANGES:
-        raise ProfileError(f"{path}: discovery_range {discovery!r} must be one of {', '.join(DISCOVERY_RANGES)}")
     timeout = document.get("ready_timeout_s", 30.0)
     if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not 0.5 <= timeout <= 600:
         raise ProfileError(f"{path}: ready_timeout_s {timeout!r} must be a number of seconds in [0.5, 600]")
@@ -274,9 +279,8 @@ def parse_profile(document: Any, path: Path, prefix_of: Callable[[str], Path] = 
         path=path,
         description=str(document.get("description", "")),
         nodes=tuple(nodes),
-        discovery_range=discovery,
         ready_timeout_s=float(timeout),
-        environment=_string_map(document.get("environment"), f"{path}: 'environment'"),
+        environment=_environment(document.get("environment"), f"{path}: 'environment'"),
     )
 
 

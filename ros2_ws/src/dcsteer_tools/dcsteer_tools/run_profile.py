@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from dcsteer_common.dds import LOOPBACK, check_interface
 from dcsteer_tools.launcher import launch
 from dcsteer_tools.profile import ProfileError, load_profile
 
@@ -68,12 +70,27 @@ def run_directory(out: str | None, name: str, command: str) -> Path | None:
     return run_dir
 
 
-def launch_and_report(profile_path: Path, command: str, duration_s: float | None = None) -> tuple[int, Path | None]:
+def add_ros_interface_option(parser: argparse.ArgumentParser) -> None:
+    """``--ros-interface ADDRESS`` (``launch``, ``sim`` and ``truck``)."""
+    def interface(address: str) -> str:
+        try:
+            return check_interface(address)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parser.add_argument("--ros-interface", default=LOOPBACK, type=interface, metavar="ADDRESS",
+                        help="an address of this machine whose interface the graph's DDS may use besides "
+                             "127.0.0.1 (a graph over hosts, a viewer elsewhere); unauthenticated and "
+                             "unencrypted, so the default is 127.0.0.1 alone")
+
+
+def launch_and_report(profile_path: Path, command: str, duration_s: float | None = None,
+                      ros_interface: str = LOOPBACK) -> tuple[int, Path | None]:
     """Launch a run profile, then write the report next to its bag and print the summary.
 
     Returns the launch's exit code and the bag (None, and said, if the run wrote none).
     """
-    code = launch_run(profile_path, duration_s)
+    code = launch_run(profile_path, duration_s, ros_interface)
     run_dir = profile_path.parent
     bag = run_dir / "bag"
     if not (bag / "metadata.yaml").exists():
@@ -87,14 +104,15 @@ def launch_and_report(profile_path: Path, command: str, duration_s: float | None
     return code, bag
 
 
-def launch_run(profile_path: Path, duration_s: float | None = None) -> int:
+def launch_run(profile_path: Path, duration_s: float | None = None, ros_interface: str = LOOPBACK) -> int:
     """Check and launch a run profile; exit code as ``scripts/dcsteer launch``."""
     try:
         profile = load_profile(str(profile_path))
     except ProfileError as exc:
         print(f"dcsteer: refused: {exc}")
         return 2
-    return launch(profile, duration_s=duration_s, figures_path=profile_path.parent / "processes.json")
+    return launch(profile, duration_s=duration_s, figures_path=profile_path.parent / "processes.json",
+                  ros_interface=ros_interface)
 
 
 def repair_if_unclosed_and_say(bag: Path, command: str) -> None:

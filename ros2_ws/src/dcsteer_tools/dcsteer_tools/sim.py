@@ -9,7 +9,13 @@ import yaml
 
 from dcsteer_common.config import share_path
 from dcsteer_tools.contract import last_sensor_step, missing_steps
-from dcsteer_tools.run_profile import apply_settings, launch_and_report, run_directory, write_run_profile
+from dcsteer_tools.run_profile import (
+    add_ros_interface_option,
+    apply_settings,
+    launch_and_report,
+    run_directory,
+    write_run_profile,
+)
 
 CONTROLLERS = ("arc2", "arc1", "pid")
 ACTUATORS = ("single_rack", "linear")
@@ -207,7 +213,7 @@ def run_sim(args: argparse.Namespace) -> int:
     )
     print(f"dcsteer sim: {args.scenario} at {sim['speed_m_s']:g} m/s for {sim['duration_s']:g} s, "
           f"{args.controller}, {args.actuator}, {args.mode}, layout {args.layout}; run in {run_dir}", flush=True)
-    code, bag = launch_and_report(profile, "sim")
+    code, bag = launch_and_report(profile, "sim", ros_interface=args.ros_interface)
     if bag is None:
         return code
     if args.mode == "lockstep":
@@ -250,6 +256,7 @@ def add_parser(sub: Any) -> None:
     sim.add_argument("--layout", default="composed", choices=list(LAYOUTS),
                      help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     add_process_option(sim)
+    add_ros_interface_option(sim)
     sim.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                      help="change a parameter of a node of the run (repeatable; the value read as YAML, so a "
                           "float parameter is written 3.0), e.g. failsafe_supervisor.clutch_installed=false")

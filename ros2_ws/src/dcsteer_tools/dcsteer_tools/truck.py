@@ -13,7 +13,7 @@ import argparse
 from typing import Any
 
 from dcsteer_tools.bag import message_counts
-from dcsteer_tools.run_profile import launch_and_report, run_directory, write_run_profile
+from dcsteer_tools.run_profile import add_ros_interface_option, launch_and_report, run_directory, write_run_profile
 from dcsteer_tools.sim import (
     ACTUATORS,
     CONTROLLERS,
@@ -55,7 +55,7 @@ def run_truck(args: argparse.Namespace) -> int:
                                 processes=processes)
     print(f"dcsteer truck: {args.controller}, {args.actuator}, CAN {args.interface} {args.channel}; "
           f"run in {run_dir}; Ctrl-C ends it", flush=True)
-    code, bag = launch_and_report(profile, "truck", args.duration)
+    code, bag = launch_and_report(profile, "truck", args.duration, args.ros_interface)
     if bag is None:
         return code
     print(f"dcsteer truck: bag {bag}\ndcsteer truck: report {run_dir / 'report'}")
@@ -83,6 +83,7 @@ def add_parser(sub: Any) -> None:
     truck.add_argument("--layout", default="composed", choices=list(LAYOUTS),
                        help="which nodes share a process: " + "; ".join(f"{k}: {v}" for k, v in LAYOUTS.items()))
     add_process_option(truck)
+    add_ros_interface_option(truck)
     truck.add_argument("--duration", type=float, metavar="SECONDS", help="end after this long (default: Ctrl-C)")
     truck.add_argument("--out", help="run directory (default: runs/<time>-truck)")
     truck.set_defaults(func=run_truck)
