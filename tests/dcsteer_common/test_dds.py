@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import os
 import re
+import time
 from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
 
-from dcsteer_common.dds import LOOPBACK, check_interface, dds_environment, loopback_profile, network_profile
+from dcsteer_common.dds import (
+    DOMAIN_GAIN,
+    LOOPBACK,
+    PORT_BASE,
+    check_interface,
+    dds_environment,
+    loopback_profile,
+    network_profile,
+    remove_broken_shm_ports,
+)
 
 NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 def _addresses(tree: ElementTree.ElementTree, path: str) -> list[str]:
@@ -58,3 +69,20 @@ def test_another_interface_is_whitelisted_beside_loopback_with_the_default_disco
 def test_an_interface_that_is_not_one_of_this_machine_is_refused_by_name(address: str, reason: str) -> None:
     with pytest.raises(ValueError, match=rf"--ros-interface '?{re.escape(address)}'?: {reason}"):
         check_interface(address)
+
+
+def test_only_an_empty_port_segment_of_the_domain_older_than_the_limit_is_removed(tmp_path: Path) -> None:
+    domain = 16
+    first = PORT_BASE + DOMAIN_GAIN * domain
+    old = time.time() - 60.0
+    broken = tmp_path / f"fastrtps_port{first + 13}"  # participant 1's user unicast port
+    lock = tmp_path / f"fastrtps_port{first + 15}_el"  # the lock files are empty by design
+    live = tmp_path / f"fastrtps_port{first + 11}"
+    fresh = tmp_path / f"fastrtps_port{first + 17}"  # being created right now
+    other_domain = tmp_path / f"fastrtps_port{first + DOMAIN_GAIN + 13}"
+    for path in (broken, lock, live, fresh, other_domain):
+        path.write_bytes(b"" if path is not live else b"\0" * 64)
+        if path is not fresh:
+            os.utime(path, (old, old))
+    assert remove_broken_shm_ports(domain, tmp_path) == [broken]
+    assert not broken.exists() and all(p.exists() for p in (lock, live, fresh, other_domain))

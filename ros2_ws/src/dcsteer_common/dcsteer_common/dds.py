@@ -13,8 +13,10 @@ DDS of the wheels has no security plugins: docs/security.md).
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import socket
+import time
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -29,6 +31,12 @@ UNPROTECTED_WARNING = ("warning: the graph is reachable on {address}: its DDS tr
                        "nor encrypted (no DDS Security in these wheels; docs/security.md)")
 
 _NAMESPACE = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
+#: RTPS's well-known ports (specification 9.6.1.1): domain d's are PORT_BASE + DOMAIN_GAIN * d and the next 249.
+PORT_BASE, DOMAIN_GAIN = 7400, 250
+#: Where Fast DDS keeps its shared-memory segments.
+SHM_DIR = Path("/dev/shm")
+#: An empty port segment older than this is no segment being created: its creator died first.
+BROKEN_PORT_MIN_AGE_S = 10.0
 
 
 def loopback_profile() -> Path:
@@ -86,3 +94,30 @@ def dds_environment(ros_interface: str = LOOPBACK, work_dir: Path | None = None)
         written.write_text(network_profile(ros_interface, profile))
         profile = written
     return {"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile), "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
+
+
+def remove_broken_shm_ports(domain_id: int, shm_dir: Path = SHM_DIR,
+                            min_age_s: float = BROKEN_PORT_MIN_AGE_S) -> list[Path]:
+    """Delete domain ``domain_id``'s shared-memory port segments that are empty and older than ``min_age_s``;
+    return them.
+
+    A process killed while Fast DDS 2.14 created a port segment leaves the
+    file empty, and the next participant that takes that port spins in
+    boost's open_or_create forever (measured: a node hung 3 minutes in
+    rcl_node_init on a segment left 11 hours before). A live segment is never
+    empty for longer than its creation takes.
+    """
+    first = PORT_BASE + DOMAIN_GAIN * domain_id
+    removed = []
+    now = time.time()
+    for port in range(first, first + DOMAIN_GAIN):
+        path = shm_dir / f"fastrtps_port{port}"
+        try:
+            status = path.stat()
+        except OSError:  # no segment on this port (nearly all)
+            continue
+        if status.st_size == 0 and now - status.st_mtime > min_age_s:
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+                removed.append(path)
+    return removed
