@@ -19,6 +19,7 @@ from dcsteer_common.limits import limits_file
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from dcsteer_msgs.msg import ChargePumpCommand, PumpState, ValveCommand, VehicleState
 from dcsteer_plant.can_bus import free_port
+from dcsteer_plant.can_codec import CanCodec, default_dbc_path
 from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
@@ -175,16 +176,22 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     try:
         injector.send(can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"\x01\x02"))
         injector.send(can.Message(arbitration_id=0x100, is_extended_id=False, is_fd=True, data=b"\x00" * 8))
-        # 5 V for the valve in 3 bytes instead of 2: with the charge pump running it would stroke the plate.
+        # 5 V for the valve in 3 bytes instead of 5: with the charge pump running it would stroke the plate.
         injector.send(can.Message(arbitration_id=0x80, is_extended_id=False, is_fd=True, data=b"\x88\x13\x00"))
+        # 5 V in a whole frame whose E2E CRC is wrong: the truck's I/O module must not act on it either.
+        forged = bytearray(CanCodec(default_dbc_path()).encode("ValveCommand", {"voltage_v": 5.0}).data)
+        forged[2] ^= 0xFF
+        injector.send(can.Message(arbitration_id=0x80, is_extended_id=False, is_fd=True, data=bytes(forged)))
     finally:
         injector.shutdown()
     before = betas[-1]
     count = len(betas)
     # The bridge reads only the truck's identifiers (the wrong-length ActuatorState); the truck sees all three.
     assert spin(ros_node, lambda: any("/can_bridge" in r and "('malformed CAN frame', '1')" in r for r in reports)
-                and any("/plant" in r and "('malformed CAN frame', '3')" in r for r in reports), 10.0), reports[-5:]
-    # The truck dropped the malformed valve frame: the swash plate did not move.
+                and any("/plant" in r and "('malformed CAN frame', '3')" in r for r in reports)
+                and any("/plant" in r and "('E2E wrong CRC (ValveCommand)', '1')" in r for r in reports), 10.0), \
+        reports[-5:]
+    # The truck dropped the malformed and the forged valve frames: the swash plate did not move.
     assert spin(ros_node, lambda: len(betas) > count + 200, 10.0)
     assert max(betas[count:]) < before + 0.02
 
@@ -270,7 +277,7 @@ def test_lockstep_commands_count_for_the_step_the_bridge_names(tmp_path: Path, r
 
     from dcsteer_common.qos import CLOCK_QOS
     from dcsteer_plant.can_bus import to_message
-    from dcsteer_plant.can_codec import SIMULATION_COMMAND_STEP, CanCodec, default_dbc_path
+    from dcsteer_plant.can_codec import SIMULATION_COMMAND_STEP
 
     port = free_port()
     clock_ns: list[int] = []

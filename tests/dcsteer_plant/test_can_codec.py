@@ -17,10 +17,12 @@ from dcsteer_common.streams import STREAMS
 from dcsteer_plant.can_bridge_node import check_topics
 from dcsteer_plant.can_bus import close_bus
 from dcsteer_plant.can_codec import (
+    E2E_PROTECTED,
     FD_LENGTHS,
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
     CanCodec,
+    E2eError,
     Frame,
     FrameError,
     GroupAssembler,
@@ -32,9 +34,16 @@ CODEC = CanCodec(default_dbc_path())
 GROUPS = (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK)
 
 
+def _decode(frame: Frame) -> Any:
+    """``frame`` decoded by CODEC as the first frame its E2E receivers see (the tests here share CODEC and
+    encode without decoding; the E2E sequence is tested in test_can_e2e and below)."""
+    CODEC.reset_e2e()
+    return CODEC.decode(frame, 0.0)
+
+
 def _signal_values(frame_name: str) -> st.SearchStrategy[dict[str, Any]]:
     """Any value inside each signal's database range (booleans for one-bit signals)."""
-    signals = CODEC.message(frame_name).signals
+    signals = CODEC.data_signals(frame_name)
     return st.fixed_dictionaries({
         s.name: st.booleans() if s.length == 1 else st.floats(float(s.minimum), float(s.maximum))
         for s in signals
@@ -47,9 +56,9 @@ def _signal_values(frame_name: str) -> st.SearchStrategy[dict[str, Any]]:
 def test_every_frame_round_trips_within_half_a_bit(frame_name: str, data: st.DataObject) -> None:
     values = data.draw(_signal_values(frame_name))
     frame = CODEC.encode(frame_name, values)
-    name, decoded, unavailable = CODEC.decode(frame)
+    name, decoded, unavailable, _ = _decode(frame)
     assert name == frame_name and unavailable == {}
-    for signal in CODEC.message(frame_name).signals:
+    for signal in CODEC.data_signals(frame_name):
         assert type(decoded[signal.name]) is (bool if signal.length == 1 else float)  # as the message fields want
         if signal.length == 1:
             assert decoded[signal.name] is values[signal.name]
@@ -85,7 +94,7 @@ def test_a_value_the_frame_cannot_carry_is_refused_by_name(frame_name: str, valu
 
 def _valid(frame_name: str) -> Frame:
     return CODEC.encode(frame_name, {s.name: 0.0 if s.minimum <= 0.0 else s.minimum
-                                     for s in CODEC.message(frame_name).signals})
+                                     for s in CODEC.data_signals(frame_name)})
 
 
 @pytest.mark.parametrize(
@@ -93,7 +102,7 @@ def _valid(frame_name: str) -> Frame:
     [
         (Frame(0x7FF, False, False, b"\x00" * 8), "unknown standard id 0x7ff"),
         (Frame(0x100, True, False, b"\x00" * 8), "unknown extended id 0x100"),
-        (Frame(0x100, False, True, b"\x00" * 8), "ActuatorState: 8 data bytes, the database has 16"),
+        (Frame(0x100, False, True, b"\x00" * 8), "ActuatorState: 8 data bytes, the database has 20"),
         (Frame(0x100, False, False, b"\x00" * 16), "ActuatorState: a classic frame, the database has CAN FD"),
         (Frame(0x100, False, True, b"", is_error=True), "error frame"),
         (Frame(0x80, False, False, b"", is_remote=True), "remote frame"),
@@ -104,7 +113,7 @@ def _valid(frame_name: str) -> Frame:
 )
 def test_a_malformed_frame_is_refused_with_what_is_wrong(frame: Frame, text: str) -> None:
     with pytest.raises(FrameError, match=text):
-        CODEC.decode(frame)
+        _decode(frame)
 
 
 @settings(max_examples=500, deadline=None)
@@ -121,12 +130,12 @@ def test_any_frame_either_decodes_into_range_or_raises_frame_error(
     is_error, is_remote = kind == "error", kind == "remote"
     frame = Frame(arbitration_id, is_extended, is_fd, data, is_error=is_error, is_remote=is_remote)
     try:
-        name, signals, unavailable = CODEC.decode(frame)
+        name, signals, unavailable, _ = _decode(frame)
     except FrameError:
         return
     assert not (is_error or is_remote)
     message = CODEC.message(name)
-    for signal in message.signals:
+    for signal in CODEC.data_signals(name):
         value = float(signals[signal.name])
         if signal.length == 1 or math.isnan(value):  # bool, or not available
             continue
@@ -134,20 +143,20 @@ def test_any_frame_either_decodes_into_range_or_raises_frame_error(
         j1939 = CODEC.j1939_range(message, signal)
         top = j1939[0] * signal.scale + signal.offset if j1939 else signal.maximum + slack
         assert signal.minimum - slack <= value <= top
-    assert set(unavailable) <= {s.name for s in message.signals if math.isnan(float(signals[s.name]))}
+    assert set(unavailable) <= {s.name for s in CODEC.data_signals(name) if math.isnan(float(signals[s.name]))}
 
 
 def test_a_dropped_sensor_goes_as_not_available_and_costs_no_other_signal() -> None:
     fields = {"position_m": 0.01, "velocity_m_s": math.nan, "output_angle_rad": 0.2, "road_wheel_angle_rad": 0.05,
               "pressure_a_pa": math.nan, "pressure_b_pa": 3e6}
     frame = CODEC.encode("ActuatorState", fields, not_available=True)
-    _, decoded, _ = CODEC.decode(frame)
+    _, decoded, _, _ = _decode(frame)
     assert math.isnan(float(decoded["velocity_m_s"])) and math.isnan(float(decoded["pressure_a_pa"]))
     assert abs(float(decoded["position_m"]) - 0.01) < 1e-7 and abs(float(decoded["pressure_b_pa"]) - 3e6) <= 50
     # J1939's own not-available code (0xFFFF) decodes to NaN too, and unused bits go out as ones.
     vdc2 = CODEC.encode("VDC2", {"yaw_rate_rad_s": math.nan, "lateral_accel_m_s2": 0.0}, not_available=True)
     assert vdc2.data[3:5] == b"\xff\xff" and vdc2.data[:3] == b"\xff\xff\xff" and vdc2.data[7] == 0xFF
-    assert math.isnan(float(CODEC.decode(vdc2)[1]["yaw_rate_rad_s"]))
+    assert math.isnan(float(_decode(vdc2)[1]["yaw_rate_rad_s"]))
 
 
 def _ccvs1(speed_raw: int, arbitration_id: int = 0x18FEF100) -> Frame:
@@ -159,18 +168,18 @@ def _ccvs1(speed_raw: int, arbitration_id: int = 0x18FEF100) -> Frame:
 
 @pytest.mark.parametrize("arbitration_id", [0x18FEF100, 0x18FEF117, 0x0CFEF1EE, 0x1CFEF103])
 def test_a_standard_j1939_group_is_matched_by_pgn_whatever_its_priority_and_source(arbitration_id: int) -> None:
-    name, signals, _ = CODEC.decode(_ccvs1(round(20.0 / 0.00108506944444444), arbitration_id))
+    name, signals, _, _ = _decode(_ccvs1(round(20.0 / 0.00108506944444444), arbitration_id))
     assert name == "CCVS1" and float(signals["speed_m_s"]) == pytest.approx(20.0, abs=0.0006)
 
 
 def test_pinned_source_addresses_refuse_the_others_by_pgn_and_address() -> None:
     codec = CanCodec(default_dbc_path(), {"CCVS1": [0x00, 0x17]})
-    assert codec.decode(_ccvs1(100, 0x18FEF117)).name == "CCVS1"
+    assert codec.decode(_ccvs1(100, 0x18FEF117), 0.0).name == "CCVS1"
     with pytest.raises(SourceNotAcceptedError, match=r"CCVS1 \(PGN 65265\) from source address 0x03 is not "
                                                      r"accepted \(accepted: 0x00, 0x17\)") as refused:
-        codec.decode(_ccvs1(100, 0x18FEF103))
+        codec.decode(_ccvs1(100, 0x18FEF103), 0.0)
     assert (refused.value.pgn, refused.value.source_address) == (65265, 0x03)
-    assert codec.decode(Frame(0x18F00903, True, False, b"\xff" * 8)).name == "VDC2"  # not pinned: any address
+    assert codec.decode(Frame(0x18F00903, True, False, b"\xff" * 8), 0.0).name == "VDC2"  # not pinned: any address
     with pytest.raises(FrameError, match="only the standard J1939 groups have them"):
         CanCodec(default_dbc_path(), {"WheelAngles": [0]})
     with pytest.raises(FrameError, match=r"a J1939 source address is 0x00\.\.0xFD"):
@@ -182,18 +191,18 @@ def test_pinned_source_addresses_refuse_the_others_by_pgn_and_address() -> None:
     (0xFF00, "not available"), (0xFFFF, "not available"),
 ])
 def test_j1939_special_values_decode_to_nan_with_their_reason(raw: int, reason: str) -> None:
-    decoded = CODEC.decode(_ccvs1(raw))
+    decoded = _decode(_ccvs1(raw))
     assert math.isnan(float(decoded.signals["speed_m_s"])) and decoded.unavailable == {"speed_m_s": reason}
 
 
 def test_the_whole_j1939_valid_range_decodes_and_a_special_value_costs_no_other_signal() -> None:
-    top = CODEC.decode(_ccvs1(0xFAFF)).signals["speed_m_s"]
+    top = _decode(_ccvs1(0xFAFF)).signals["speed_m_s"]
     assert float(top) == pytest.approx(250.996 / 3.6, abs=1e-3)  # 0xFAFF: 250.996 km/h, above the DBC's 69.72
-    assert float(CODEC.decode(_ccvs1(0)).signals["speed_m_s"]) == 0.0
+    assert float(_decode(_ccvs1(0)).signals["speed_m_s"]) == 0.0
     # VDC2: yaw rate at the error indicator, lateral acceleration valid.
     lateral_raw = round((1.0 + 15.687) / 0.00048828125)
     data = bytes([0xFF, 0xFF, 0xFF, 0x00, 0xFE, *lateral_raw.to_bytes(2, "little"), 0xFF])
-    decoded = CODEC.decode(Frame(0x18F0090B, True, False, data))
+    decoded = _decode(Frame(0x18F0090B, True, False, data))
     assert decoded.unavailable == {"yaw_rate_rad_s": "error indicator"}
     assert float(decoded.signals["lateral_accel_m_s2"]) == pytest.approx(1.0, abs=0.0003)
 
@@ -235,11 +244,70 @@ def test_a_database_whose_range_holds_the_not_available_code_is_refused(tmp_path
         CanCodec(tmp_path / "bad.dbc")
 
 
+def test_every_steering_loop_and_command_frame_carries_its_own_e2e_header_after_its_data() -> None:
+    assert set(CODEC.e2e_profiles) == set(E2E_PROTECTED)
+    assert len({p.data_id for p in CODEC.e2e_profiles.values()}) == len(E2E_PROTECTED)
+    for name, profile in CODEC.e2e_profiles.items():
+        data_end = max(s.start + s.length for s in CODEC.data_signals(name))
+        assert profile.offset_bytes == -(-data_end // 8)  # the first whole byte after the data
+        assert profile.offset_bytes + 3 <= CODEC.message(name).length
+        assert profile.timeout_s == pytest.approx(3 * CODEC.cycle_time_s(name))
+    assert "CCVS1" not in CODEC.e2e_profiles  # a J1939-71 group keeps its standard layout
+
+
+def _valve(codec: CanCodec, voltage_v: float) -> Frame:
+    return codec.encode("ValveCommand", {"voltage_v": voltage_v})
+
+
+def test_the_receiver_acts_on_a_sequence_and_refuses_a_repeat_a_jump_and_a_corrupted_frame() -> None:
+    sender, receiver = CanCodec(default_dbc_path()), CanCodec(default_dbc_path())
+    frames = [_valve(sender, 0.1 * i) for i in range(8)]
+    assert [receiver.decode(f, 0.001 * i).signals["voltage_v"] for i, f in enumerate(frames[:3])] == \
+        pytest.approx([0.0, 0.1, 0.2])
+    with pytest.raises(E2eError, match="ValveCommand: E2E check failed: repeated counter"):
+        receiver.decode(frames[2], 0.003)
+    with pytest.raises(E2eError, match="counter jump"):
+        receiver.decode(frames[6], 0.004)  # three lost at once; max_delta_counter is 2
+    assert receiver.decode(frames[7], 0.005).signals["voltage_v"] == pytest.approx(0.7)
+    corrupted = bytearray(_valve(sender, 1.0).data)
+    corrupted[0] ^= 0x04  # 1 V becomes another voltage in range: only the CRC tells
+    with pytest.raises(E2eError, match="wrong CRC") as refused:
+        receiver.decode(Frame(0x80, False, True, bytes(corrupted)), 0.006)
+    assert refused.value.reason == "wrong CRC" and refused.value.frame_name == "ValveCommand"
+    late = receiver.decode(_valve(sender, 2.0), 0.5)  # a frame after 0.5 s of silence: counted, then acted on
+    assert late.e2e_timeout and late.signals["voltage_v"] == pytest.approx(2.0)
+
+
+def test_a_frame_copied_onto_another_protected_identifier_fails_its_crc() -> None:
+    sender, receiver = CanCodec(default_dbc_path()), CanCodec(default_dbc_path())
+    pump = sender.encode("PumpState", {"beta": 0.1, "shaft_speed_rpm": 1500.0, "charge_pressure_pa": 2e6})
+    handwheel = CODEC.message("HandwheelState")
+    assert len(pump.data) == handwheel.length  # the same length: the layout alone would not tell them apart
+    with pytest.raises(E2eError, match="HandwheelState: E2E check failed: wrong CRC"):
+        receiver.decode(Frame(handwheel.frame_id, False, True, pump.data), 0.0)
+
+
+def test_a_database_without_an_e2e_header_on_a_command_or_with_a_shared_data_id_is_refused(tmp_path: Any) -> None:
+    text = default_dbc_path().read_text()
+    bare = text.replace(' SG_ voltage_v : 0|16@1- (0.001,0) [-10|10] "V" TRUCK\n SG_ e2e_crc : 16|16@1+ (1,0) '
+                        '[0|65535] "" TRUCK\n SG_ e2e_counter : 32|8@1+ (1,0) [0|255] "" TRUCK\n',
+                        ' SG_ voltage_v : 0|16@1- (0.001,0) [-10|10] "V" TRUCK\n')
+    assert bare != text
+    (tmp_path / "bare.dbc").write_text(bare)
+    with pytest.raises(FrameError, match="frame ValveCommand has no E2E header"):
+        CanCodec(tmp_path / "bare.dbc")
+    shared = text.replace('BA_ "E2EDataId" BO_ 129 514;', 'BA_ "E2EDataId" BO_ 129 513;')
+    assert shared != text
+    (tmp_path / "shared.dbc").write_text(shared)
+    with pytest.raises(FrameError, match="frames ValveCommand and HandwheelTorqueCommand share E2EDataId 513"):
+        CanCodec(tmp_path / "shared.dbc")
+
+
 def _vehicle_frames() -> dict[str, dict[str, Any]]:
     return {
-        "CCVS1": CODEC.decode(CODEC.encode("CCVS1", {"speed_m_s": 20.0}))[1],
-        "VDC2": CODEC.decode(CODEC.encode("VDC2", {"yaw_rate_rad_s": 0.1, "lateral_accel_m_s2": 1.0}))[1],
-        "WheelAngles": CODEC.decode(CODEC.encode("WheelAngles", {"front_wheel_angle_rad": 0.05,
+        "CCVS1": _decode(CODEC.encode("CCVS1", {"speed_m_s": 20.0}))[1],
+        "VDC2": _decode(CODEC.encode("VDC2", {"yaw_rate_rad_s": 0.1, "lateral_accel_m_s2": 1.0}))[1],
+        "WheelAngles": _decode(CODEC.encode("WheelAngles", {"front_wheel_angle_rad": 0.05,
                                                                "rear_wheel_angle_rad": 0.0}))[1],
     }
 
@@ -319,14 +387,15 @@ def test_a_database_whose_range_does_not_fit_its_bits_is_refused(tmp_path: Any) 
 def test_worst_case_classic_frame_times_are_the_known_ones() -> None:
     # Davis et al. (2007): 8 data bytes take at most 135 bits (11-bit id) and 160 bits (29-bit id).
     assert CODEC.frame_time_s("VDC2", 1e6, 5e6) == pytest.approx(160e-6)
-    # CAN FD, 2 bytes: 29 + 13 bits at 1 Mbit/s, then 1 + 4 + 16 + 5 stuff + 4 + 17 CRC + 6 fixed stuff at 5 Mbit/s.
-    assert CODEC.message("ValveCommand").is_fd
-    assert CODEC.frame_time_s("ValveCommand", 1e6, 5e6) == pytest.approx(42e-6 + 53 / 5e6)
+    # CAN FD, 5 bytes (the voltage and the E2E header): 29 + 13 bits at 1 Mbit/s, then
+    # 1 + 4 + 40 + 11 stuff + 4 + 17 CRC + 6 fixed stuff at 5 Mbit/s.
+    assert CODEC.message("ValveCommand").is_fd and CODEC.message("ValveCommand").length == 5
+    assert CODEC.frame_time_s("ValveCommand", 1e6, 5e6) == pytest.approx(42e-6 + 83 / 5e6)
 
 
 def test_the_bus_is_less_than_half_loaded_at_1_and_5_mbit_s() -> None:
     load = CODEC.bus_load(1e6, 5e6)
-    assert load == pytest.approx(0.431, abs=5e-4)  # the figure the README gives
+    assert load == pytest.approx(0.461, abs=5e-4)  # the figure the README gives (E2E headers included)
 
 
 def test_closing_a_bus_whose_peer_does_not_answer_takes_at_most_the_timeout() -> None:

@@ -18,8 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <!-- From PyPI only (no rosdep key): cantools, python-can-remote - pinned in requirements/lock.txt, which scripts/dcsteer installs. -->
-  <!-- PyPI only: cantools (the DBC), python-can-remote (the simulated bus on 127.0.0.1) -->
+  <!-- From PyPI only (no rosdep key), pinned in requirements/lock.txt, which scripts/dcsteer installs: cantools (the DBC), python-can-remote (the simulated bus on 127.0.0.1), autosar-e2e (the frames' E2E protection). -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -66,6 +66,7 @@ from dcsteer_plant.can_codec import (
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
     CanCodec,
+    E2eError,
     FrameError,
     FrameGroup,
     GroupAssembler,
@@ -83,7 +84,7 @@ def check_topics(codec: CanCodec) -> None:
     """Refuse a database whose frames do not carry exactly the fields of the topics (ParameterError)."""
     for group in (*TRUCK_TO_STEERING, *STEERING_TO_TRUCK):
         fields = set(STREAMS[group.topic].msg_type.get_fields_and_field_types()) - {"header"}
-        signals = {s.name for name in group.frames for s in codec.message(name).signals}
+        signals = {s.name for name in group.frames for s in codec.data_signals(name)}
         if signals != fields:
             raise ParameterError(
                 f"parameter 'can.dbc_file': frames {', '.join(group.frames)} carry {', '.join(sorted(signals))}; "
@@ -145,7 +146,7 @@ class CanBridgeNode(ComposableNode):
     # ---- commands to frames
     def _sender(self, group: FrameGroup) -> Any:
         (frame_name,) = group.frames
-        fields = [s.name for s in self.codec.message(frame_name).signals]
+        fields = [s.name for s in self.codec.data_signals(frame_name)]
 
         def send(msg: Any) -> None:
             now = time.monotonic()
@@ -155,6 +156,17 @@ class CanBridgeNode(ComposableNode):
                 self.valve_latency.add(age_ns)
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
                 return
+            if abs(age_ns) > self._max_command_age_ns:  # it answers sensor data the controllers would refuse
+                self.diagnostics.count(
+                    f"stale /{group.topic} dropped", level=WARN,
+                    message=f"stale /{group.topic} dropped: stamped {age_ns * 1e-9:.3f} s ago, allowed "
+                            f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
+                return
+            bus = self.bus  # the step frame and its command go on one bus, even if it is reopened meanwhile
+            if bus is None or not self._bus_up.is_set():
+                self.diagnostics.count("CAN send failed", level=ERROR, message="CAN send failed: the bus is down")
+                return
+            # Encoded only now: each frame encoded counts on its E2E counter, so none may be dropped after.
             try:
                 frames = [self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields})]
                 if self.lockstep:
@@ -166,16 +178,6 @@ class CanBridgeNode(ComposableNode):
                     frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": float(step)}))
             except FrameError as exc:
                 self.diagnostics.count(f"refused /{group.topic}", level=ERROR, message=f"refused /{group.topic}: {exc}")
-                return
-            if abs(age_ns) > self._max_command_age_ns:  # it answers sensor data the controllers would refuse
-                self.diagnostics.count(
-                    f"stale /{group.topic} dropped", level=WARN,
-                    message=f"stale /{group.topic} dropped: stamped {age_ns * 1e-9:.3f} s ago, allowed "
-                            f"{self.limits.input_timeout_s:g} s (limits.input_timeout_s)")
-                return
-            bus = self.bus  # the step frame and its command go on one bus, even if it is reopened meanwhile
-            if bus is None or not self._bus_up.is_set():
-                self.diagnostics.count("CAN send failed", level=ERROR, message="CAN send failed: the bus is down")
                 return
             try:
                 for frame in frames:
@@ -257,6 +259,7 @@ class CanBridgeNode(ComposableNode):
         self.diagnostics.count("CAN bus lost", level=ERROR, message=f"CAN bus lost: {type(exc).__name__}: {exc}")
         close_bus(self.bus)
         self.assembler.reset()  # frames of a cycle before the loss never complete one after it
+        self.codec.reset_e2e()  # nor does the loss count as a counter jump
         while not self._stopped(OPEN_RETRY_S) and running(self):
             try:
                 bus = open_bus(self.bus_params, self._stopped, self.receive_filters)
@@ -277,17 +280,22 @@ class CanBridgeNode(ComposableNode):
         with self._counts_lock:
             self.frames_received += 1
         try:
-            name, signals, unavailable = self.codec.decode(to_frame(message))
+            # A cycle's frames are told apart on one clock: the step in lockstep, the receipt in real time.
+            time_s = self._step_ns * 1e-9 if self._step_ns is not None else float(message.timestamp)
+            name, signals, unavailable, e2e_timeout = self.codec.decode(to_frame(message), time_s)
             for signal, reason in unavailable.items():  # a J1939 special value: that signal NaN, the rest used
                 self.diagnostics.count(f"J1939 {reason} ({name} {signal})", level=WARN)
+            if e2e_timeout:
+                self.diagnostics.count(f"E2E timeout ({name})", level=WARN)
             if name == SIMULATION_STEP:
                 self._step_ns = int(signals["step"]) * self.timing.step_ns
                 return
             if self.lockstep and self._step_ns is None:
                 raise FrameError(f"{name} before the truck's first SimulationStep frame")
-            # A cycle's frames are told apart on one clock: the step in lockstep, the receipt in real time.
-            time_s = self._step_ns * 1e-9 if self._step_ns is not None else float(message.timestamp)
             completed = self.assembler.offer(name, signals, time_s)
+        except E2eError as exc:
+            self.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
+            return
         except SourceNotAcceptedError as exc:
             self.diagnostics.count(f"source address not accepted ({exc.frame_name} from 0x{exc.source_address:02x})",
                                    level=WARN, message=str(exc))

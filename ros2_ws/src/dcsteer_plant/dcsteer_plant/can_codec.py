@@ -22,6 +22,11 @@ frames (the project's own ECUs) keep their exact identifiers. The 1-, 2- and
 error-indicator and not-available ranges decode to NaN, each with its
 reason (:attr:`DecodedFrame.unavailable`), and cost no other signal.
 
+The 1 ms steering frames and every command frame (:data:`E2E_PROTECTED`)
+carry an AUTOSAR E2E profile 5 header (:mod:`dcsteer_plant.can_e2e`):
+:meth:`CanCodec.encode` counts and protects each, :meth:`CanCodec.decode`
+refuses one that fails a check (:class:`E2eError`, by reason).
+
 This module does not import rclpy or python-can.
 """
 
@@ -36,12 +41,22 @@ from typing import NamedTuple
 import cantools
 from cantools.database.can import Database, Message, Signal
 
+from dcsteer_plant.can_e2e import COUNTER_SIGNAL, CRC_SIGNAL, E2eProfile, E2eReceiver, E2eSender
+
 #: CAN FD payload lengths (ISO 11898-1:2015); classic frames take 0..8.
 FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 
 
 class FrameError(ValueError):
     """A frame that cannot be encoded or decoded; the text says which and why."""
+
+
+class E2eError(FrameError):
+    """A protected frame that failed its end-to-end check; ``reason`` is one of can_e2e.REASONS."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        self.frame_name, self.reason = name, reason
+        super().__init__(f"CAN frame {name}: E2E check failed: {reason}")
 
 
 class SourceNotAcceptedError(FrameError):
@@ -79,11 +94,14 @@ def is_proprietary_pgn(pgn: int) -> bool:
 
 
 class DecodedFrame(NamedTuple):
-    """A decoded frame: its name, its signals in SI units, and why each NaN signal of a J1939 group is one."""
+    """A decoded frame: its name, its signals in SI units, why each NaN signal of a J1939 group is one, and
+    whether its E2E receiver had heard nothing for longer than its timeout before it (counted, then acted on
+    as a fresh start)."""
 
     name: str
     signals: dict[str, float | bool]
     unavailable: dict[str, str]
+    e2e_timeout: bool = False
 
 
 @dataclass(frozen=True)
@@ -131,6 +149,11 @@ SIMULATION_STEP = "SimulationStep"
 #: Simulation only: the lockstep step the next command frame answers (the truck files it under that step).
 SIMULATION_COMMAND_STEP = "SimulationCommandStep"
 SIMULATION_FRAMES = (SIMULATION_STEP, SIMULATION_COMMAND_STEP)
+#: The frames that must carry an E2E header: the 1 ms steering loop's and every command.
+E2E_PROTECTED = ("ActuatorState", "PumpState", "HandwheelState",
+                 *(name for g in STEERING_TO_TRUCK for name in g.frames))
+#: A protected frame's E2E timeout in its cycle times (the valve's I/O module parks it after 3, too).
+E2E_TIMEOUT_CYCLES = 3
 
 Value = float | bool
 
@@ -190,10 +213,60 @@ class CanCodec:
         bad = sorted(a for addresses in self.accepted_sources.values() for a in addresses if not 0 <= a <= 0xFD)
         if bad:
             raise FrameError(f"accepted source addresses {bad}: a J1939 source address is 0x00..0xFD")
+        self._data_signals = {m.name: [s for s in m.signals if s.name not in (CRC_SIGNAL, COUNTER_SIGNAL)]
+                              for m in self.database.messages}
         for name in (*CONTRACT_FRAMES, *SIMULATION_FRAMES):
             message = self.message(name)
-            for signal in message.signals:  # a frame the graph needs must be there, and usable
+            for signal in self.data_signals(name):  # a frame the graph needs must be there, and usable
                 self._check_signal(name, signal, self.j1939_range(message, signal))
+        self.e2e_profiles = self._e2e_profiles(dbc_path)
+        self._e2e_senders = {name: E2eSender(p) for name, p in self.e2e_profiles.items()}
+        self._e2e_receivers = {name: E2eReceiver(p) for name, p in self.e2e_profiles.items()}
+
+    def _e2e_profiles(self, dbc_path: Path | str) -> dict[str, E2eProfile]:
+        """Each protected frame's E2E profile from the database; FrameError for a frame of E2E_PROTECTED
+        without one, a header that is not CRC (16 bits) then counter (8 bits) on whole bytes, little endian,
+        and a data ID that is missing or not unique."""
+        definitions = self.database.dbc.attribute_definitions if self.database.dbc else {}
+        default_delta = definitions["E2EMaxDeltaCounter"].default_value if "E2EMaxDeltaCounter" in definitions else 2
+        profiles: dict[str, E2eProfile] = {}
+        owners: dict[int, str] = {}
+        for message in self.database.messages:
+            names = {s.name for s in message.signals}
+            if CRC_SIGNAL not in names and COUNTER_SIGNAL not in names:
+                if message.name in E2E_PROTECTED:
+                    raise FrameError(f"CAN database {dbc_path}: frame {message.name} has no E2E header "
+                                     f"({CRC_SIGNAL}, {COUNTER_SIGNAL}); the steering loop's frames and every "
+                                     "command must carry one")
+                continue
+            crc, counter = message.get_signal_by_name(CRC_SIGNAL), message.get_signal_by_name(COUNTER_SIGNAL)
+            if not (crc.start % 8 == 0 and crc.length == 16 and counter.start == crc.start + 16
+                    and counter.length == 8 and crc.byte_order == counter.byte_order == "little_endian"
+                    and not crc.is_signed and not counter.is_signed):
+                raise FrameError(f"CAN database {dbc_path}: frame {message.name}'s E2E header must be {CRC_SIGNAL} "
+                                 f"(16 bits from a whole byte) then {COUNTER_SIGNAL} (8 bits), unsigned, little "
+                                 "endian")
+            attributes = message.dbc.attributes if message.dbc else {}
+            if "E2EDataId" not in attributes:
+                raise FrameError(f"CAN database {dbc_path}: frame {message.name} has an E2E header but no E2EDataId")
+            data_id = int(attributes["E2EDataId"].value)
+            if data_id in owners:
+                raise FrameError(f"CAN database {dbc_path}: frames {owners[data_id]} and {message.name} share "
+                                 f"E2EDataId {data_id}; each protected frame needs its own")
+            owners[data_id] = message.name
+            delta = attributes["E2EMaxDeltaCounter"].value if "E2EMaxDeltaCounter" in attributes else default_delta
+            try:
+                profiles[message.name] = E2eProfile(data_id, crc.start // 8, int(delta),
+                                                    E2E_TIMEOUT_CYCLES * self.cycle_time_s(message.name))
+            except ValueError as exc:
+                raise FrameError(f"CAN database {dbc_path}: frame {message.name}: {exc}") from None
+        return profiles
+
+    def data_signals(self, name: str) -> list[Signal]:
+        """Frame ``name``'s signals that carry topic fields (its E2E header left out); FrameError if it has none."""
+        if name not in self._data_signals:
+            self.message(name)  # raises, naming the frames the graph needs
+        return self._data_signals[name]
 
     def j1939_range(self, message: Message, signal: Signal) -> tuple[int, int, int] | None:
         """J1939-71's ranges of ``signal`` (see J1939_RANGES) if it is a 1-, 2- or 4-byte unsigned signal of a
@@ -232,7 +305,7 @@ class CanCodec:
 
     def stale_fields(self, name: str) -> dict[str, Value]:
         """What frame ``name``'s signals give when it is stale: NaN, False for a one-bit signal."""
-        return {s.name: False if s.length == 1 else math.nan for s in self.message(name).signals}
+        return {s.name: False if s.length == 1 else math.nan for s in self.data_signals(name)}
 
     def cycle_time_s(self, name: str) -> float:
         """The frame's GenMsgCycleTime in seconds."""
@@ -249,8 +322,8 @@ class CanCodec:
         missing value, a non-finite one and one out of the signal's range.
         """
         message = self.message(name)
-        values: dict[str, float] = {}
-        for signal in message.signals:
+        values: dict[str, float] = {CRC_SIGNAL: 0.0, COUNTER_SIGNAL: 0.0} if name in self.e2e_profiles else {}
+        for signal in self.data_signals(name):
             if signal.name not in fields:
                 raise FrameError(f"CAN frame {name}: no value for signal {signal.name}")
             value = float(fields[signal.name])
@@ -267,6 +340,10 @@ class CanCodec:
             data = message.encode(values, scaling=True, padding=True, strict=False)
         except Exception as exc:  # cantools' own kinds (EncodeError, OverflowError): a frame error like the rest
             raise FrameError(f"CAN frame {name}: cannot encode: {type(exc).__name__}: {exc}") from None
+        sender = self._e2e_senders.get(name)
+        if sender is not None:
+            data = bytearray(data)
+            sender.protect(data)
         return Frame(message.frame_id, message.is_extended_frame, message.is_fd, bytes(data))
 
     def receive_filters(self, names: Collection[str]) -> list[tuple[int, int, bool]]:
@@ -298,13 +375,15 @@ class CanCodec:
             raise SourceNotAcceptedError(standard.name, j1939_pgn(frame.arbitration_id), source, accepted)
         return standard
 
-    def decode(self, frame: Frame) -> DecodedFrame:
+    def decode(self, frame: Frame, time_s: float) -> DecodedFrame:
         """The frame's name, its signals in SI units (one-bit signals as bool, "not available" as NaN), and
         the reason of each NaN of a J1939 group's signal (reserved, error indicator, not available).
 
-        Raises FrameError for error and remote frames, an unknown identifier
-        (SourceNotAcceptedError for a source address not accepted), a wrong
-        length or frame format, and a signal outside its database range.
+        ``time_s`` is the frame's time on the receiver's clock, for the E2E
+        timeout. Raises FrameError for error and remote frames, an unknown
+        identifier (SourceNotAcceptedError for a source address not accepted),
+        a wrong length or frame format, a protected frame that fails its E2E
+        check (E2eError), and a signal outside its database range.
         """
         kind = "extended" if frame.is_extended else "standard"
         if frame.is_error:
@@ -320,10 +399,16 @@ class CanCodec:
         if len(frame.data) != message.length:
             raise FrameError(f"CAN frame {message.name}: {len(frame.data)} data bytes, the database has "
                              f"{message.length}")
+        receiver = self._e2e_receivers.get(message.name)
+        e2e_timeout = False
+        if receiver is not None:
+            reason, e2e_timeout = receiver.check(frame.data, time_s)
+            if reason is not None:
+                raise E2eError(message.name, reason)
         raw = message.decode(frame.data, decode_choices=False, scaling=False, allow_truncated=False)
         signals: dict[str, Value] = {}
         unavailable: dict[str, str] = {}
-        for signal in message.signals:
+        for signal in self.data_signals(message.name):
             raw_value = int(raw[signal.name])  # numeric: choices are not decoded
             if signal.length == 1:
                 signals[signal.name] = bool(raw_value)
@@ -348,7 +433,12 @@ class CanCodec:
             else:
                 raise FrameError(f"CAN frame {message.name}: {signal.name} = {value:g} out of range "
                                  f"{signal.minimum:g}..{signal.maximum:g}")
-        return DecodedFrame(message.name, signals, unavailable)
+        return DecodedFrame(message.name, signals, unavailable, e2e_timeout)
+
+    def reset_e2e(self) -> None:
+        """Forget every protected frame received (the bus was lost): the next good one of each starts afresh."""
+        for receiver in self._e2e_receivers.values():
+            receiver.reset()
 
     def frame_time_s(self, name: str, bitrate_bit_s: float, data_bitrate_bit_s: float) -> float:
         """Worst-case time frame ``name`` occupies the bus, stuff bits included.

@@ -45,6 +45,7 @@ from dcsteer_plant.can_codec import (
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
     CanCodec,
+    E2eError,
     FrameError,
     default_dbc_path,
 )
@@ -90,7 +91,7 @@ class TruckCanSimNode(TruckSimNode):
         self.safe_commands = {
             by_topic[g.topic].name: SimpleNamespace(**{
                 s.name: bool(s.initial or 0) if s.length == 1 else float(s.initial or 0.0)
-                for s in self.codec.message(g.frames[0]).signals
+                for s in self.codec.data_signals(g.frames[0])
             })
             for g in STEERING_TO_TRUCK
         }
@@ -159,11 +160,19 @@ class TruckCanSimNode(TruckSimNode):
 
     def on_frame(self, message: can.Message) -> None:
         """One command frame: decoded into the stream's latest command, or counted as malformed."""
+        # The E2E clock: the step in lockstep (wall time there is the simulation's speed), else the frame's.
+        time_s = self.step * self.timing.control_period_s if self.timing.mode == "lockstep" else message.timestamp
         try:
-            name, signals, _ = self.codec.decode(to_frame(message))  # the commands are proprietary: no J1939 codes
+            # The commands are proprietary: no J1939 codes.
+            name, signals, _, e2e_timeout = self.codec.decode(to_frame(message), float(time_s))
+        except E2eError as exc:  # never acted on: a silent command falls back to its safe value
+            self.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
+            return
         except FrameError as exc:
             self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
             return
+        if e2e_timeout:
+            self.diagnostics.count(f"E2E timeout ({name})", level=WARN)
         if name == SIMULATION_COMMAND_STEP:
             self._command_step = int(signals["step"])
             return

@@ -44,20 +44,20 @@ TRUTH_TOPIC, TRUTH_RATE_HZ = "/sim/ground_truth", 100.0
 
 
 def codec_times_us(repeats: int = 2000) -> dict[str, float]:
-    """Median encode and decode time per frame of the contract, microseconds."""
+    """Median encode and decode time per frame of the contract (E2E protection and check included: each
+    frame encoded is decoded once, in order, one cycle apart), microseconds."""
     from dcsteer_plant.can_codec import CONTRACT_FRAMES, CanCodec, default_dbc_path
 
     codec = CanCodec(default_dbc_path())
     encode, decode = [], []
     for name in CONTRACT_FRAMES:
-        fields = {s.name: (s.minimum + s.maximum) / 2 if s.length > 1 else True
-                  for s in codec.message(name).signals}
+        fields = {s.name: (s.minimum + s.maximum) / 2 if s.length > 1 else True for s in codec.data_signals(name)}
+        cycle_s = codec.cycle_time_s(name)
         start = time.perf_counter()
-        for _ in range(repeats):
-            frame = codec.encode(name, fields)
+        frames = [codec.encode(name, fields) for _ in range(repeats)]
         middle = time.perf_counter()
-        for _ in range(repeats):
-            codec.decode(frame)
+        for i, frame in enumerate(frames):
+            codec.decode(frame, i * cycle_s)
         encode.append((middle - start) / repeats * 1e6)
         decode.append((time.perf_counter() - middle) / repeats * 1e6)
     return {"encode_us_median": statistics.median(encode), "decode_us_median": statistics.median(decode)}
