@@ -241,6 +241,45 @@ def test_a_bus_that_never_opens_ends_the_bridge_with_the_reason_and_its_node_run
     assert f"refused to start: parameters 'can.*': cannot open CAN bus remote:ws://127.0.0.1:{port}/" in output
 
 
+def test_a_front_the_supervisor_declared_lost_is_silenced_while_the_supervisor_is_heard(
+        truck_and_bridge: str, ros_node: Any, spin: Any) -> None:
+    """REAR_AXLE on /failsafe/status: no valve frame goes out and the plate stays parked; once the supervisor's
+    commands stop, the front drives again and the bridge says why."""
+    from dcsteer_common.qos import STATUS_QOS
+    from dcsteer_msgs.msg import FailSafeStatus, RearAxleCommand
+
+    reports = _diagnostics(ros_node)
+    betas: list[float] = []
+    ros_node.create_subscription(PumpState, "/pump/state", lambda m: betas.append(m.beta), SENSOR_QOS)
+    valve = ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS)
+    charge_pump = ros_node.create_publisher(ChargePumpCommand, "/pump/charge_pump_command", COMMAND_QOS)
+    rear_axle = ros_node.create_publisher(RearAxleCommand, "/rear_axle/command", COMMAND_QOS)
+    status = ros_node.create_publisher(FailSafeStatus, "/failsafe/status", STATUS_QOS)
+    assert spin(ros_node, lambda: len(betas) > 100 and valve.get_subscription_count() > 0
+                and status.get_subscription_count() > 0, 30.0), reports[-5:]
+    status.publish(_now(ros_node, FailSafeStatus(mode=FailSafeStatus.REAR_AXLE, mode_name="REAR_AXLE")))
+    heartbeat = ros_node.create_timer(0.01, lambda: rear_axle.publish(_now(ros_node, RearAxleCommand())))
+
+    def command() -> None:
+        valve.publish(_now(ros_node, ValveCommand(voltage_v=4.0)))
+        charge_pump.publish(_now(ros_node, ChargePumpCommand(speed_rpm=4562.0)))
+
+    ros_node.create_timer(0.001, command)
+
+    def silenced() -> int:
+        return max(_values(reports, "/can_bridge", "front valve commands silenced"), default=0)
+
+    assert spin(ros_node, lambda: silenced() > 500, 30.0), [r for r in reports if r.startswith("/can_bridge")][-3:]
+    assert any("front silenced: the supervisor has the truck" in r for r in reports)
+    count = len(betas)
+    assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)
+    assert max(abs(b) for b in betas[count:]) < 0.05, max(betas[count:])  # 4 V never reached the valve
+    heartbeat.cancel()  # a dead supervisor: the front must not stay silenced
+    assert spin(ros_node, lambda: any("supervisor silent while the front is lost: the front drives" in r
+                                      for r in reports), 10.0), reports[-5:]
+    assert spin(ros_node, lambda: betas[-1] > 0.3, 30.0), betas[-5:]
+
+
 def test_the_bridge_reopens_a_bus_that_went_away(tmp_path: Path, ros_node: Any, spin: Any) -> None:
     port = free_port()
     reports = _diagnostics(ros_node)

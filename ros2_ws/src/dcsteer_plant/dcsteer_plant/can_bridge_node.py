@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 from collections import Counter
+from types import SimpleNamespace
 from typing import Any
 
 import can
@@ -47,10 +48,11 @@ from dcsteer_common.lockstep import step_of
 from dcsteer_common.lockstep_node import SUBSCRIPTION_SETTLE_S
 from dcsteer_common.node_main import end_node, run, running
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_common.spec import REFUSED_EXIT_CODE, ParameterError
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
-from dcsteer_common.streams import STREAMS
+from dcsteer_common.streams import NODE_STREAMS, STREAMS
+from dcsteer_msgs.msg import FailSafeStatus
 from dcsteer_plant.can_bus import (
     OPEN_RETRY_S,
     CanBusParameters,
@@ -73,8 +75,12 @@ from dcsteer_plant.can_codec import (
     SourceNotAcceptedError,
     default_dbc_path,
 )
+from dcsteer_plant.front_silence import FrontSilence, FrontSilenceParameters
 
-#: The valve's frame: the end of the 1 kHz chain, whose latency from the sensors the bridge measures.
+#: The supervisor's mode, whose word silences a lost front.
+STATUS_TOPIC = "failsafe/status"
+#: The valve's frame: the end of the 1 kHz chain, whose latency from the sensors the bridge measures; silenced
+#: once the supervisor has declared the front lost.
 VALVE_FRAME = "ValveCommand"
 #: How long the receive thread blocks on the bus before it looks whether the node is stopping.
 RECEIVE_POLL_S = 0.1
@@ -134,6 +140,10 @@ class CanBridgeNode(ComposableNode):
         self._stop_receiving = threading.Event()
         self._bus_up = threading.Event()  # clear until the bus is open, and while it is lost: commands not sent
         self.bus: can.BusABC | None = None
+        self.front_silence = FrontSilence(declare(self, FrontSilenceParameters, "front_silence."),
+                                          FailSafeStatus.REAR_AXLE)
+        self.create_subscription(FailSafeStatus, STATUS_TOPIC, lambda m: self.front_silence.on_status(m.mode),
+                                 STATUS_QOS)
         for group in STEERING_TO_TRUCK:
             self.create_subscription(STREAMS[group.topic].msg_type, group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
@@ -147,8 +157,23 @@ class CanBridgeNode(ComposableNode):
     def _sender(self, group: FrameGroup) -> Any:
         (frame_name,) = group.frames
         fields = [s.name for s in self.codec.data_signals(frame_name)]
+        from_supervisor = group.topic in NODE_STREAMS["failsafe_supervisor"].outputs
+        safe = self.codec.safe_values(frame_name)  # what the I/O module's watchdog applies when frames stop
 
         def send(msg: Any) -> None:
+            if from_supervisor:
+                self.front_silence.on_supervisor_command(stamp_ns(msg))
+            if frame_name == VALVE_FRAME:
+                allowed, event = self.front_silence.allows(stamp_ns(msg))
+                if event is not None:
+                    self.get_logger().warning(event)
+                    self.diagnostics.count(event, level=WARN)
+                if not allowed:
+                    self.diagnostics.count("front valve commands silenced", level=WARN)
+                    if not self.lockstep:
+                        return  # no frame: the truck's watchdog parks the valve
+                    # Lockstep: the truck waits for every step's command, so it gets what its watchdog would apply.
+                    msg = SimpleNamespace(header=msg.header, **safe)
             now = time.monotonic()
             # Real time: stamped with the receipt of the sensor frames it answers, on the same wall clock.
             age_ns = 0 if self.lockstep else time.time_ns() - stamp_ns(msg)

@@ -307,6 +307,11 @@ class CanCodec:
         """What frame ``name``'s signals give when it is stale: NaN, False for a one-bit signal."""
         return {s.name: False if s.length == 1 else math.nan for s in self.data_signals(name)}
 
+    def safe_values(self, name: str) -> dict[str, Value]:
+        """What frame ``name``'s receiver applies when its frames stop: each signal's GenSigStartValue (0)."""
+        return {s.name: bool(s.initial or 0) if s.length == 1 else float(s.initial or 0.0)
+                for s in self.data_signals(name)}
+
     def cycle_time_s(self, name: str) -> float:
         """The frame's GenMsgCycleTime in seconds."""
         cycle_ms = self.message(name).cycle_time

@@ -88,13 +88,8 @@ class TruckCanSimNode(TruckSimNode):
         self.groups = {g.topic: g for g in TRUCK_TO_STEERING}
         by_topic = {s.topic: s for s in COMMAND_STREAMS}
         self.command_frames = {g.frames[0]: by_topic[g.topic] for g in STEERING_TO_TRUCK}
-        self.safe_commands = {
-            by_topic[g.topic].name: SimpleNamespace(**{
-                s.name: bool(s.initial or 0) if s.length == 1 else float(s.initial or 0.0)
-                for s in self.codec.data_signals(g.frames[0])
-            })
-            for g in STEERING_TO_TRUCK
-        }
+        self.safe_commands = {by_topic[g.topic].name: SimpleNamespace(**self.codec.safe_values(g.frames[0]))
+                              for g in STEERING_TO_TRUCK}
         self.command_timeout_s = {
             by_topic[g.topic].name: self.bus_params.command_timeout_cycles * self.codec.cycle_time_s(g.frames[0])
             for g in STEERING_TO_TRUCK
