@@ -162,15 +162,22 @@ def scenario_for(test: TrackingTest, engine_speed_rpm: float) -> Scenario:
 
 def simulate(settings: BenchSettings, test: TrackingTest, controller: str, plant: str) -> ClosedLoopRun:
     """One run of ``test`` with ``controller`` on the ``plant`` (nominal or perturbed)."""
+    perturbation = settings.perturbation if plant == "perturbed" else None
+    return simulate_plant(settings, test, controller, perturbation, seed=settings.seed, duration_s=test.duration_s)
+
+
+def simulate_plant(settings: BenchSettings, test: TrackingTest, controller: str,
+                   perturbation: PlantPerturbation | None, *, seed: int, duration_s: float) -> ClosedLoopRun:
+    """``test`` with ``controller`` for ``duration_s`` on the nominal plant (``perturbation`` None) or on
+    the plant ``perturbation`` makes, its pump speed swept over the test's duration; ``seed``: sensor noise."""
     params = fl60_parameters(test.actuator)
     scenario = scenario_for(test, settings.nominal_engine_speed_rpm)
-    if plant == "perturbed":
-        params = perturb_plant(params, settings.perturbation)
-        scenario = sweep_engine(scenario, settings.perturbation, test.duration_s)
+    if perturbation is not None:
+        params = perturb_plant(params, perturbation)
+        scenario = sweep_engine(scenario, perturbation, test.duration_s)
     # The supervisor decides but does not act: a false trip would change the steering law's figures.
     return run_closed_loop(
-        params, scenario, controller_parameters(test.actuator, controller), test.duration_s, settings.seed,
-        supervise=False,
+        params, scenario, controller_parameters(test.actuator, controller), duration_s, seed, supervise=False,
     )
 
 

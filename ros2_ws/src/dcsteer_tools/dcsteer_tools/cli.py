@@ -190,10 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(func=_replay)
 
     from dcsteer_tools.sim import add_parser as add_sim_parser
+    from dcsteer_tools.sweep import add_parser as add_sweep_parser
     from dcsteer_tools.truck import add_parser as add_truck_parser
 
     add_sim_parser(sub)
     add_truck_parser(sub)
+    add_sweep_parser(sub)
 
     report = sub.add_parser("report", help="plots, metrics.json and an HTML page next to a bag")
     report.add_argument("bag", help="bag directory")
