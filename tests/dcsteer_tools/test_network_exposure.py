@@ -99,8 +99,10 @@ def test_every_socket_of_a_running_sim_is_on_loopback(tmp_path: Path, options: l
     assert "neither authenticated nor encrypted" not in output
     outside = [s for s in sockets if not _on_loopback(s[2])]
     assert not outside, outside
-    # Not vacuous: each DDS participant's UDP sockets were read, and the simulated bus's server.
-    assert len({pid for pid, protocol, *_ in sockets if protocol == "udp"}) >= 4, sockets
+    # Not vacuous: the UDP sockets of each process of the graph were read (the chain, the supervisor, the
+    # recorder, and with --plant can the truck), and the simulated bus's server.
+    graph_processes = 4 if "can" in options else 3
+    assert len({pid for pid, protocol, *_ in sockets if protocol == "udp"}) >= graph_processes, sockets
     if "can" in options:
         assert any(p == "tcp" and state == TCP_LISTEN for _, p, _, _, state in sockets), sockets
 
