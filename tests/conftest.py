@@ -15,11 +15,10 @@ import pytest
 def _private_ros_domain() -> object:
     """Every test session gets a ROS_DOMAIN_ID no other run on this machine holds, and the graph's DDS
     profile (shared memory and 127.0.0.1 only), for its own nodes and every process it starts."""
-    from dcsteer_common.dds import dds_environment, remove_broken_shm_ports
+    from dcsteer_common.dds import dds_environment
     from dcsteer_common.domain import reserve_domain_id
 
     reservation = reserve_domain_id()
-    remove_broken_shm_ports(reservation.domain_id)
     os.environ["ROS_DOMAIN_ID"] = str(reservation.domain_id)
     os.environ.update(dds_environment())
     yield reservation

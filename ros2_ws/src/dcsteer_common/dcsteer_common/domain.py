@@ -5,9 +5,11 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+from dcsteer_common.dds import remove_broken_shm_ports
 
 #: Fast DDS maps domain ids 0..232 to ports on Linux; 0 is everybody's default, so skip it.
 DOMAIN_ID_RANGE = range(1, 101)
@@ -19,6 +21,8 @@ class DomainReservation:
 
     domain_id: int
     _lock: IO[str] | None
+    #: The domain's broken Fast DDS port segments removed when it was taken (dds.remove_broken_shm_ports).
+    removed_segments: list[Path] = field(default_factory=list)
 
     def release(self) -> None:
         """Give the id back (also done by the OS when the process ends)."""
@@ -52,6 +56,11 @@ def _try_hold(path: Path) -> IO[str] | None:
     return handle
 
 
+def _taken(domain_id: int, handle: IO[str]) -> DomainReservation:
+    """A domain just taken; its broken shared-memory port segments go first, or a node would hang on one."""
+    return DomainReservation(domain_id, handle, remove_broken_shm_ports(domain_id))
+
+
 def _lineage() -> set[int]:
     """This process, its parent, its parent's parent, and so on."""
     pids: set[int] = {os.getpid()}
@@ -76,7 +85,7 @@ def hold_domain_id(domain_id: int, lock_dir: Path | None = None) -> DomainReserv
     path = _lock_dir(lock_dir) / f"{domain_id}.lock"
     handle = _try_hold(path)
     if handle is not None:
-        return DomainReservation(domain_id, handle)
+        return _taken(domain_id, handle)
     holder = path.read_text().strip()
     if holder.isdigit() and int(holder) in _lineage():
         return DomainReservation(domain_id, None)
@@ -100,7 +109,7 @@ def reserve_domain_id(lock_dir: Path | None = None) -> DomainReservation:
     for domain_id in ids[start:] + ids[:start]:
         handle = _try_hold(folder / f"{domain_id}.lock")
         if handle is not None:
-            return DomainReservation(domain_id, handle)
+            return _taken(domain_id, handle)
     raise RuntimeError(
         f"every ROS_DOMAIN_ID in {DOMAIN_ID_RANGE.start}..{DOMAIN_ID_RANGE.stop - 1} is held by a running dcsteer graph"
     )

@@ -161,10 +161,11 @@ class CanBridgeNode(ComposableNode):
         safe = self.codec.safe_values(frame_name)  # what the I/O module's watchdog applies when frames stop
 
         def send(msg: Any) -> None:
+            stamp = stamp_ns(msg)
             if from_supervisor:
-                self.front_silence.on_supervisor_command(stamp_ns(msg))
+                self.front_silence.on_supervisor_command(stamp)
             if frame_name == VALVE_FRAME:
-                allowed, event = self.front_silence.allows(stamp_ns(msg))
+                allowed, event = self.front_silence.allows(stamp)
                 if event is not None:
                     self.get_logger().warning(event)
                     self.diagnostics.count(event, level=WARN)
@@ -176,7 +177,7 @@ class CanBridgeNode(ComposableNode):
                     msg = SimpleNamespace(header=msg.header, **safe)
             now = time.monotonic()
             # Real time: stamped with the receipt of the sensor frames it answers, on the same wall clock.
-            age_ns = 0 if self.lockstep else time.time_ns() - stamp_ns(msg)
+            age_ns = 0 if self.lockstep else time.time_ns() - stamp
             if frame_name == VALVE_FRAME and not self.lockstep:
                 self.valve_latency.add(age_ns)
             if now - self._last_sent_s.get(frame_name, -1e9) < self._min_interval_s[frame_name]:
@@ -197,7 +198,7 @@ class CanBridgeNode(ComposableNode):
                 if self.lockstep:
                     # The step this command answers goes first, so the truck files it under that step.
                     try:
-                        step = step_of(stamp_ns(msg), self.timing.step_ns)
+                        step = step_of(stamp, self.timing.step_ns)
                     except ValueError as exc:
                         raise FrameError(str(exc)) from None
                     frames.insert(0, self.codec.encode(SIMULATION_COMMAND_STEP, {"step": float(step)}))

@@ -52,7 +52,8 @@ class FrameError(ValueError):
 
 
 class E2eError(FrameError):
-    """A protected frame that failed its end-to-end check; ``reason`` is one of can_e2e.REASONS."""
+    """A protected frame that failed its end-to-end check; ``reason``: can_e2e's WRONG_CRC, REPEATED or
+    COUNTER_JUMP."""
 
     def __init__(self, name: str, reason: str) -> None:
         self.frame_name, self.reason = name, reason

@@ -46,9 +46,6 @@ COUNTER_SIGNAL = "e2e_counter"
 WRONG_CRC = "wrong CRC"
 REPEATED = "repeated counter"
 COUNTER_JUMP = "counter jump"
-TIMEOUT = "timeout"
-#: Every reason a frame is refused or a gap is counted, as the diagnostics name them.
-REASONS = (WRONG_CRC, REPEATED, COUNTER_JUMP, TIMEOUT)
 
 
 @dataclass(frozen=True)

@@ -142,11 +142,10 @@ def _run(role: str, steps: int, seconds: float, listener: bool = False) -> None:
 def ring_steps_per_s(layout: str, listener: bool, steps: int = STEPS) -> float:
     """Steps per second of the ring in ``layout`` (``processes``, ``one``, ``one_intra``), in fresh processes
     on a ROS domain of their own."""
-    from dcsteer_common.dds import dds_environment, remove_broken_shm_ports
+    from dcsteer_common.dds import dds_environment
     from dcsteer_common.domain import reserve_domain_id
 
     reservation = reserve_domain_id()
-    remove_broken_shm_ports(reservation.domain_id)
     env = {**os.environ, "ROS_DOMAIN_ID": str(reservation.domain_id), **dds_environment()}
     command = [sys.executable, "-m", "dcsteer_tools.bench_floor"]
     helpers = []

@@ -26,13 +26,7 @@ from pathlib import Path
 from types import FrameType
 from typing import IO, TextIO
 
-from dcsteer_common.dds import (
-    LOOPBACK,
-    UNPROTECTED_WARNING,
-    check_interface,
-    dds_environment,
-    remove_broken_shm_ports,
-)
+from dcsteer_common.dds import LOOPBACK, UNPROTECTED_WARNING, check_interface, dds_environment
 from dcsteer_common.domain import DomainInUseError, DomainReservation, hold_domain_id, reserve_domain_id
 from dcsteer_common.spec import REFUSED_EXIT_CODE, STACKS_SIGNAL
 from dcsteer_tools.profile import NodeSpec, Profile, package_prefix
@@ -145,7 +139,7 @@ class Graph:
             except DomainInUseError as exc:
                 raise GraphError(str(exc)) from None
         self.domain_id = self._reservation.domain_id
-        for segment in remove_broken_shm_ports(self.domain_id):
+        for segment in self._reservation.removed_segments:
             self.say(f"removed {segment}: an empty Fast DDS port segment a killed process left, on which a "
                      "node would hang at start")
         self.nodes: list[NodeProcess] = []

@@ -277,13 +277,14 @@ def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None
     from dcsteer_tools.bench_tracking import machine
 
     runs_dir = out / "runs"
-    if runs_dir.exists() and finished_runs(runs_dir) and not resume:
+    done = finished_runs(runs_dir)
+    if done and not resume:
         raise SweepError(f"{out} holds a sweep already; give --resume to finish it, or another --out")
     runs_dir.mkdir(parents=True, exist_ok=True)
     (out / "spec.json").write_text(json.dumps(_spec_json(spec), indent=2))
     version = machine()["commit"] or "unknown"
     wanted = spec.run_ids()
-    todo = [r for r in wanted if r not in finished_runs(runs_dir)]
+    todo = [r for r in wanted if r not in done]
     progress = _Progress(len(wanted), len(wanted) - len(todo))
     if todo:
         from dask.distributed import as_completed
