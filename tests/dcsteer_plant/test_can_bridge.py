@@ -143,10 +143,13 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)
     assert held < 0.9 and max(betas[count:]) < held + 0.02, (held, max(betas[count:]))
 
-    # Out of range on the topic: the bridge refuses it by name and sends nothing.
-    valve.publish(_now(ros_node, ValveCommand(voltage_v=55.0)))
+    # Out of range on the topic: the bridge refuses it by name and sends nothing. Sent until one is handled
+    # while fresh: a loaded bridge counts a late one as stale before it looks at its value.
+    out_of_range = ros_node.create_timer(0.01, lambda: valve.publish(_now(ros_node, ValveCommand(voltage_v=55.0))))
     assert spin(ros_node, lambda: any("refused /pump/valve_command: CAN frame ValveCommand: voltage_v = 55.0 "
                                       "refused, allowed -10..10" in r for r in reports), 10.0), reports[-5:]
+    out_of_range.cancel()
+    ros_node.destroy_timer(out_of_range)
     # Stale: 4 V that answers sensor data of 100 s ago is dropped and counted by topic, no valve frame goes out,
     # and the plate does not move.
     def stale() -> None:
