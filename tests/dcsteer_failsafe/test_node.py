@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,18 +45,29 @@ def _supervisor(mode: str, *extra_files: Path) -> subprocess.Popen[str]:
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any, tmp_path: Path) -> None:
+@dataclass
+class _WatchedSupervisor:
+    """What a real-time supervisor said (its status, rear-axle commands, /diagnostics keys) while the test sent
+    it a moving truck's inputs at 100 Hz, the front's (controller state, valve command) only while ``front``."""
+
+    statuses: list[FailSafeStatus] = field(default_factory=list)
+    rear: list[RearAxleCommand] = field(default_factory=list)
+    reports: list[str] = field(default_factory=list)
+    front: bool = True
+
+
+@contextmanager
+def _supervisor_fed_a_moving_truck(ros_node: Any, spin: Any, tmp_path: Path,
+                                   front: bool) -> Iterator[_WatchedSupervisor]:
     # The test's timer stalls on a loaded machine: inputs count as fresh for 0.5 s, not 5 ms.
     slack = tmp_path / "slack.yaml"
     slack.write_text("/**:\n  ros__parameters:\n    limits:\n      input_timeout_s: 0.5\n")
     node = _supervisor("realtime", slack)
-    statuses: list[FailSafeStatus] = []
-    rear: list[RearAxleCommand] = []
-    reports: list[str] = []
-    ros_node.create_subscription(FailSafeStatus, "/failsafe/status", statuses.append, STATUS_QOS)
-    ros_node.create_subscription(RearAxleCommand, "/rear_axle/command", rear.append, COMMAND_QOS)
-    ros_node.create_subscription(DiagnosticArray, "/diagnostics",
-                                 lambda m: reports.extend(v.key for s in m.status for v in s.values), DIAGNOSTICS_QOS)
+    watched = _WatchedSupervisor(front=front)
+    ros_node.create_subscription(FailSafeStatus, "/failsafe/status", watched.statuses.append, STATUS_QOS)
+    ros_node.create_subscription(RearAxleCommand, "/rear_axle/command", watched.rear.append, COMMAND_QOS)
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: watched.reports.extend(
+        v.key for s in m.status for v in s.values), DIAGNOSTICS_QOS)
     publishers = {
         "state": ros_node.create_publisher(ControllerState, "/steering/controller_state", SENSOR_QOS),
         "valve": ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS),
@@ -64,8 +78,6 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
         "actuator": ros_node.create_publisher(ActuatorState, "/actuator/state", SENSOR_QOS),
     }
 
-    alive = [True]
-
     def publish() -> None:
         stamp = ros_node.get_clock().now().to_msg()
         messages: dict[str, Any] = {
@@ -75,7 +87,7 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
             "rear": RearAxleState(available=True),
             "actuator": ActuatorState(pressure_a_pa=2.1e6, pressure_b_pa=2.1e6),
         }
-        if alive[0]:
+        if watched.front:
             messages["state"] = ControllerState(inputs_valid=True)
             messages["valve"] = ValveCommand(voltage_v=0.5)
         for name, msg in messages.items():
@@ -86,25 +98,46 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
         assert spin(ros_node, lambda: all(p.get_subscription_count() for p in publishers.values())
                     and ros_node.count_publishers("/failsafe/status") > 0, 30.0)
         ros_node.create_timer(0.01, publish)
-        # 30 rear-axle commands: the supervisor has decided 300 times on the controller's state.
-        assert spin(ros_node, lambda: len(rear) >= 30, 60.0), [s.reason for s in statuses]
-        # A message late past the timeout is DEGRADED for a moment; the front is lost only after 0.1 s of it.
-        assert statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in statuses), [s.reason for s in statuses]
-        assert any(s.mode_name == "NORMAL" for s in statuses)
-        alive[0] = False
-        # Decided by the watchdog, and a rear-axle command sent since the mode changed.
-        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in reports
-                    and "front lost" in statuses[-1].reason
-                    and rear[-1].active == (statuses[-1].mode_name == "REAR_AXLE"), 60.0), \
-            (reports[-3:], statuses[-1].reason, rear[-1].active)
+        yield watched
     finally:
         node.terminate()
         node.communicate(timeout=20)
-    last = statuses[-1]
+
+
+def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any, tmp_path: Path) -> None:
+    with _supervisor_fed_a_moving_truck(ros_node, spin, tmp_path, front=True) as said:
+        # 30 rear-axle commands: the supervisor has decided 300 times on the controller's state.
+        assert spin(ros_node, lambda: len(said.rear) >= 30, 60.0), [s.reason for s in said.statuses]
+        # A message late past the timeout is DEGRADED for a moment; the front is lost only after 0.1 s of it.
+        assert said.statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in said.statuses), \
+            [s.reason for s in said.statuses]
+        assert any(s.mode_name == "NORMAL" for s in said.statuses)
+        said.front = False
+        # Decided by the watchdog, and a rear-axle command sent since the mode changed.
+        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in said.reports
+                    and "front lost" in said.statuses[-1].reason
+                    and said.rear[-1].active == (said.statuses[-1].mode_name == "REAR_AXLE"), 60.0), \
+            (said.reports[-3:], said.statuses[-1].reason, said.rear[-1].active)
+    last = said.statuses[-1]
     # REAR_AXLE; on a machine too loaded to send the rear axle's state in time, CLUTCH ("rear axle failed").
-    assert last.mode_name in ("REAR_AXLE", "CLUTCH"), [s.reason for s in statuses[-3:]]
+    assert last.mode_name in ("REAR_AXLE", "CLUTCH"), [s.reason for s in said.statuses[-3:]]
     assert "front lost" in last.reason and ("front_silent" in last.reason or "controller_holding" in last.reason)
-    assert rear[-1].active == (last.mode_name == "REAR_AXLE")
+    assert said.rear[-1].active == (last.mode_name == "REAR_AXLE")
+
+
+def test_a_front_that_never_starts_is_reported_by_the_watchdog_and_never_taken_for_lost(
+        ros_node: Any, spin: Any, tmp_path: Path) -> None:
+    """Real time: the truck's inputs come and the controller's never do. The watchdog decides from the truck's
+    inputs, so the status and the rear axle's commands flow: DEGRADED, as a front that never armed is no lost
+    front (a graph that starts, a key-on)."""
+    with _supervisor_fed_a_moving_truck(ros_node, spin, tmp_path, front=False) as said:
+        assert spin(ros_node, lambda: len(said.rear) >= 30 and said.statuses
+                    and "no steering controller state: watchdog decides" in said.reports, 60.0), \
+            ([s.reason for s in said.statuses], said.reports[-3:])
+    assert all(s.mode_name == "DEGRADED" for s in said.statuses), [(s.mode_name, s.reason) for s in said.statuses]
+    last = said.statuses[-1].reason
+    assert "front_silent" in last and "not armed yet" in last, last
+    assert not any(r.active for r in said.rear)
 
 
 def test_the_first_answer_waits_for_a_reader_of_every_output_and_then_comes(ros_node: Any, spin: Any) -> None:

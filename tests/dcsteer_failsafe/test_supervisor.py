@@ -59,9 +59,12 @@ def test_nothing_latches_before_every_input_has_come_then_a_dead_front_is_handed
     silent = dataclasses.replace(PUMP_LOST, tracking_error_m=math.nan)
     outputs = _run(supervisor, silent, 2.0)
     assert {o.mode for o in outputs} == {Mode.DEGRADED} and "not armed yet" in outputs[-1].reason
-    modes = _modes(_run(supervisor, PUMP_LOST, 0.5))
+    assert not supervisor.armed
     arming_steps = round(supervisor_parameters.arm_after_s / DT_S)
-    assert set(modes[: arming_steps - 1]) == {Mode.DEGRADED}
+    modes = _modes(_run(supervisor, PUMP_LOST, (arming_steps - 1) * DT_S))
+    assert set(modes) == {Mode.DEGRADED} and not supervisor.armed
+    modes += _modes(_run(supervisor, PUMP_LOST, 0.5))
+    assert supervisor.armed
     assert modes[arming_steps - 1] is Mode.REAR_AXLE, "armed, the fault present since the start latches at once"
 
 

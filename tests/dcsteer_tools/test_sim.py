@@ -10,6 +10,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -538,24 +539,34 @@ def test_a_dead_supervisor_leaves_the_front_steering_and_the_report_and_diagnost
 
 
 
-@pytest.mark.parametrize(("node", "output"), [
-    ("steering_controller", "/steering/controller_state"), ("swash_plate_controller", "/pump/valve_command"),
-    ("handwheel_feedback", "/steering/setpoint"),
-])
-def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs_to_the_end(
-        tmp_path: Path, node: str, output: str) -> None:
-    run = tmp_path / "run"
-    printed, _, code = _sim_killing(run, f"dcsteer_control/{node}", "--layout", "isolated")
-    assert code == 1, printed
-    with AnyReader([run / "bag"]) as reader:
-        stamps: dict[str, list[float]] = defaultdict(list)
-        statuses = []
+#: Each front node and the stream it sends.
+FRONT_OUTPUTS = [("steering_controller", "/steering/controller_state"),
+                 ("swash_plate_controller", "/pump/valve_command"), ("handwheel_feedback", "/steering/setpoint")]
+
+
+def _front_and_fallback(bag: Path) -> tuple[dict[str, list[float]], list[Any], list[Any]]:
+    """The stamps (s) by topic, the /failsafe/status messages and the /rear_axle/command messages of ``bag``."""
+    stamps: dict[str, list[float]] = defaultdict(list)
+    statuses, rear = [], []
+    with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             if hasattr(msg, "header"):
                 stamps[connection.topic].append(_stamp_s(msg))
             if connection.topic == "/failsafe/status":
                 statuses.append(msg)
+            elif connection.topic == "/rear_axle/command":
+                rear.append(msg)
+    return stamps, statuses, rear
+
+
+@pytest.mark.parametrize(("node", "output"), FRONT_OUTPUTS)
+def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs_to_the_end(
+        tmp_path: Path, node: str, output: str) -> None:
+    run = tmp_path / "run"
+    printed, _, code = _sim_killing(run, f"dcsteer_control/{node}", "--layout", "isolated")
+    assert code == 1, printed
+    stamps, statuses, _ = _front_and_fallback(run / "bag")
     # The plant's streams, the supervisor's commands and the recorder went on to the end.
     for topic in ("/actuator/state", "/pump/state", "/rear_axle/command", "/rear_axle/state"):
         assert max(stamps[topic]) == pytest.approx(4.0), topic
@@ -566,6 +577,62 @@ def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs
     # Lost 0.1 s (failsafe_supervisor.yaml: controller_hold_confirm_s) after the front's last message.
     assert _stamp_s(lost[0]) - front_stopped_s <= 0.1 + 1e-6, (front_stopped_s, _stamp_s(lost[0]), lost[0].reason)
     assert lost[-1].mode_name in ("REAR_AXLE", "CLUTCH") and _stamp_s(lost[-1]) == pytest.approx(4.0)
+
+
+#: Real time on a loaded machine: inputs count as fresh for 0.5 s in every node, not 5 ms, so the graph arms.
+SLACK_INPUTS = [option for node in ("handwheel_feedback", "steering_controller", "swash_plate_controller",
+                                    "failsafe_supervisor")
+                for option in ("--set", f"{node}.limits.input_timeout_s=0.5")]
+
+
+@pytest.mark.parametrize(("node", "output"), FRONT_OUTPUTS)
+def test_in_real_time_a_dead_front_node_is_declared_lost_and_the_plant_runs_to_the_end(
+        tmp_path: Path, ros_node: Any, spin: Any, node: str, output: str) -> None:
+    """Real time at 1 kHz, every node its own process: ``node`` is SIGKILLed once the supervisor is armed (its
+    /diagnostics say so; from then on a lost front latches), and its watchdog hands over without the front.
+
+    Behaviour, not speed: on a loaded machine the graph may lose its front to the load before the kill (a
+    correct decision, which bench realtime measures), so the hand-over's timing is checked only when the front
+    was lost after it died."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from dcsteer_common.qos import DIAGNOSTICS_QOS
+
+    armed: list[str] = []
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: armed.extend(
+        v.value for s in m.status if s.hardware_id == "failsafe_supervisor" for v in s.values if v.key == "armed"),
+        DIAGNOSTICS_QOS)
+    run = tmp_path / "run"
+    sim = subprocess.Popen([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--mode", "realtime", "--duration", "10",
+                            "--layout", "isolated", *SLACK_INPUTS, "--out", str(run)],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    drain = threading.Thread(target=lambda: lines.extend(sim.stdout or ()), daemon=True)  # a full pipe stalls it
+    drain.start()
+    try:
+        assert spin(ros_node, lambda: "True" in armed or sim.poll() is not None, 120.0), "".join(lines)
+        assert sim.poll() is None, "".join(lines)
+        os.kill(_pid_of(sim.pid, f"dcsteer_control/{node}"), signal.SIGKILL)
+    finally:
+        sim.wait(timeout=300)
+        drain.join(timeout=30)
+    printed = "".join(lines)
+    assert sim.returncode == 1, printed  # a node died: not a clean stop
+    assert f"node {node} exited with code -9; the rest keeps running" in printed
+    figures = json.loads(printed.split("[plant]: real-time figures ", 1)[1].splitlines()[0])
+    assert figures["steps"] == 10000, printed  # the plant ran to the end
+    stamps, statuses, rear = _front_and_fallback(run / "bag")
+    for topic in ("/actuator/state", "/pump/state", "/handwheel/state"):  # every step the plant made is in the bag
+        assert len(stamps[topic]) == 10000, (topic, len(stamps[topic]))
+    front_stopped_s = max(stamps[output])
+    lost = [s for s in statuses if "front lost" in s.reason]
+    assert lost and lost[-1].mode_name in ("REAR_AXLE", "CLUTCH"), [s.reason for s in statuses[-3:]]
+    if _stamp_s(lost[0]) > front_stopped_s:  # lost for the kill: never before controller_hold_confirm_s of silence
+        assert _stamp_s(lost[0]) - front_stopped_s >= 0.1 - 1e-3, (front_stopped_s, _stamp_s(lost[0]))
+    # The supervisor went on commanding the rear axle to about the plant's last step.
+    after = [r for r in rear if _stamp_s(r) > front_stopped_s]
+    assert len(after) > 10 and (after[-1].active or lost[-1].mode_name != "REAR_AXLE"), after[-1:]
+    assert max(stamps["/rear_axle/command"]) >= max(stamps["/actuator/state"]) - 1.0
 
 
 def test_at_safe_stop_the_brakes_stop_the_truck_and_the_run_ends_once_it_stands(tmp_path: Path) -> None:

@@ -159,6 +159,12 @@ class GraphNode(ComposableNode):
             raise RuntimeError("input_age_s before subscribe_steps")
         return self._inputs.age_beyond_period_s(self.get_clock().now().nanoseconds, messages)
 
+    def heard_inputs(self) -> bool:
+        """Real time: whether any of the node's inputs has come yet."""
+        if self._inputs is None:
+            raise RuntimeError("heard_inputs before subscribe_steps")
+        return self._inputs.heard_any()
+
     def fresh_inputs(self) -> dict[str, Any]:
         """Real time: the latest message of each input now, None where it never came or is stale."""
         if self._inputs is None:

@@ -139,6 +139,10 @@ class StepInputs:
         beyond_ns = max(now_ns - stamp_ns(m) - self._max_age_ns[n] for n, m in messages.items())
         return max(0.0, beyond_ns * 1e-9 + self._max_age_s)
 
+    def heard_any(self) -> bool:
+        """Real time: whether any input has come yet."""
+        return bool(self._latest)
+
     def fresh_messages(self, now_ns: int) -> dict[str, Any]:
         """Real time: the latest message of each input, None where it never came or is stale at ``now_ns``."""
         return {n: self._fresh(n, now_ns) for n in self.aligner.inputs}

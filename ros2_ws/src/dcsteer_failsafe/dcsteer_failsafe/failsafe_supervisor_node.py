@@ -7,7 +7,9 @@ step they answer. /failsafe/status (transient local) is sent at the step the
 mode, the faults or the reason change, and every ``STATUS_EVERY`` sends
 besides.
 In real time a watchdog decides from what is still coming in when the
-steering controller's state, which paces the node, stops.
+steering controller's state, which paces the node, stops, or has not come
+once the truck's own inputs have: a front that never starts is reported
+too (the core keeps it DEGRADED, "not armed yet", as it never armed).
 """
 
 from __future__ import annotations
@@ -45,12 +47,14 @@ class FailSafeSupervisorNode(GraphNode):
         self.graph_publishers()
         self._calls = 0
         self._sends = 0
-        self._last_step_ns: int | None = None  # steady clock; the watchdog waits for the first controller state
+        self._last_step_ns: int | None = None  # steady clock; the watchdog waits for the first input
         self._last_stamp_ns: int | None = None  # lockstep: the stamp of the last step computed
         self._silent = False
         self._last_status: tuple[Mode, tuple[str, ...], str] | None = None
         self._mode = Mode.NORMAL
+        self._armed = False
         self.diagnostics.set_value("failsafe mode", self._mode.name)
+        self.diagnostics.set_value("armed", self._armed)
         self.subscribe_steps(self.on_step)
         self._watchdog_period_s = self.timing.control_period_s * self.timing.vehicle_period_steps
         if self.timing.mode == "realtime":
@@ -80,9 +84,11 @@ class FailSafeSupervisorNode(GraphNode):
 
     def _watchdog(self) -> None:
         """Real time: no controller state for a vehicle period and the timeout; decide from what is left."""
-        if self._last_step_ns is None:
-            return
         now = time.monotonic_ns()
+        if self._last_step_ns is None:
+            if self.heard_inputs():  # the truck speaks: from now on a silent front is reported
+                self._last_step_ns = now
+            return
         silent_s = (now - self._last_step_ns) * 1e-9
         # Once silent, every tick decides until a controller state comes again.
         if not self._silent and silent_s < self._watchdog_period_s + self.limits.input_timeout_s:
@@ -111,6 +117,9 @@ class FailSafeSupervisorNode(GraphNode):
             self.get_logger().warning(f"fail-safe mode {self._mode.name} -> {out.mode.name}: {out.reason}")
             self._mode = out.mode
             self.diagnostics.set_value("failsafe mode", out.mode.name)
+        if self.core.armed is not self._armed:
+            self._armed = self.core.armed
+            self.diagnostics.set_value("armed", self._armed)
         commands = self.core.output_messages(inputs, out)
         status_fields = commands.pop("failsafe/status")
         status = (out.mode, out.active_faults, out.reason)

@@ -336,6 +336,11 @@ class FailSafeSupervisor:
                                 "front_castered": out.front_castered},
         }
 
+    @property
+    def armed(self) -> bool:
+        """Whether every input has come for ``arm_after_s`` in a row (from then on a front fault latches)."""
+        return self._armed
+
     def update(self, inputs: SupervisorInputs, dt_s: float) -> SupervisorOutput:
         """One control step of ``dt_s`` seconds: the mode, then its commands."""
         if not (math.isfinite(dt_s) and dt_s > 0.0):
