@@ -564,18 +564,21 @@ def _front_and_fallback(bag: Path) -> tuple[dict[str, list[float]], list[Any], l
 def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs_to_the_end(
         tmp_path: Path, node: str, output: str) -> None:
     run = tmp_path / "run"
-    printed, _, code = _sim_killing(run, f"dcsteer_control/{node}", "--layout", "isolated")
+    printed, killed_at_s, code = _sim_killing(run, f"dcsteer_control/{node}", "--layout", "isolated")
     assert code == 1, printed
     stamps, statuses, _ = _front_and_fallback(run / "bag")
     # The plant's streams, the supervisor's commands and the recorder went on to the end.
     for topic in ("/actuator/state", "/pump/state", "/rear_axle/command", "/rear_axle/state"):
         assert max(stamps[topic]) == pytest.approx(4.0), topic
-    front_stopped_s = max(stamps[output])  # the dead node's last message
-    assert front_stopped_s < 3.5
     lost = [s for s in statuses if "front lost" in s.reason]
     assert lost, [s.reason for s in statuses]
+    # The first step the supervisor computed without the front's message: its status names the silence. The
+    # bag's last message of the dead node may be earlier: a SIGKILLed publisher's last messages die with it
+    # when the recorder lags the chain, as the supervisor heard them in time.
+    missed_s = _stamp_s(next(s for s in statuses if "front_silent" in s.reason or "controller_holding" in s.reason))
+    assert max(stamps[output]) < missed_s <= killed_at_s + 1.0, (max(stamps[output]), missed_s, killed_at_s)
     # Lost 0.1 s (failsafe_supervisor.yaml: controller_hold_confirm_s) after the front's last message.
-    assert _stamp_s(lost[0]) - front_stopped_s <= 0.1 + 1e-6, (front_stopped_s, _stamp_s(lost[0]), lost[0].reason)
+    assert _stamp_s(lost[0]) - (missed_s - 0.001) <= 0.1 + 1e-6, (missed_s, _stamp_s(lost[0]), lost[0].reason)
     assert lost[-1].mode_name in ("REAR_AXLE", "CLUTCH") and _stamp_s(lost[-1]) == pytest.approx(4.0)
 
 

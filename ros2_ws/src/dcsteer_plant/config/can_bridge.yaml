@@ -16,6 +16,8 @@ can_bridge:
       # Any source address for the standard J1939 groups (CCVS1, VDC2): the truck's engine and
       # brake controllers may sit at any address; pin them with FRAME:ADDRESS;... once known.
       accepted_sources: ""
+      # No CAN log by default; a path (.log, .asc, .blf) keeps every frame, for `scripts/dcsteer replay-can`.
+      log_file: ""
     front_silence:
       # Once /failsafe/status says the front is lost, no valve frame goes out while the supervisor is heard.
       # Assumption (no source): 0.2 s, twenty vehicle periods, beyond the one-period lag of its commands in

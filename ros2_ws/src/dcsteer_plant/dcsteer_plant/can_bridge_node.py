@@ -58,6 +58,7 @@ from dcsteer_plant.can_bus import (
     CanBusParameters,
     close_bus,
     open_bus,
+    open_can_log,
     parse_accepted_sources,
     to_frame,
     to_message,
@@ -68,13 +69,11 @@ from dcsteer_plant.can_codec import (
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
     CanCodec,
-    E2eError,
     FrameError,
     FrameGroup,
-    GroupAssembler,
-    SourceNotAcceptedError,
     default_dbc_path,
 )
+from dcsteer_plant.can_receive import ACCEPTED, CanReceiver
 from dcsteer_plant.front_silence import FrontSilence, FrontSilenceParameters
 
 #: The supervisor's mode, whose word silences a lost front.
@@ -116,10 +115,13 @@ class CanBridgeNode(ComposableNode):
             raise ParameterError(f"parameters 'can.dbc_file', 'can.accepted_sources': {exc}") from None
         self.diagnostics = Diagnostics(self)
         check_topics(self.codec)
+        self._log_lock = threading.Lock()  # frames are logged by the receive thread and by the senders
+        try:
+            self._log = open_can_log(self.bus_params.log_file) if self.bus_params.log_file else None
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'can.log_file': {exc}") from None
         self.lockstep = self.timing.mode == "lockstep"
-        frames = [name for g in TRUCK_TO_STEERING for name in g.frames]
-        self.assembler = GroupAssembler(TRUCK_TO_STEERING, {n: self.codec.cycle_time_s(n) for n in frames},
-                                        {n: self.codec.stale_fields(n) for n in frames})
+        self.receiver = CanReceiver(self.codec, self.timing.step_ns, needs_step=self.lockstep)
         self.publishers_by_topic = {
             g.topic: self.create_publisher(STREAMS[g.topic].msg_type, g.topic, SENSOR_QOS) for g in TRUCK_TO_STEERING
         }
@@ -133,7 +135,6 @@ class CanBridgeNode(ComposableNode):
             g.frames[0]: 0.0 if self.lockstep else self.codec.cycle_time_s(g.frames[0]) - jitter_s
             for g in STEERING_TO_TRUCK
         }
-        self._step_ns: int | None = None  # lockstep: the step the truck's last sync frame named, ns
         # The frames the bridge reads: the truck's, and in lockstep the truck's step (never on a real bus).
         names = [f for g in TRUCK_TO_STEERING for f in g.frames] + ([SIMULATION_STEP] if self.lockstep else [])
         self.receive_filters = self.codec.receive_filters(names)
@@ -207,7 +208,9 @@ class CanBridgeNode(ComposableNode):
                 return
             try:
                 for frame in frames:
-                    bus.send(to_message(frame))
+                    message = to_message(frame, time.time())
+                    bus.send(message)
+                    self._log_frame(message)
             except Exception as exc:  # a driver's own errors too: a command must not end the node
                 self.diagnostics.count("CAN send failed", level=ERROR, message=f"CAN send failed: {exc}")
                 return
@@ -284,8 +287,7 @@ class CanBridgeNode(ComposableNode):
         self._bus_up.clear()
         self.diagnostics.count("CAN bus lost", level=ERROR, message=f"CAN bus lost: {type(exc).__name__}: {exc}")
         close_bus(self.bus)
-        self.assembler.reset()  # frames of a cycle before the loss never complete one after it
-        self.codec.reset_e2e()  # nor does the loss count as a counter jump
+        self.receiver.reset()
         while not self._stopped(OPEN_RETRY_S) and running(self):
             try:
                 bus = open_bus(self.bus_params, self._stopped, self.receive_filters)
@@ -305,40 +307,26 @@ class CanBridgeNode(ComposableNode):
         """Decode one received frame and publish the topic it completes; count what is wrong with it."""
         with self._counts_lock:
             self.frames_received += 1
-        try:
-            # A cycle's frames are told apart on one clock: the step in lockstep, the receipt in real time.
-            time_s = self._step_ns * 1e-9 if self._step_ns is not None else float(message.timestamp)
-            name, signals, unavailable, e2e_timeout = self.codec.decode(to_frame(message), time_s)
-            for signal, reason in unavailable.items():  # a J1939 special value: that signal NaN, the rest used
-                self.diagnostics.count(f"J1939 {reason} ({name} {signal})", level=WARN)
-            if e2e_timeout:
-                self.diagnostics.count(f"E2E timeout ({name})", level=WARN)
-            if name == SIMULATION_STEP:
-                self._step_ns = int(signals["step"]) * self.timing.step_ns
-                return
-            if self.lockstep and self._step_ns is None:
-                raise FrameError(f"{name} before the truck's first SimulationStep frame")
-            completed = self.assembler.offer(name, signals, time_s)
-        except E2eError as exc:
-            self.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
+        self._log_frame(message)
+        received = self.receiver.receive(to_frame(message), float(message.timestamp))
+        for note in received.notes:  # a J1939 special value (that signal NaN, the rest used), an E2E timeout
+            self.diagnostics.count(note, level=WARN)
+        if received.outcome != ACCEPTED:
+            self.diagnostics.count(received.outcome, level=WARN, message=received.detail)
             return
-        except SourceNotAcceptedError as exc:
-            self.diagnostics.count(f"source address not accepted ({exc.frame_name} from 0x{exc.source_address:02x})",
-                                   level=WARN, message=str(exc))
+        if received.topic is None:
             return
-        except FrameError as exc:
-            self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
-            return
-        if completed is None:
-            return
-        group, fields, stale = completed
-        for frame_name in stale:  # its source is past 1.5 of its cycle time: its fields go as NaN
-            self.diagnostics.count(f"stale {frame_name} in /{group.topic}", level=WARN)
-        out = STREAMS[group.topic].msg_type(**fields)
+        out = STREAMS[received.topic].msg_type(**received.fields)
         # Real time: the receipt; lockstep: the step, so the controllers answer it as they answer the plant.
-        out.header.stamp = (to_time_msg(self._step_ns) if self._step_ns is not None
+        out.header.stamp = (to_time_msg(received.stamp_ns) if received.stamp_ns is not None
                             else self.get_clock().now().to_msg())
-        self.publishers_by_topic[group.topic].publish(out)
+        self.publishers_by_topic[received.topic].publish(out)
+
+    def _log_frame(self, message: can.Message) -> None:
+        """Write ``message`` to ``can.log_file``, if one is kept."""
+        if self._log is not None:
+            with self._log_lock:
+                self._log.on_message_received(message)
 
     def _report_counts(self) -> None:
         with self._counts_lock:
@@ -355,6 +343,10 @@ class CanBridgeNode(ComposableNode):
         self._receiver.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         if self.bus is not None:
             close_bus(self.bus)
+        if self._log is not None:
+            with self._log_lock:
+                self._log.stop()
+                self._log = None
         super().destroy_node()
 
 

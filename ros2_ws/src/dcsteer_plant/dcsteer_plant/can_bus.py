@@ -16,10 +16,12 @@ import logging
 import socket
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import can
+from can.io.generic import MessageWriter
 from can_remote.server import ClientRequestHandler, RemoteServer
 
 from dcsteer_common.spec import choice, flag, integer, quantity, text
@@ -46,6 +48,41 @@ class CanBusParameters:
                                              "(the recorder), as the simulated plant does; 0 on the truck")
     accepted_sources: str = text("J1939 source addresses accepted for each standard group, FRAME:ADDR,ADDR;... "
                                  "(e.g. CCVS1:0x00;VDC2:0x0b); a group not named: any address")
+    log_file: str = text("write every frame received and sent to this CAN log, its format by its extension "
+                         "(.log candump, .asc Vector ASCII, .blf Vector binary); empty: none")
+
+
+#: The CAN log formats the bridge writes and ``replay-can`` reads (python-can's writers and readers).
+LOG_SUFFIXES = (".log", ".asc", ".blf")
+
+
+def _log_suffix(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in LOG_SUFFIXES:
+        raise ValueError(f"{str(path)!r}: a CAN log is {', '.join(LOG_SUFFIXES)} (by its extension), not "
+                         f"{suffix or 'without one'}")
+    return suffix
+
+
+def open_can_log(path_text: str) -> MessageWriter:
+    """A python-can writer of the log ``path_text`` (its format by its extension); ValueError naming the
+    path and why it cannot be written."""
+    path = Path(path_text)
+    _log_suffix(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return can.Logger(str(path))
+    except OSError as exc:
+        raise ValueError(f"{path_text!r}: cannot be written: {exc}") from None
+
+
+def read_can_log(path: Path) -> Iterator[can.Message]:
+    """The frames of the log ``path`` in its order (python-can's readers); ValueError for a path that is not
+    a readable CAN log, naming it."""
+    _log_suffix(path)
+    if not path.is_file():
+        raise ValueError(f"{str(path)!r}: no such file")
+    yield from can.LogReader(str(path))
 
 
 def parse_accepted_sources(text_value: str) -> dict[str, list[int]]:
@@ -190,7 +227,8 @@ def to_frame(message: can.Message) -> Frame:
                  is_error=message.is_error_frame, is_remote=message.is_remote_frame)
 
 
-def to_message(frame: Frame) -> can.Message:
-    """A codec frame as python-can's message (CAN FD frames switch bit rate)."""
-    return can.Message(arbitration_id=frame.arbitration_id, is_extended_id=frame.is_extended, is_fd=frame.is_fd,
-                       bitrate_switch=frame.is_fd, data=frame.data)
+def to_message(frame: Frame, timestamp_s: float = 0.0) -> can.Message:
+    """A codec frame as python-can's message to send (CAN FD frames switch bit rate), stamped ``timestamp_s``
+    for a log."""
+    return can.Message(timestamp=timestamp_s, arbitration_id=frame.arbitration_id, is_extended_id=frame.is_extended,
+                       is_fd=frame.is_fd, bitrate_switch=frame.is_fd, data=frame.data, is_rx=False)

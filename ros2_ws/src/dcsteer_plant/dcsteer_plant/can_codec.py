@@ -366,6 +366,12 @@ class CanCodec:
                                 message.is_extended_frame))
         return filters
 
+    def frame_name(self, frame: Frame) -> str | None:
+        """The database's name for ``frame``'s identifier, None for an unknown one; SourceNotAcceptedError as
+        ``decode``."""
+        message = self._message_of(frame)
+        return None if message is None else message.name
+
     def _message_of(self, frame: Frame) -> Message | None:
         """The database's frame for ``frame``'s identifier; SourceNotAcceptedError for a J1939 group's frame
         from a source address its accepted ones do not list."""

@@ -59,6 +59,12 @@ def _replay(args: argparse.Namespace) -> int:
     return launch_run(profile)
 
 
+def _replay_can(args: argparse.Namespace) -> int:
+    from dcsteer_tools.can_replay import main as replay_can
+
+    return replay_can(args)
+
+
 def _report(args: argparse.Namespace) -> int:
     from dcsteer_tools.report import write_report
     from dcsteer_tools.run_profile import repair_if_unclosed_and_say
@@ -188,6 +194,16 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="with --through: change a parameter of a replayed node")
     replay.set_defaults(func=_replay)
+
+    replay_can = sub.add_parser("replay-can", help="decode a CAN log (.log, .asc, .blf) as the CAN bridge hears "
+                                                   "it into a bag and its report")
+    replay_can.add_argument("log", help="the CAN log: candump .log, Vector .asc or .blf")
+    replay_can.add_argument("--out", help="directory for the bag and the report (default: next to the log, "
+                                          "its name plus -replay)")
+    replay_can.add_argument("--dbc", default="", help="the frame database (default: the bridge's dcsteer.dbc)")
+    replay_can.add_argument("--accepted-sources", default="", metavar="FRAME:ADDR,...;...",
+                            help="J1939 source addresses accepted, as the bridge's can.accepted_sources")
+    replay_can.set_defaults(func=_replay_can)
 
     from dcsteer_tools.sim import add_parser as add_sim_parser
     from dcsteer_tools.sweep import add_parser as add_sweep_parser
