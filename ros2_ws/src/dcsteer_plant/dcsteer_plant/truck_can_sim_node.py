@@ -1,6 +1,7 @@
 """The simulated truck wired to a CAN bus (executable ``truck_can_sim``, node ``plant``).
 
-The same truck as :mod:`dcsteer_plant.truck_sim_node`, seen from the bus:
+The same truck as :mod:`dcsteer_plant.truck_sim_node` with another transport
+(:class:`CanTruckTransport`), seen from the bus:
 its I/O module, brake and engine controllers and rear-axle controller send
 the sensor frames of dcsteer.dbc at their cycle times and take the command
 frames. It serves the bus itself, on 127.0.0.1 (:class:`BusServer`), so the
@@ -49,22 +50,19 @@ from dcsteer_plant.can_codec import (
     FrameError,
     default_dbc_path,
 )
-from dcsteer_plant.truck import TruckCommands
 from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, TruckSimNode
 
 #: How long the receive thread blocks on the bus before it looks whether the node is stopping.
 RECEIVE_POLL_S = 0.1
 
 
-class TruckCanSimNode(TruckSimNode):
-    """The simulated FL60 on a CAN bus of its own."""
+class CanTruckTransport:
+    """The truck's I/O on a CAN bus it serves: sensor frames out at their cycle times, command frames in."""
 
-    #: The receive thread wakes the executor with a guard condition, which rclpy's EventsExecutor lacks.
-    executor_kind = "single"
-
-    def connect_io(self) -> None:
-        """Serve the bus and check that the database's cycle times are the graph's rates."""
-        self.bus_params = declare(self, SimulatedBusParameters, "can_server.")
+    def __init__(self, node: TruckSimNode) -> None:
+        self.node = node
+        timing = node.timing
+        self.bus_params = declare(node, SimulatedBusParameters, "can_server.")
         try:
             self.codec = CanCodec(self.bus_params.dbc_file or default_dbc_path())
         except FrameError as exc:
@@ -73,8 +71,8 @@ class TruckCanSimNode(TruckSimNode):
         # the topic's message, at the topic's rate, the others at whole multiples of it.
         self.frame_steps: dict[str, int] = {}
         for group in TRUCK_TO_STEERING:
-            steps = STREAMS[group.topic].period_steps(self.timing.vehicle_period_steps)
-            period_s = self.timing.control_period_s * steps
+            steps = STREAMS[group.topic].period_steps(timing.vehicle_period_steps)
+            period_s = timing.control_period_s * steps
             for name in group.frames:
                 cycle_s = self.codec.cycle_time_s(name)
                 multiple = round(cycle_s / period_s)
@@ -101,31 +99,34 @@ class TruckCanSimNode(TruckSimNode):
         except OSError as exc:
             raise ParameterError(f"parameter 'can_server.port': {exc}") from None
         self.bus = can.Bus(interface="virtual", channel=self.bus_params.channel)
-        self.sensor_pubs = {}
         # Frames are read in a thread and handed to the executor, so the node never blocks the others.
         self._frames: deque[can.Message] = deque()
-        self._frames_waiting = self.create_guard_condition(self.take_frames)
+        self._frames_waiting = node.create_guard_condition(self.take_frames)
         self._stop_receiving = threading.Event()
         self._frame_reader = threading.Thread(target=self._receive_loop, name="can-truck-receive", daemon=True)
         self._frame_reader.start()
-        self.diagnostics.set_value("CAN bus", self.server.url)
+        node.diagnostics.set_value("CAN bus", self.server.url)
 
-    def commands_connected(self) -> bool:
+    def outputs(self) -> list[Any]:
+        """No sensor topics: the bus carries them."""
+        return []
+
+    def connected(self) -> bool:
         """True once a client (the bridge) is on the bus."""
         return self.server.clients > 0
 
-    def send_sensors(self, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
+    def write(self, step: int, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
         """Each reading as its frames (lockstep: after the step's sync frame); a dropped sensor goes as NaN."""
-        if self.timing.mode == "lockstep":
-            self.bus.send(to_message(self.codec.encode(SIMULATION_STEP, {"step": float(self.step)})))
+        if self.node.timing.mode == "lockstep":
+            self.bus.send(to_message(self.codec.encode(SIMULATION_STEP, {"step": float(step)})))
         for topic, fields in readings.items():
             for name in self.groups[topic].frames:
-                if self.step % self.frame_steps[name]:
+                if step % self.frame_steps[name]:
                     continue  # a slower source (J1939-71: CCVS1 every 100 ms): not in this cycle
                 try:
                     self.bus.send(to_message(self.codec.encode(name, fields, not_available=True)))
                 except FrameError as exc:
-                    self.diagnostics.count(f"sensor frame {name} not sent", level=WARN, message=str(exc))
+                    self.node.diagnostics.count(f"sensor frame {name} not sent", level=WARN, message=str(exc))
 
     def _receive_loop(self) -> None:
         while not self._stop_receiving.is_set():
@@ -139,60 +140,66 @@ class TruckCanSimNode(TruckSimNode):
         while self._frames:
             self.on_frame(self._frames.popleft())
 
-    def commands_for(self, step: int) -> TruckCommands:
-        """The step's commands; in real time the frames that came since the last step, and safe values for
-        silent ones."""
-        if self.timing.mode == "lockstep":
-            return super().commands_for(step)  # a lost command is held and counted, as with topics
+    def read(self) -> None:
+        """Real time: the frames that came since the last step, and safe values for silent commands (the I/O
+        module's watchdog)."""
         self.take_frames()
         now = time.time()  # the clock of the frames' timestamps (python-can: epoch seconds)
         for name, received_s in list(self._received_s.items()):
             if now - received_s > self.command_timeout_s[name]:
-                self._latest[name] = self.safe_commands[name]
+                self.node.hold_command(name, self.safe_commands[name])
                 del self._received_s[name]
-                self.diagnostics.count(f"command frames stopped ({name}); safe value applied", level=WARN)
-        return super().commands_for(step)
+                self.node.diagnostics.count(f"command frames stopped ({name}); safe value applied", level=WARN)
 
     def on_frame(self, message: can.Message) -> None:
         """One command frame: decoded into the stream's latest command, or counted as malformed."""
+        node = self.node
         # The E2E clock: the step in lockstep (wall time there is the simulation's speed), else the frame's.
-        time_s = self.step * self.timing.control_period_s if self.timing.mode == "lockstep" else message.timestamp
+        lockstep = node.timing.mode == "lockstep"
+        time_s = node.step * node.timing.control_period_s if lockstep else message.timestamp
         try:
             # The commands are proprietary: no J1939 codes.
             name, signals, _, e2e_timeout = self.codec.decode(to_frame(message), float(time_s))
         except E2eError as exc:  # never acted on: a silent command falls back to its safe value
-            self.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
+            node.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
             return
         except FrameError as exc:
-            self.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
+            node.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
             return
         if e2e_timeout:
-            self.diagnostics.count(f"E2E timeout ({name})", level=WARN)
+            node.diagnostics.count(f"E2E timeout ({name})", level=WARN)
         if name == SIMULATION_COMMAND_STEP:
             self._command_step = int(signals["step"])
             return
         stream = self.command_frames.get(name)
         if stream is None:
-            self.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
+            node.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
             return
         command = SimpleNamespace(**signals)
         # The sender's time (the virtual bus stamps a frame as it is sent), not when this loop took it.
         self._received_s[stream.name] = float(message.timestamp)
         step, self._command_step = self._command_step, None
-        if stream.name in self.producer.waited and step is None:
-            self.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
-            self._latest[stream.name] = command
+        if node.waits_for(stream.name) and step is None:
+            node.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
+            node.hold_command(stream.name, command)
             return
         # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
-        self.offer_command(stream, (step or 0) * self.timing.step_ns, command)
+        node.offer_command(stream, (step or 0) * node.timing.step_ns, command)
 
-    def destroy_node(self) -> None:
+    def close(self) -> None:
         """Stop receiving, close the bus and stop serving it."""
         self._stop_receiving.set()
         self._frame_reader.join(timeout=2 * RECEIVE_POLL_S + 1.0)
         close_bus(self.bus)
         self.server.close()
-        super().destroy_node()
+
+
+class TruckCanSimNode(TruckSimNode):
+    """The simulated FL60 on a CAN bus of its own."""
+
+    transport_class = CanTruckTransport
+    #: The receive thread wakes the executor with a guard condition, which rclpy's EventsExecutor lacks.
+    executor_kind = "single"
 
 
 #: The class a process that hosts several nodes builds (dcsteer_tools.container).

@@ -18,7 +18,7 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from rosgraph_msgs.msg import Clock
 
@@ -96,10 +96,79 @@ COMMAND_STREAMS = tuple(CommandStream(name, STREAMS[topic].msg_type, topic) for 
 SENSOR_TOPICS: dict[str, Any] = {topic: STREAMS[topic].msg_type for topic in TRUCK_SENSORS}
 
 
+class TruckTransport(Protocol):
+    """How the truck's sensors leave it and its commands reach it: its hardware interface, as ros2_control
+    splits one from its controller (``write`` the state out, ``read`` the commands in).
+
+    Built with the node (``TruckSimNode.transport_class``); it hands each command to ``node.offer_command(stream,
+    stamp_ns, msg)``, or ``node.hold_command(name, msg)`` for one that answers no step (a watchdog's safe
+    value). The simulated truck on topics, the simulated truck on its CAN bus and the real truck behind the
+    CAN bridge are then three transports of one contract.
+    """
+
+    def outputs(self) -> list[Any]:
+        """The publishers whose readers step 0 waits for."""
+        ...
+
+    def connected(self) -> bool:
+        """True when commands can reach the truck."""
+        ...
+
+    def write(self, step: int, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
+        """Send each topic's reading of ``step``, stamped ``stamp_msg``."""
+        ...
+
+    def read(self) -> None:
+        """Real time, before a step: take in what came since the last one."""
+        ...
+
+    def close(self) -> None:
+        """Stop: the node is going."""
+        ...
+
+
+class TopicTransport:
+    """The truck on the graph's topics: a publisher per sensor topic, a subscription per command stream."""
+
+    def __init__(self, node: TruckSimNode) -> None:
+        self.sensor_pubs = {
+            topic: node.create_publisher(msg_type, topic, SENSOR_QOS) for topic, msg_type in SENSOR_TOPICS.items()
+        }
+        for stream in COMMAND_STREAMS:
+            node.create_subscription(stream.msg_type, stream.topic, self._receiver(node, stream), COMMAND_QOS)
+
+    @staticmethod
+    def _receiver(node: TruckSimNode, stream: CommandStream) -> Callable[[Any], None]:
+        def receive(msg: Any) -> None:
+            node.offer_command(stream, stamp_ns(msg), msg)
+
+        return receive
+
+    def outputs(self) -> list[Any]:
+        return list(self.sensor_pubs.values())
+
+    def connected(self) -> bool:
+        return True
+
+    def write(self, step: int, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
+        for topic, fields in readings.items():
+            msg = SENSOR_TOPICS[topic](**fields)
+            msg.header.stamp = stamp_msg
+            self.sensor_pubs[topic].publish(msg)
+
+    def read(self) -> None:
+        """Topics deliver on their own."""
+
+    def close(self) -> None:
+        """The node's publishers and subscriptions go with it."""
+
+
 class TruckSimNode(LockstepProducerNode):
-    """The simulated FL60 on the graph's topics."""
+    """The simulated FL60 on the graph's topics (or, with another ``transport``, on a CAN bus)."""
 
     held_answer_is = "command"
+    #: The truck's I/O, built with the node.
+    transport_class: Callable[[TruckSimNode], TruckTransport] = TopicTransport
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__("plant", **node_options)
@@ -153,24 +222,10 @@ class TruckSimNode(LockstepProducerNode):
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.truth_pub = self.create_publisher(GroundTruth, "sim/ground_truth", SENSOR_QOS)
         self.create_subscription(FaultInjection, "sim/fault", self._on_fault, COMMAND_QOS)
-        self.connect_io()
+        self.transport = type(self).transport_class(self)
         self.await_graph(self.sim.wait_for_subscribers_s)
 
-    def connect_io(self) -> None:
-        """The truck's sensors and commands as topics (the CAN-wired truck overrides this)."""
-        self.sensor_pubs = {
-            topic: self.create_publisher(msg_type, topic, SENSOR_QOS) for topic, msg_type in SENSOR_TOPICS.items()
-        }
-        for stream in COMMAND_STREAMS:
-            self.create_subscription(stream.msg_type, stream.topic, self._receiver(stream), COMMAND_QOS)
-
     # ---- inputs
-    def _receiver(self, stream: CommandStream) -> Callable[[Any], None]:
-        def receive(msg: Any) -> None:
-            self.offer_command(stream, stamp_ns(msg), msg)
-
-        return receive
-
     def _on_fault(self, msg: FaultInjection) -> None:
         when = stamp_ns(msg) * 1e-9 or self.truck.time_s
         try:
@@ -179,7 +234,10 @@ class TruckSimNode(LockstepProducerNode):
             self.diagnostics.count("refused fault injection", message=str(exc))
 
     def commands_for(self, step: int) -> TruckCommands:
-        """The truck's commands for ``step``: the step's own where waited for, else the latest."""
+        """The truck's commands for ``step``: the step's own where waited for, else the latest (in real time
+        what the transport took in since the last step)."""
+        if self.timing.mode == "realtime":
+            self.transport.read()
         waited, current = self.producer.waited, step == self.producer.step
         return apply_commands(self.truck.commands, {
             s.name: (self.producer.take(s.name) if current else None) if s.name in waited else self._latest.get(s.name)
@@ -193,7 +251,7 @@ class TruckSimNode(LockstepProducerNode):
             self.clock_pub.publish(Clock(clock=stamp_msg))
         lever_m_rad = self.truck_params.actuator.piston_per_wheel_m_rad
         topics = sensor_topics_at(self.step, self.timing.vehicle_period_steps)
-        self.send_sensors(stamp_msg, readings(self._step_measurement(), lever_m_rad, topics))
+        self.transport.write(self.step, stamp_msg, readings(self._step_measurement(), lever_m_rad, topics))
         if not STREAMS["sim/ground_truth"].due_at(self.step, self.timing.vehicle_period_steps):
             return
         s = self.truck.true_state()
@@ -216,13 +274,6 @@ class TruckSimNode(LockstepProducerNode):
         self.truth_pub.publish(truth)
         self.diagnostics.set_value("sim time s", f"{s.time_s:.3f}")
         self.diagnostics.set_value("active faults", ",".join(s.active_faults) or "none")
-
-    def send_sensors(self, stamp_msg: Any, readings: dict[str, dict[str, Any]]) -> None:
-        """Publish each topic's reading, stamped ``stamp_msg``."""
-        for topic, fields in readings.items():
-            msg = SENSOR_TOPICS[topic](**fields)
-            msg.header.stamp = stamp_msg
-            self.sensor_pubs[topic].publish(msg)
 
     def _step_measurement(self) -> Measurements:
         """The sensors of the current step, read once: a resent step repeats the same noisy readings."""
@@ -256,14 +307,19 @@ class TruckSimNode(LockstepProducerNode):
 
     def lockstep_unconnected(self) -> list[str]:
         """Outputs nobody reads yet, and the command bus while the bridge is not on it."""
-        outputs = [self.clock_pub, *self.sensor_pubs.values(), self.truth_pub]
+        outputs = [self.clock_pub, *self.transport.outputs(), self.truth_pub]
         lonely = [p.topic_name for p in outputs if p.get_subscription_count() == 0]
         lacking = [f"subscribers on {', '.join(lonely)}"] if lonely else []
-        return lacking + ([] if self.commands_connected() else ["the command bus"])
+        return lacking + ([] if self.transport.connected() else ["the command bus"])
 
-    def commands_connected(self) -> bool:
-        """True when commands can reach the truck: on topics always (the CAN-wired truck overrides this)."""
-        return True
+    def hold_command(self, name: str, msg: Any) -> None:
+        """The latest command of stream ``name``, answering no step (a watchdog's safe value, or a lockstep
+        command whose step is unknown)."""
+        self._latest[name] = msg
+
+    def waits_for(self, name: str) -> bool:
+        """True when lockstep waits for stream ``name`` at every step."""
+        return name in self.producer.waited
 
     def offer_command(self, stream: CommandStream, stamp: int, msg: Any) -> None:
         """A command of ``stream`` stamped ``stamp``: kept for its step; lockstep steps on once all are in."""
@@ -334,6 +390,12 @@ class TruckSimNode(LockstepProducerNode):
                    "overruns": self.overruns + self.dropped_steps, "step_lateness": self.step_lateness.summary(),
                    "sensor_to_valve": self.valve_latency.summary()}
         self.get_logger().info(f"real-time figures {json.dumps(figures)}")
+
+
+    def destroy_node(self) -> None:
+        """Close the transport before the node goes."""
+        self.transport.close()
+        super().destroy_node()
 
 
 #: The class a process that hosts several nodes builds (dcsteer_tools.container).
