@@ -150,8 +150,9 @@ SIMULATION_STEP = "SimulationStep"
 #: Simulation only: the lockstep step the next command frame answers (the truck files it under that step).
 SIMULATION_COMMAND_STEP = "SimulationCommandStep"
 SIMULATION_FRAMES = (SIMULATION_STEP, SIMULATION_COMMAND_STEP)
-#: The frames that must carry an E2E header: the 1 ms steering loop's and every command.
-E2E_PROTECTED = ("ActuatorState", "PumpState", "HandwheelState",
+#: The frames that must carry an E2E header: the 1 ms steering loop's, the steering's own 10 ms sensors (the
+#: wheel angles, the rear axle's state) and every command; CCVS1 and VDC2 keep J1939-71's layout, which has none.
+E2E_PROTECTED = ("ActuatorState", "PumpState", "HandwheelState", "WheelAngles", "RearAxleState",
                  *(name for g in STEERING_TO_TRUCK for name in g.frames))
 #: A protected frame's E2E timeout in its cycle times (the valve's I/O module parks it after 3, too).
 E2E_TIMEOUT_CYCLES = 3
@@ -237,8 +238,8 @@ class CanCodec:
             if CRC_SIGNAL not in names and COUNTER_SIGNAL not in names:
                 if message.name in E2E_PROTECTED:
                     raise FrameError(f"CAN database {dbc_path}: frame {message.name} has no E2E header "
-                                     f"({CRC_SIGNAL}, {COUNTER_SIGNAL}); the steering loop's frames and every "
-                                     "command must carry one")
+                                     f"({CRC_SIGNAL}, {COUNTER_SIGNAL}); every frame of E2E_PROTECTED "
+                                     f"({', '.join(E2E_PROTECTED)}) must carry one")
                 continue
             crc, counter = message.get_signal_by_name(CRC_SIGNAL), message.get_signal_by_name(COUNTER_SIGNAL)
             if not (crc.start % 8 == 0 and crc.length == 16 and counter.start == crc.start + 16

@@ -15,7 +15,12 @@ Five figures, each from its own runs:
   the bridge, in lockstep (real-time factor, steps missing, and how far the
   true piston positions of the two runs differ) and in real time (latency
   from a sensor message's stamp to the recorder's receipt of the valve
-  command answering it, and the peak true tracking error).
+  command answering it, and the peak true tracking error);
+* a noisy bus: the same lockstep run behind the bridge while a second client
+  on the truck's bus sends random frames (random identifiers, the bridge's
+  own command identifiers and the truck's sensor identifiers with random
+  payloads): whether the run ends cleanly, what the truck and the bridge
+  counted as refused, and the true tracking error against the clean run.
 """
 
 from __future__ import annotations
@@ -257,13 +262,121 @@ def realtime_sim(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
     }
 
 
+def _random_frames(rate_hz: float, stop: threading.Event, url: str, sent: list[int]) -> None:
+    """Send random frames on the bus at ``url`` at ``rate_hz`` until ``stop``: a third with random identifiers
+    and lengths, a third on the bridge's command identifiers, a third on the truck's sensor identifiers, each of
+    the database's length, with random payloads (seeded, so a rerun sends the same)."""
+    import random
+
+    import can
+
+    from dcsteer_plant.can_codec import FD_LENGTHS, STEERING_TO_TRUCK, TRUCK_TO_STEERING, CanCodec, default_dbc_path
+
+    codec = CanCodec(default_dbc_path())
+    known = [[codec.message(name) for g in groups for name in g.frames] for groups in (STEERING_TO_TRUCK,
+                                                                                      TRUCK_TO_STEERING)]
+    rng = random.Random(1)
+    deadline = time.monotonic() + 30.0
+    while True:
+        try:
+            bus = can.Bus(interface="remote", channel=url)
+            break
+        except Exception:
+            if time.monotonic() > deadline or stop.is_set():
+                raise
+            time.sleep(0.2)
+    due = time.perf_counter()
+    try:
+        while not stop.is_set():
+            kind = rng.randrange(3)
+            if kind == 0:
+                extended = rng.random() < 0.5
+                message = can.Message(arbitration_id=rng.randrange(2**29 if extended else 2**11),
+                                      is_extended_id=extended, is_fd=True, bitrate_switch=True,
+                                      data=rng.randbytes(rng.choice(FD_LENGTHS)))
+            else:
+                frame = rng.choice(known[kind - 1])
+                message = can.Message(arbitration_id=frame.frame_id, is_extended_id=frame.is_extended_frame,
+                                      is_fd=frame.is_fd, bitrate_switch=frame.is_fd,
+                                      data=rng.randbytes(frame.length))
+            bus.send(message)
+            sent[0] += 1
+            due += 1.0 / rate_hz
+            if (wait := due - time.perf_counter()) > 0:
+                time.sleep(wait)
+    finally:
+        bus.shutdown()
+
+
+def _refusals(bag: Path) -> dict[str, dict[str, int]]:
+    """The last /diagnostics counts of the truck (``plant``) and the bridge that name a refused frame."""
+    from rosbags.highlevel import AnyReader
+
+    families = ("malformed CAN frame", "E2E ", "frames not for the truck", "frame not read here",
+                "source address not accepted")
+    last: dict[str, dict[str, int]] = {"plant": {}, "can_bridge": {}}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages(
+                connections=[c for c in reader.connections if c.topic == "/diagnostics"]):
+            for status in reader.deserialize(raw, connection.msgtype).status:
+                if status.hardware_id in last:
+                    last[status.hardware_id].update(
+                        {v.key: int(v.value) for v in status.values if v.key.startswith(families)})
+    return last
+
+
+def noisy_bus(duration_s: float, out: Path, rate_hz: float) -> dict[str, Any]:
+    """A lockstep ``sim --plant can`` clean, then with random frames at ``rate_hz`` from a second client."""
+    import yaml
+
+    clean = run_lockstep_sim(duration_s, out / "clean", "--plant", "can", "--seed", "1")
+    noisy_dir = out / "noisy"
+    sim = subprocess.Popen([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--duration", str(duration_s),
+                            "--out", str(noisy_dir), "--plant", "can", "--seed", "1"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stop, sent = threading.Event(), [0]
+    try:
+        parameters = noisy_dir / "run_parameters.yaml"
+        while not parameters.is_file() and sim.poll() is None:
+            time.sleep(0.05)
+        port = yaml.safe_load(parameters.read_text())["plant"]["ros__parameters"]["can_server"]["port"]
+        sender = threading.Thread(target=_random_frames, args=(rate_hz, stop, f"ws://127.0.0.1:{port}/", sent))
+        sender.start()
+        output = sim.communicate()[0]
+    finally:
+        stop.set()
+        if sim.poll() is None:
+            sim.kill()
+            sim.wait()
+    sender.join()
+    metrics = {name: json.loads((out / name / "report/metrics.json").read_text()) for name in ("clean", "noisy")}
+    refused = _refusals(noisy_dir / "bag")
+    return {
+        "rate_hz": rate_hz,
+        "frames_sent": sent[0],
+        "exit_code": sim.returncode,
+        "ended_cleanly": sim.returncode == 0 and "missing from the bag: 0 " in output,
+        "refused": refused,
+        "truck_refused_total": sum(refused["plant"].values()),
+        "bridge_refused_total": sum(refused["can_bridge"].values()),
+        "clean_real_time_factor": clean["lockstep_real_time_factor"],
+        "true_tracking_error_rms_m": {n: m["true_tracking_error_rms_m"] for n, m in metrics.items()},
+        "true_tracking_error_rms_noisy_over_clean": (metrics["noisy"]["true_tracking_error_rms_m"]
+                                                     / metrics["clean"]["true_tracking_error_rms_m"]),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``bench can [--duration S] [--json FILE]``."""
+    """``bench can [--duration S] [--graph-duration S] [--noise-duration S] [--noise-rate HZ] [--json FILE]``."""
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench can")
     parser.add_argument("--duration", type=float, default=10.0, help="seconds of the transport and bridge runs "
                         "(default 10)")
     parser.add_argument("--graph-duration", type=float, default=5.0, help="simulated seconds of each graph run "
                         "(default 5)")
+    parser.add_argument("--noise-duration", type=float, default=20.0, help="simulated seconds of the clean and the "
+                        "noisy lockstep run behind the bridge (default 20)")
+    parser.add_argument("--noise-rate", type=float, default=1000.0, help="random frames per second the second "
+                        "client sends (default 1000)")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args(argv)
     from dcsteer_plant.can_codec import CanCodec, default_dbc_path
@@ -274,7 +387,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-can-") as tmp:
         results["bridge"] = bridge(args.duration, Path(tmp) / "bridge")
         results["graph"] = graph_runs(args.graph_duration, Path(tmp))
+        results["noisy_bus"] = noisy_bus(args.noise_duration, Path(tmp) / "noise", args.noise_rate)
     codec, link, b, g = results["codec"], results["transport"], results["bridge"], results["graph"]
+    noise = results["noisy_bus"]
     rows = [
         ("codec: encode one frame, median (us)", f"{codec['encode_us_median']:.1f}"),
         ("codec: decode one frame, median (us)", f"{codec['decode_us_median']:.1f}"),
@@ -298,6 +413,11 @@ def main(argv: list[str] | None = None) -> int:
           for p, r in g["realtime"].items()),
         *((f"graph, real time, plant {p}: true error max (mm)", f"{r['true_tracking_error_max_m'] * 1e3:.2f}")
           for p, r in g["realtime"].items()),
+        (f"noisy bus: random frames sent ({noise['rate_hz']:g}/s)", f"{noise['frames_sent']}"),
+        ("noisy bus: run ended cleanly, no step missing", "yes" if noise["ended_cleanly"] else "no"),
+        ("noisy bus: frames refused by the truck / the bridge",
+         f"{noise['truck_refused_total']} / {noise['bridge_refused_total']}"),
+        ("noisy bus: true error rms, noisy / clean", f"{noise['true_tracking_error_rms_noisy_over_clean']:.4f}"),
     ]
     print(f"{'figure':52s} {'value':>14s}")
     for name, value in rows:
