@@ -1,8 +1,8 @@
 """The simulated driver: paths, pure pursuit on the handwheel, open-loop handwheel profiles.
 
-Closed loop (double lane change after ISO 3888-1's layout, figure 8), the
-driver looks ahead along the path from the middle of the tandem and asks
-for the wheel angle that puts the truck on pure pursuit's arc to the
+Closed loop (double lane change after ISO 3888-1's layout, figure 8, lane
+keeping on a straight road or into a curve), the driver looks ahead along
+the path from the middle of the tandem and asks for the wheel angle that puts the truck on pure pursuit's arc to the
 lookahead point at steady state,
 
 .. math:: \\delta = \\arctan\\left(\\frac{\\delta_1}{\\kappa}(v_x)\\,\\frac{2\\sin\\alpha}{l_d}\\right),
@@ -28,7 +28,7 @@ import numpy as np
 from dcsteer_plant.parameters import DriverParameters, VehicleParameters
 from dcsteer_plant.vehicle import steer_per_curvature_m
 
-CLOSED_LOOP = ("double_lane_change", "figure_eight")
+CLOSED_LOOP = ("double_lane_change", "figure_eight", "lane_keep")
 OPEN_LOOP = ("sinusoid", "square", "dry_park")
 KINDS = CLOSED_LOOP + OPEN_LOOP
 
@@ -43,8 +43,9 @@ _NEAREST_WINDOW_POINTS = 60
 class Scenario:
     """What the driver does and how fast the truck goes.
 
-    ``path_size_m`` is the lane offset of the double lane change or the loop
-    radius of the figure 8; ``amplitude_rad`` and ``frequency_hz`` shape the
+    ``path_size_m`` is the lane offset of the double lane change, the loop
+    radius of the figure 8, or the radius of lane keeping's curve (0: a
+    straight road); ``amplitude_rad`` and ``frequency_hz`` shape the
     open-loop handwheel profiles. The engine runs at ``engine_speed_rpm``;
     with ``engine_sweep_s`` > 0 it ramps linearly from there to
     ``engine_speed_end_rpm`` over that time and stays there (the pump speed
@@ -127,6 +128,33 @@ def double_lane_change_gates(lane_offset_m: float, vehicle_width_m: float) -> tu
     )
 
 
+#: Lane keeping: the straight lane before the curve begins, m.
+LANE_KEEP_STRAIGHT_M = 100.0
+
+
+def lane_keep_path(curve_radius_m: float, length_m: float) -> np.ndarray:
+    """A lane's centre line: straight for LANE_KEEP_STRAIGHT_M, then a left curve of ``curve_radius_m`` (a
+    straight road if 0), ``length_m`` long in all, as (N, 2) points."""
+    s = np.arange(-20.0, length_m, _PATH_SPACING_M)
+    if curve_radius_m <= 0.0:
+        return np.column_stack((s, np.zeros_like(s)))
+    arc = np.maximum(s - LANE_KEEP_STRAIGHT_M, 0.0) / curve_radius_m  # the angle turned so far
+    x = np.where(s <= LANE_KEEP_STRAIGHT_M, s, LANE_KEEP_STRAIGHT_M + curve_radius_m * np.sin(arc))
+    y = np.where(s <= LANE_KEEP_STRAIGHT_M, 0.0, curve_radius_m * (1.0 - np.cos(arc)))
+    return np.column_stack((x, y))
+
+
+def distance_to_path_m(path: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+    """Each point's distance to the polyline ``path`` (N, 2), m: to its nearest segment."""
+    start, end = path[:-1], path[1:]
+    along = end - start
+    length2 = np.maximum(np.sum(along**2, axis=1), 1e-12)
+    points = np.column_stack((x_m, y_m))[:, None, :]
+    t = np.clip(np.sum((points - start) * along, axis=2) / length2, 0.0, 1.0)
+    nearest = start + t[..., None] * along
+    return np.asarray(np.min(np.linalg.norm(points - nearest, axis=2), axis=1))
+
+
 def figure_eight_path(radius_m: float, laps: int) -> np.ndarray:
     """Two tangent circles through the origin (left loop, then right loop), ``laps`` times."""
     count = max(16, int(2.0 * math.pi * radius_m / _PATH_SPACING_M))
@@ -151,6 +179,8 @@ class Driver:
             points = double_lane_change_path(scenario.path_size_m, length)
         elif scenario.kind == "figure_eight":
             points = figure_eight_path(scenario.path_size_m, laps=5)
+        elif scenario.kind == "lane_keep":
+            points = lane_keep_path(scenario.path_size_m, 40.0 * max(scenario.speed_m_s, 1.0) + 200.0)
         else:
             points = np.zeros((0, 2))
         # Python floats: the search below runs point by point, compiled (dcsteer_plant/setup.py).

@@ -23,6 +23,25 @@ scenarios:
     engine_speed_rpm: 1000.0
     amplitude_rad: 0.0
     frequency_hz: 0.0
+  lane_keep:
+    description: lane keeping on a straight road, closed loop (chapter 6's fallbacks keep the lane)
+    kind: lane_keep
+    speed_m_s: 25.0
+    duration_s: 20.0
+    path_size_m: 0.0
+    engine_speed_rpm: 1400.0
+    amplitude_rad: 0.0
+    frequency_hz: 0.0
+  lane_keep_curve:
+    description: lane keeping into a curve, 100 m straight then a 250 m radius to the left, closed loop
+    kind: lane_keep
+    speed_m_s: 25.0
+    duration_s: 20.0
+    # Assumption: 250 m, a highway curve the FL60 takes at 25 m/s (0.26 g).
+    path_size_m: 250.0
+    engine_speed_rpm: 1400.0
+    amplitude_rad: 0.0
+    frequency_hz: 0.0
   sinusoid:
     description: open-loop sinusoidal handwheel (figures 5.8, 5.11, 5.14)
     kind: sinusoid

@@ -217,6 +217,7 @@ class ClosedLoopRun:
     clutch_engaged: np.ndarray  # true
     yaw_moment_request_nm: np.ndarray
     x_m: np.ndarray  # true x of the centre of gravity
+    heading_rad: np.ndarray  # true
     estimates: dict[str, np.ndarray]  # the law's parameter estimates by name (eta_1_m_s for ARC II)
 
     @property
@@ -362,6 +363,7 @@ def run_closed_loop(
             ("clutch_engaged", truth.clutch_engaged),
             ("yaw_moment_request_nm", failsafe.yaw_moment_nm),
             ("x_m", truth.x_m),
+            ("heading_rad", truth.heading_rad),
         ):
             rows[name].append(value)
         for name in estimates.keys() | steer.parameter_estimates.keys():

@@ -270,6 +270,7 @@ def _random_frames(rate_hz: float, stop: threading.Event, url: str, sent: list[i
 
     import can
 
+    from dcsteer_plant.can_bus import close_bus
     from dcsteer_plant.can_codec import FD_LENGTHS, STEERING_TO_TRUCK, TRUCK_TO_STEERING, CanCodec, default_dbc_path
 
     codec = CanCodec(default_dbc_path())
@@ -299,13 +300,16 @@ def _random_frames(rate_hz: float, stop: threading.Event, url: str, sent: list[i
                 message = can.Message(arbitration_id=frame.frame_id, is_extended_id=frame.is_extended_frame,
                                       is_fd=frame.is_fd, bitrate_switch=frame.is_fd,
                                       data=rng.randbytes(frame.length))
-            bus.send(message)
+            try:
+                bus.send(message)
+            except OSError:  # the run ended and its truck closed the bus
+                return
             sent[0] += 1
             due += 1.0 / rate_hz
             if (wait := due - time.perf_counter()) > 0:
                 time.sleep(wait)
     finally:
-        bus.shutdown()
+        close_bus(bus)
 
 
 def _refusals(bag: Path) -> dict[str, dict[str, int]]:

@@ -48,7 +48,14 @@ import yaml
 
 from dcsteer_common.config import share_path
 from dcsteer_failsafe.supervisor import Mode
-from dcsteer_plant.driver import Gate, Scenario, double_lane_change_gates, double_lane_change_path
+from dcsteer_plant.driver import (
+    Gate,
+    Scenario,
+    distance_to_path_m,
+    double_lane_change_gates,
+    double_lane_change_path,
+    lane_keep_path,
+)
 from dcsteer_plant.faults import HOSE_BURST, PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
 from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_tools.batch_sim import ClosedLoopRun, controller_parameters, run_closed_loop
@@ -61,9 +68,9 @@ DURATION_S = 10.0
 ENGINE_SPEED_RPM = 1400.0
 
 
-def run_case(case: str, speed_m_s: float, fault_at_s: float, seed: int = 1) -> ClosedLoopRun:
-    """One lane change of ``case`` at ``speed_m_s``, the pump lost (the castered cases: both hoses burst) at
-    ``fault_at_s`` (except ``front``)."""
+def case_setup(case: str, fault_at_s: float) -> tuple[Any, list[Fault], bool]:
+    """The controllers, the faults and whether the supervisor runs, for ``case`` with its fault at
+    ``fault_at_s`` (the pump lost; the castered cases: both hoses burst; none for ``front``)."""
     if case not in CASES:
         raise ValueError(f"case {case!r} is not one of {', '.join(CASES)}")
     controllers = controller_parameters("single_rack")
@@ -80,11 +87,54 @@ def run_case(case: str, speed_m_s: float, fault_at_s: float, seed: int = 1) -> C
     faults = [] if case == "front" else [lost]
     if case in ("clutch", "braking"):
         faults.append(Fault(REAR_ACTUATOR_UNAVAILABLE, "", 0.0, True, fault_at_s))
+    return controllers, faults, case != "none"
+
+
+def run_case(case: str, speed_m_s: float, fault_at_s: float, seed: int = 1) -> ClosedLoopRun:
+    """One lane change of ``case`` at ``speed_m_s``, its fault at ``fault_at_s`` (case_setup)."""
+    controllers, faults, supervise = case_setup(case, fault_at_s)
     scenario = Scenario("double_lane_change", speed_m_s, ENGINE_SPEED_RPM, LANE_OFFSET_M, 0.0, 0.0)
     return run_closed_loop(
         fl60_parameters("single_rack"), scenario, controllers, DURATION_S, seed, faults=faults,
-        supervise=case != "none",
+        supervise=supervise,
     )
+
+
+#: Lane keeping after a loss: the roads (lane_keep's curve radius, m; 0 straight), speeds, fallbacks and targets.
+LANE_KEEP_ROADS_M = {"straight": 0.0, "curve 250 m": 250.0}
+LANE_KEEP_SPEEDS_M_S = (15.0, 25.0)
+LANE_KEEP_CASES = ("front", "rear_axle", "clutch", "braking")
+LANE_KEEP_FAULT_AT_S = 2.0
+LANE_KEEP_DURATION_S = 20.0
+#: Largest distance of the front axle from the lane centre after the loss, m (the fail-safe's acceptance).
+LANE_KEEP_TARGETS_M = {"rear_axle": 0.5, "clutch": 1.0}
+
+
+def lane_keep_row(road: str, speed_m_s: float, case: str, seed: int = 1) -> dict[str, Any]:
+    """Lane keeping on ``road`` at ``speed_m_s`` with ``case``'s loss at LANE_KEEP_FAULT_AT_S: how far the front
+    axle strays from the lane centre after it, and the mode the supervisor ended in."""
+    controllers, faults, supervise = case_setup(case, LANE_KEEP_FAULT_AT_S)
+    radius_m = LANE_KEEP_ROADS_M[road]
+    scenario = Scenario("lane_keep", speed_m_s, ENGINE_SPEED_RPM, radius_m, 0.0, 0.0)
+    truck = fl60_parameters("single_rack")
+    run = run_closed_loop(truck, scenario, controllers, LANE_KEEP_DURATION_S, seed, faults=faults,
+                          supervise=supervise)
+    front_x = run.x_m + truck.vehicle.front_axle_x_m * np.cos(run.heading_rad)
+    front_y = run.lateral_position_m + truck.vehicle.front_axle_x_m * np.sin(run.heading_rad)
+    after = run.time_s >= LANE_KEEP_FAULT_AT_S
+    path = lane_keep_path(radius_m, float(np.max(run.x_m)) + radius_m + 50.0)
+    offset = distance_to_path_m(path, front_x[after], front_y[after])
+    return {"road": road, "speed_m_s": speed_m_s, "case": case, "front_axle_offset_max_m": float(np.max(offset)),
+            "target_m": LANE_KEEP_TARGETS_M.get(case), "final_mode": Mode(int(run.failsafe_mode[-1])).name,
+            "rear_wheel_angle_peak_rad": float(np.max(np.abs(run.rear_wheel_angle_rad)))}
+
+
+def lane_keep_table(rows: list[dict[str, Any]]) -> str:
+    """The lane-keeping table as text."""
+    header = f"{'road':<13}{'speed':>6} {'case':<11}{'front axle off m':>17}{'target m':>9}  {'final mode':<21}"
+    return _text_table(header, (
+        f"{r['road']:<13}{r['speed_m_s']:>6.1f} {r['case']:<11}{r['front_axle_offset_max_m']:>17.3f}"
+        f"{_fmt(r['target_m'], 1):>9}  {r['final_mode']:<21}" for r in rows))
 
 
 #: The gentle steering of the yaw-tracking table: speeds, desired lateral accelerations, the handwheel frequency.
@@ -95,15 +145,20 @@ YAW_DURATION_S = 12.0
 YAW_SETTLE_S = 2.0  # the error counts from here (the fault at 0.5 s, the hand-over after it)
 #: Front (what is lost) and the castered front's filter of each yaw-tracking run.
 YAW_CASES = (("locked", "locked"), ("castered", "locked"), ("castered", "castered"))
+#: Large steering (figure 6.11): where the tires or the rear axle's angle saturate; feedforward alone against
+#: feedforward and feedback (6.26), front locked.
+YAW_LARGE_G = 0.3
 GRAVITY_M_S2 = 9.81
 
 
 def yaw_tracking_row(speed_m_s: float, acceleration_g: float, front: str, castered_front_filter: str,
-                     seed: int = 1) -> dict[str, Any]:
-    """One gentle sinusoid with the front lost at 0.5 s (``locked``: the pump; ``castered``: both hoses), the
-    handwheel sized so the desired yaw rate (6.12) peaks at ``acceleration_g`` of lateral acceleration."""
+                     seed: int = 1, *, feedback: bool = True) -> dict[str, Any]:
+    """One sinusoid with the front lost at 0.5 s (``locked``: the pump; ``castered``: both hoses), the
+    handwheel sized so the desired yaw rate (6.12) peaks at ``acceleration_g`` of lateral acceleration; without
+    ``feedback``, the feedforward alone (6.26's gain 0)."""
     base = controller_parameters("single_rack")
-    failsafe = dataclasses.replace(base.failsafe, castered_front_filter=castered_front_filter)
+    failsafe = dataclasses.replace(base.failsafe, castered_front_filter=castered_front_filter,
+                                   yaw_rate_gain_s=base.failsafe.yaw_rate_gain_s if feedback else 0.0)
     controllers = dataclasses.replace(base, failsafe=failsafe)
     steady_yaw_gain = failsafe.vehicle.steady_yaw_gains(speed_m_s)[0]
     front_angle_rad = acceleration_g * GRAVITY_M_S2 / speed_m_s / steady_yaw_gain
@@ -115,7 +170,7 @@ def yaw_tracking_row(speed_m_s: float, acceleration_g: float, front: str, caster
     error = run.yaw_rate_rad_s[after] - run.desired_yaw_rate_rad_s[after]
     desired = run.desired_yaw_rate_rad_s[after]
     return {
-        "speed_m_s": speed_m_s, "acceleration_g": acceleration_g, "front": front,
+        "speed_m_s": speed_m_s, "acceleration_g": acceleration_g, "front": front, "feedback": feedback,
         "filter": "6.24" if front == "castered" and castered_front_filter == "castered" else "6.16",
         "taken_for_castered": bool(np.any(run.front_castered)),
         "yaw_rate_error_share": float(np.sqrt(np.mean(error**2)) / np.sqrt(np.mean(desired**2))),
@@ -133,6 +188,30 @@ def yaw_table(rows: list[dict[str, Any]]) -> str:
         f"{'castered' if r['taken_for_castered'] else 'locked':<10}{r['yaw_rate_error_share']:>16.3f}"
         f"{np.degrees(r['rear_wheel_angle_peak_rad']):>9.2f}{np.degrees(r['front_wheel_angle_range_rad']):>16.2f}"
         for r in rows))
+
+
+def yaw_large_rows(seed: int = 1) -> list[dict[str, Any]]:
+    """YAW_LARGE_G at every yaw-tracking speed, front locked: 6.16 alone and with 6.26, and the share of the
+    feedforward's RMS error the feedback leaves."""
+    rows = []
+    for speed in YAW_SPEEDS_M_S:
+        alone, both = (yaw_tracking_row(speed, YAW_LARGE_G, "locked", "locked", seed, feedback=f)
+                       for f in (False, True))
+        rows.append({"speed_m_s": speed, "acceleration_g": YAW_LARGE_G,
+                     "feedforward_error_share": alone["yaw_rate_error_share"],
+                     "with_feedback_error_share": both["yaw_rate_error_share"],
+                     "feedback_over_feedforward": both["yaw_rate_error_share"] / alone["yaw_rate_error_share"],
+                     "rear_wheel_angle_peak_rad": both["rear_wheel_angle_peak_rad"]})
+    return rows
+
+
+def yaw_large_table(rows: list[dict[str, Any]]) -> str:
+    """The large-steering table as text."""
+    header = f"{'speed':>6} {'g':>5}{'ff err/desired':>15}{'ff+fb err/desired':>18}{'fb/ff':>7}{'rear deg':>9}"
+    return _text_table(header, (
+        f"{r['speed_m_s']:>6.1f} {r['acceleration_g']:>5.2f}{r['feedforward_error_share']:>15.3f}"
+        f"{r['with_feedback_error_share']:>18.3f}{r['feedback_over_feedforward']:>7.2f}"
+        f"{np.degrees(r['rear_wheel_angle_peak_rad']):>9.2f}" for r in rows))
 
 
 def _text_table(header: str, lines: Iterable[str]) -> str:
@@ -211,6 +290,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             rows.append({"speed_m_s": speed, "case": case, **figures(run, args.fault_at, width)})
     yaw_rows = [yaw_tracking_row(speed, g, front, castered_filter) for speed in YAW_SPEEDS_M_S
                 for g in YAW_ACCELERATIONS_G for front, castered_filter in YAW_CASES]
+    large_rows = yaw_large_rows()
+    lane_rows = [lane_keep_row(road, speed, case) for road in LANE_KEEP_ROADS_M for speed in LANE_KEEP_SPEEDS_M_S
+                 for case in LANE_KEEP_CASES]
     wall_s = time.perf_counter() - start
     host = machine()
     print(f"machine: {host['platform']}, {host['cpu']}, Python {host['python']}, commit {host['commit']}")
@@ -224,9 +306,17 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"lateral acceleration; the front lost at 0.5 s (locked: the pump; castered: both hoses burst); "
           f"RMS of yaw rate minus desired over RMS of desired after {YAW_SETTLE_S:g} s")
     print(yaw_table(yaw_rows))
+    print(f"\nlarge steering (figure 6.11): {YAW_LARGE_G:g} g, front locked; the feedforward (6.16) alone and with "
+          "the yaw-rate feedback (6.26); fb/ff: the share of the feedforward's error the feedback leaves")
+    print(yaw_large_table(large_rows))
+    print(f"\nlane keeping: the driver holds the lane centre, the front lost at {LANE_KEEP_FAULT_AT_S:g} s (the pump;"
+          " clutch and braking: the rear actuator too); front axle off: its largest distance from the lane "
+          "centre after the loss")
+    print(lane_keep_table(lane_rows))
     if args.json is not None:
         document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,
-                    "rows": rows, "yaw_tracking_rows": yaw_rows}
+                    "rows": rows, "yaw_tracking_rows": yaw_rows, "yaw_large_rows": large_rows,
+                    "lane_keep_rows": lane_rows}
         args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0
 

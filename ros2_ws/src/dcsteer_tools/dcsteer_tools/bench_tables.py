@@ -15,6 +15,7 @@ page differs from what its JSON gives.
 from __future__ import annotations
 
 import json
+import math
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -99,12 +100,40 @@ def failsafe_yaw_tracking(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def failsafe_yaw_large(doc: dict[str, Any]) -> str:
+    """Large steering after a lost front: the feedforward alone against the feedforward and feedback."""
+    lines = ["| speed | lateral acceleration | 6.16 alone | 6.16 + 6.26 | left by the feedback | rear peak |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['speed_m_s']:g} m/s | {r['acceleration_g']:g} g | {100 * r['feedforward_error_share']:.1f} % | "
+              f"{100 * r['with_feedback_error_share']:.1f} % | {100 * r['feedback_over_feedforward']:.0f} % | "
+              f"{math.degrees(r['rear_wheel_angle_peak_rad']):.1f} deg |" for r in doc["yaw_large_rows"]]
+    return "\n".join(lines)
+
+
+def failsafe_lane_keep(doc: dict[str, Any]) -> str:
+    """Lane keeping after a lost front: the front axle's largest distance from the lane centre, by road, speed
+    and fallback, against the acceptance."""
+    rows = doc["lane_keep_rows"]
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    lines = ["| road | speed | " + " | ".join(cases) + " |", "| --- | --- |" + " --- |" * len(cases)]
+    for road, speed in dict.fromkeys((r["road"], r["speed_m_s"]) for r in rows):
+        cells = []
+        for case in cases:
+            (row,) = [r for r in rows if (r["road"], r["speed_m_s"], r["case"]) == (road, speed, case)]
+            target = "" if row["target_m"] is None else f" ({row['target_m']:g})"
+            cells.append(f"{row['front_axle_offset_max_m']:.2f} m{target}")
+        lines.append(f"| {road} | {speed:g} m/s | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 #: Each generated table: the JSON it comes from (in docs/benchmarks/) and its renderer.
 TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "tracking_perturbed": ("tracking.json", tracking_perturbed),
     "graph_layouts": ("graph.json", graph_layouts),
     "failsafe_lane_change": ("failsafe.json", failsafe_lane_change),
     "failsafe_yaw_tracking": ("failsafe.json", failsafe_yaw_tracking),
+    "failsafe_yaw_large": ("failsafe.json", failsafe_yaw_large),
+    "failsafe_lane_keep": ("failsafe.json", failsafe_lane_keep),
 }
 
 

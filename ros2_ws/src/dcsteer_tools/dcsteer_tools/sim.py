@@ -243,8 +243,7 @@ def add_process_option(parser: argparse.ArgumentParser) -> None:
 def add_parser(sub: Any) -> None:
     """The ``sim`` subcommand's options."""
     sim = sub.add_parser("sim", help="run the whole graph on the simulated truck, record it, report on it")
-    sim.add_argument("--scenario", default="double_lane_change",
-                     choices=["double_lane_change", "figure8", "sinusoid", "square", "dry_park"])
+    sim.add_argument("--scenario", default="double_lane_change", choices=list(scenarios()))
     sim.add_argument("--speed", type=float, metavar="M_S", help="truck speed, m/s (default: the scenario's)")
     sim.add_argument("--duration", type=float, metavar="SECONDS", help="simulated time (default: the scenario's)")
     sim.add_argument("--fault", action="append", default=[], metavar="KIND@SECONDS",

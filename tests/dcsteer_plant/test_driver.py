@@ -1,0 +1,42 @@
+"""The simulated driver's paths: lane keeping's road against its closed form, and a truck that keeps its lane."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dcsteer_plant.driver import LANE_KEEP_STRAIGHT_M, Scenario, distance_to_path_m, lane_keep_path
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
+
+
+def test_the_lane_keeping_road_is_straight_then_an_arc_of_its_radius_tangent_to_it() -> None:
+    path = lane_keep_path(250.0, 600.0)
+    straight = path[path[:, 0] <= LANE_KEEP_STRAIGHT_M]
+    assert np.all(straight[:, 1] == 0.0)
+    curve = path[len(straight):]
+    # Every point of the curve is 250 m from the centre (100, 250) and to the left of the straight.
+    assert np.allclose(np.hypot(curve[:, 0] - LANE_KEEP_STRAIGHT_M, curve[:, 1] - 250.0), 250.0)
+    assert np.all(curve[:, 1] > 0.0)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert np.allclose(steps, 0.5, atol=1e-3)  # evenly spaced, no jump where the arc begins
+    assert np.all(lane_keep_path(0.0, 300.0)[:, 1] == 0.0)
+
+
+def test_the_distance_to_a_path_is_the_distance_to_its_nearest_segment() -> None:
+    path = lane_keep_path(250.0, 600.0)
+    assert np.allclose(distance_to_path_m(path, np.array([50.0, 50.0]), np.array([0.3, -1.2])), [0.3, 1.2])
+    # On the arc's centre line through 30 degrees: the radial distance to the circle.
+    angle = math.radians(30.0)
+    for radius in (249.0, 251.5):
+        x, y = LANE_KEEP_STRAIGHT_M + radius * math.sin(angle), 250.0 - radius * math.cos(angle)
+        assert abs(distance_to_path_m(path, np.array([x]), np.array([y]))[0] - abs(radius - 250.0)) < 1e-3
+
+
+def test_the_truck_keeps_the_centre_of_a_straight_lane() -> None:
+    truck = fl60_parameters("single_rack")
+    scenario = Scenario("lane_keep", 25.0, 1400.0, 0.0, 0.0, 0.0)
+    run = run_closed_loop(truck, scenario, controller_parameters("single_rack", "arc2"), 8.0, seed=1)
+    assert np.max(run.x_m) > 190.0  # it drove on at 25 m/s
+    assert np.max(np.abs(run.lateral_position_m)) < 0.05
