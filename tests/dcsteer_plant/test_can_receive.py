@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 import random
 from collections import Counter
 from typing import Any
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -116,3 +118,28 @@ def test_the_bridge_refuses_a_sensor_frame_before_the_first_step_in_lockstep_and
     assert early.outcome == MALFORMED and "before the first SimulationStep" in early.detail
     command = receiver.receive(codec.encode("ValveCommand", _plain_values(codec, "ValveCommand")), 0.0)
     assert command.outcome == "frame not read here (ValveCommand)"
+
+
+def test_speed_from_another_source_at_100_ms_and_vdc2_at_10_ms_give_vehicle_state_at_100_hz_without_a_drop() -> None:
+    """CCVS1 from the engine at source address 0x17 (not the database's) every 100 ms, VDC2 and WheelAngles every
+    10 ms, not in phase: one /vehicle/state each 10 ms cycle for a second, with the newest speed."""
+    codec = _codec()
+    receiver = CanReceiver(codec, STEP_NS)
+    database_id = codec.message("CCVS1").frame_id
+    messages, newest_speed = [], math.nan
+    for cycle in range(100):
+        t = cycle * 0.010
+        receiver.receive(codec.encode("VDC2", {"yaw_rate_rad_s": 0.01, "lateral_accel_m_s2": 0.1}), t + 0.001)
+        got = receiver.receive(codec.encode("WheelAngles", {"front_wheel_angle_rad": 0.0,
+                                                            "rear_wheel_angle_rad": 0.0}), t + 0.002)
+        assert got.topic == "vehicle/state", got
+        messages.append((newest_speed, got))
+        if cycle % 10 == 0:  # after this cycle's message: the next nine use it again
+            newest_speed = 10.0 + cycle * 0.01
+            own = codec.encode("CCVS1", {"speed_m_s": newest_speed})
+            other_source = Frame((database_id & ~0xFF) | 0x17, True, False, own.data)
+            assert receiver.receive(other_source, t + 0.003).outcome == ACCEPTED
+    assert len(messages) == 100  # every cycle, none dropped for the slow speed
+    assert messages[0][1].notes == ("stale CCVS1 in /vehicle/state",)  # no speed yet: NaN, named
+    for speed, message in messages[1:]:
+        assert not message.notes and message.fields["speed_m_s"] == pytest.approx(speed, abs=0.002), message
