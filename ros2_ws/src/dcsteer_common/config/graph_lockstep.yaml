@@ -1,8 +1,6 @@
 # Timing of the whole graph in lockstep simulation; every node gets this file.
 /**:
   ros__parameters:
-    # Nodes follow the plant's /clock.
-    use_sim_time: true
     graph:
       mode: lockstep
       # Section 7.1: the dSPACE controller ran the ARC at 1 kHz.
@@ -15,3 +13,9 @@
       # was too short beside the test suite (a stalled process made a replay
       # differ in 4 of 31 status messages); 2 s is far above any stall measured.
       command_timeout_s: 2.0
+# Only the recorder follows the plant's /clock, so its log times are the simulation's. Every other
+# node computes from its inputs' stamps (the step) and is spared a 1 kHz /clock: in the composed
+# chain each /clock woke four time sources (7 % less CPU a step for the chain in A/B pairs: docs/benchmarks/sim_time_ab.txt).
+recorder:
+  ros__parameters:
+    use_sim_time: true

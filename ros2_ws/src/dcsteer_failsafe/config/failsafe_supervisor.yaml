@@ -2,9 +2,6 @@
 # wheel angle and rate, yaw moment) come from dcsteer_common's limits file.
 failsafe_supervisor:
   ros__parameters:
-    # The supervisor computes from the stamps of its inputs (the step in lockstep), never from
-    # /clock: without sim time it is spared a 1 kHz /clock from another process (a crossing a step).
-    use_sim_time: false
     # Assumption: 8 mm of piston (about 10 degrees of road wheel) for 50 ms. ARC II's worst
     # error on the perturbed truck is 2.7 mm (bench tracking), PID's 3.2 mm; a front that
     # cannot hold 8 mm is not steering. Section 6 names the failures (pump flow, electrics,
