@@ -572,11 +572,14 @@ def test_a_dead_front_node_is_declared_lost_by_the_supervisor_and_the_plant_runs
         assert max(stamps[topic]) == pytest.approx(4.0), topic
     lost = [s for s in statuses if "front lost" in s.reason]
     assert lost, [s.reason for s in statuses]
-    # The first step the supervisor computed without the front's message: its status names the silence. The
-    # bag's last message of the dead node may be earlier: a SIGKILLed publisher's last messages die with it
-    # when the recorder lags the chain, as the supervisor heard them in time.
-    missed_s = _stamp_s(next(s for s in statuses if "front_silent" in s.reason or "controller_holding" in s.reason))
-    assert max(stamps[output]) < missed_s <= killed_at_s + 1.0, (max(stamps[output]), missed_s, killed_at_s)
+    # The first step the supervisor computed without the front's message: the first status after the dead
+    # node's last recorded message that names the silence (one at start-up, before the graph armed, is no
+    # loss). The bag's last message of the dead node may be earlier than the last one sent: a SIGKILLed
+    # publisher's last messages die with it when the recorder lags the chain, as the supervisor heard them.
+    recorded_s = max(stamps[output])
+    missed_s = _stamp_s(next(s for s in statuses if _stamp_s(s) > recorded_s
+                             and ("front_silent" in s.reason or "controller_holding" in s.reason)))
+    assert missed_s <= killed_at_s + 1.0, (recorded_s, missed_s, killed_at_s)
     # Lost 0.1 s (failsafe_supervisor.yaml: controller_hold_confirm_s) after the front's last message.
     assert _stamp_s(lost[0]) - (missed_s - 0.001) <= 0.1 + 1e-6, (missed_s, _stamp_s(lost[0]), lost[0].reason)
     assert lost[-1].mode_name in ("REAR_AXLE", "CLUTCH") and _stamp_s(lost[-1]) == pytest.approx(4.0)
