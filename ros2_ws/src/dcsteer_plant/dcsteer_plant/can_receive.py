@@ -104,7 +104,6 @@ class CanReceiver:
     def receive(self, frame: Frame, receipt_s: float) -> Received:
         """The outcome of ``frame``, received at ``receipt_s`` (the bus's clock, s); never raises for what a
         frame holds."""
-        name = None
         try:
             step_frame = None
             # A frame is told apart from its neighbours on one clock: the step in lockstep, else the receipt.

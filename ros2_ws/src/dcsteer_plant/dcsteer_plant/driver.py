@@ -128,6 +128,9 @@ def double_lane_change_gates(lane_offset_m: float, vehicle_width_m: float) -> tu
     )
 
 
+#: Points whose distances to a path are computed at once (a 20 s run against a 1,600-segment path would
+#: otherwise hold arrays of about 0.5 GB).
+_DISTANCE_CHUNK_POINTS = 500
 #: Lane keeping: the straight lane before the curve begins, m.
 LANE_KEEP_STRAIGHT_M = 100.0
 
@@ -149,10 +152,14 @@ def distance_to_path_m(path: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np
     start, end = path[:-1], path[1:]
     along = end - start
     length2 = np.maximum(np.sum(along**2, axis=1), 1e-12)
-    points = np.column_stack((x_m, y_m))[:, None, :]
-    t = np.clip(np.sum((points - start) * along, axis=2) / length2, 0.0, 1.0)
-    nearest = start + t[..., None] * along
-    return np.asarray(np.min(np.linalg.norm(points - nearest, axis=2), axis=1))
+    all_points = np.column_stack((x_m, y_m))
+    out = np.empty(len(all_points))
+    for first in range(0, len(all_points), _DISTANCE_CHUNK_POINTS):  # points x segments arrays stay small
+        points = all_points[first:first + _DISTANCE_CHUNK_POINTS, None, :]
+        t = np.clip(np.sum((points - start) * along, axis=2) / length2, 0.0, 1.0)
+        nearest = start + t[..., None] * along
+        out[first:first + len(points)] = np.min(np.linalg.norm(points - nearest, axis=2), axis=1)
+    return out
 
 
 def figure_eight_path(radius_m: float, laps: int) -> np.ndarray:
