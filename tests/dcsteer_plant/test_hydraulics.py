@@ -66,18 +66,24 @@ def test_blocked_cylinder_builds_pressure_at_q_over_c() -> None:
     assert built == pytest.approx(APPENDIX_FLOW_M3_S * steps * DT_S / cap_b, rel=0.01)
 
 
-def test_relief_valves_cap_the_pressure() -> None:
+def test_relief_valves_cap_the_pressure_and_relieve_into_the_low_side() -> None:
+    """The high side stops at the relief setting over the charge gallery, and what the relief passes stays
+    in the circuit: the pump's full flow against a blocked piston leaves the charge pressure at its relief."""
     params = parameters("single_rack")
     cyl = blocked(params)
     charge = charge_flow_m3_s(params.charge, 4562.0)
-    relief = params.circuit.tank_pressure_pa + params.circuit.relief_above_tank_pa
+    charge_relief = params.circuit.tank_pressure_pa + params.charge.relief_above_tank_pa
     override = APPENDIX_FLOW_M3_S / params.circuit.relief_conductance_m3_s_pa
     highest = 0.0
     for _ in range(1000):
         step(cyl, APPENDIX_FLOW_M3_S, charge)
-        highest = max(highest, cyl.pressure_b_pa)
+        highest = max(highest, cyl.pressure_b_pa - cyl.pressure_charge_pa)
+    relief = params.circuit.relief_above_low_side_pa
     assert relief < highest <= relief + override * 1.01
-    assert cyl.pressure_b_pa == pytest.approx(relief + override, rel=0.01)
+    assert cyl.pressure_b_pa - cyl.pressure_charge_pa == pytest.approx(relief + override, rel=0.01)
+    # At steady state B passes on what the pump and the internal leakage bring it.
+    assert cyl.relief_flow_m3_s == pytest.approx(cyl.pump_flow_m3_s + cyl.leakage_flow_m3_s, rel=1e-3)
+    assert cyl.pressure_charge_pa >= charge_relief
     assert cyl.pressure_a_pa >= params.circuit.tank_pressure_pa
 
 

@@ -59,9 +59,13 @@ plant:
       tank_pressure_pa: 1.0e5
       # Assumption: 1.2 GPa effective bulk modulus of mineral oil with some hose compliance.
       bulk_modulus_pa: 1.2e9
-      # Assumption: 210 bar high-pressure relief, so the single rack (appendix A, eq. A.1)
-      # overcomes the dry-park moment below (about 4 kN m) with margin; P1 is rated 280 bar.
-      relief_above_tank_pa: 21.0e6
+      # Assumption: the high side limited at 210 bar (190 bar over the 20 bar low side), so the
+      # single rack (appendix A, eq. A.1) overcomes the dry-park moment below (about 4 kN m) with
+      # margin; P1 is rated 280 bar. The relief passes into the low side, as the combined check
+      # and relief valves of closed-circuit pumps do (e.g. US Army TM 5-3895-382-24, 11-9: "high-
+      # pressure oil flows through the relief valve to the low-pressure side of the pump"), so a
+      # stroke against it does not drain the charge circuit.
+      relief_above_low_side_pa: 19.0e6
       # Assumption: 40 L/min pass a relief at 10 bar over cracking.
       relief_conductance_m3_s_pa: 6.7e-10
       # Assumption: anti-cavitation refill, 60 L/min at 1 bar below tank.

@@ -12,12 +12,15 @@ conductance whose branch is found by re-solving until it is consistent
     C_{H,A}\\dot p_A &= -Q_p + A_A\\dot x - Q_{s,i} - Q_{by} - Q_{r,A} + Q_{ch,A} + Q_{cav,A} - Q_{burst,A}\\\\
     C_{H,B}\\dot p_B &= \\phantom{-}Q_p - A_B\\dot x + Q_{s,i} + Q_{by} - Q_{r,B} + Q_{ch,B} + Q_{cav,B}
                         - Q_{burst,B}\\\\
-    C_c\\dot p_c &= Q_{cp} - Q_{sv} - Q_{r,c} - Q_{ch,A} - Q_{ch,B} + Q_{cav,c}\\\\
+    C_c\\dot p_c &= Q_{cp} - Q_{sv} - Q_{r,c} - Q_{ch,A} - Q_{ch,B} + Q_{r,A} + Q_{r,B} + Q_{cav,c}\\\\
     m_{eq}\\ddot x &= -b\\dot x - F_f - A_A p_A + A_B p_B + F_{ext} + F_{stop}
 
 with :math:`C_{H,A} = ((H/2 - x)A_A + V_{dead} + V_{L,A})/K` (4.8),
 :math:`Q_{by} = G_{by}(p_A - p_B)` the bypass valve the clutch opens (section 6.1), and
-:math:`C_{H,B}` likewise (4.10). The pump delivers :math:`Q_p` from port A
+:math:`C_{H,B}` likewise (4.10). The high-pressure reliefs :math:`Q_{r,A}, Q_{r,B}` (4.7's
+:math:`Q_r`) open at a pressure over the low side and pass their flow into it (the charge
+gallery), as the combined check and relief valves of a closed-circuit pump do; only the charge
+relief :math:`Q_{r,c}` returns oil to the tank. The pump delivers :math:`Q_p` from port A
 to port B, so :math:`\\beta > 0` moves the piston to positive :math:`x`, the
 sign of (5.8). The four unknowns of the step are reduced to the piston
 velocity: the pressures are affine in it, and the momentum balance becomes
@@ -55,7 +58,7 @@ class SteeringCylinder:
         self.area_b_m2 = actuator.area_b_m2
         self.half_stroke_m = 0.5 * actuator.stroke_m
         self.tank_pa = circuit.tank_pressure_pa
-        self.relief_pa = circuit.tank_pressure_pa + circuit.relief_above_tank_pa
+        self.relief_over_low_side_pa = circuit.relief_above_low_side_pa
         self.charge_relief_pa = circuit.tank_pressure_pa + charge.relief_above_tank_pa
         self.charge_capacitance_m3_pa = charge.line_volume_m3 / circuit.bulk_modulus_pa
         # Valve conductances and their constant flows (conductance times pressure), used every branch solve.
@@ -67,7 +70,7 @@ class SteeringCylinder:
             charge.relief_conductance_m3_s_pa,
         )
         self._crack_pa = charge.check_cracking_pa
-        self._relief_flow_m3_s = circuit.relief_conductance_m3_s_pa * self.relief_pa
+        self._relief_flow_m3_s = circuit.relief_conductance_m3_s_pa * self.relief_over_low_side_pa
         self._crack_flow_m3_s = charge.check_conductance_m3_s_pa * charge.check_cracking_pa
         self._cavitation_flow_m3_s = circuit.cavitation_conductance_m3_s_pa * self.tank_pa
         self._burst_flow_m3_s = circuit.hose_burst_conductance_m3_s_pa * self.tank_pa
@@ -147,7 +150,7 @@ class SteeringCylinder:
             x_s, v_s, pa_s, pb_s, pc_s = x_k, v_k, pa_k, pb_k, pc_k
         cap_a, cap_b = self.capacitances(x_k)
         area_a, area_b = self.area_a_m2, self.area_b_m2
-        tank, relief, charge_relief = self.tank_pa, self.relief_pa, self.charge_relief_pa
+        tank, relief, charge_relief = self.tank_pa, self.relief_over_low_side_pa, self.charge_relief_pa
         g_relief, g_check, g_cav, g_burst, g_charge_relief = self._conductances
         g_leak = act.internal_leakage_m3_s_pa + pump_conductance_m3_s_pa + bypass_conductance_m3_s_pa
         dp_k = pb_k - pa_k
@@ -177,8 +180,8 @@ class SteeringCylinder:
         previous_solution = (pa, pb, pc, x_new, v, stuck)
         for iteration in range(_MAX_BRANCH_ITERATIONS + 1):
             new_branch = (
-                pa > relief,
-                pb > relief,
+                pa - pc > relief,
+                pb - pc > relief,
                 pc - pa > crack,
                 pc - pb > crack,
                 pa < tank,
@@ -206,12 +209,19 @@ class SteeringCylinder:
             a13 = 0.0
             a23 = 0.0
             r1, r2, r3 = r1_0, r2_0, r3_0
+            # A relief passes g (p - p_c - setting) from its chamber into the charge gallery.
             if relief_a:
                 a11 += g_relief
+                a33 += g_relief
+                a13 -= g_relief
                 r1 += self._relief_flow_m3_s
+                r3 -= self._relief_flow_m3_s
             if relief_b:
                 a22 += g_relief
+                a33 += g_relief
+                a23 -= g_relief
                 r2 += self._relief_flow_m3_s
+                r3 -= self._relief_flow_m3_s
             if check_a:
                 a11 += g_check
                 a33 += g_check
@@ -280,4 +290,4 @@ class SteeringCylinder:
         self.pressure_a_pa, self.pressure_b_pa, self.pressure_charge_pa = pa, pb, pc
         self.pump_flow_m3_s = q_const - pump_conductance_m3_s_pa * (pb - pa)
         self.leakage_flow_m3_s = act.internal_leakage_m3_s_pa * (pa - pb)
-        self.relief_flow_m3_s = g_relief * (max(0.0, pa - relief) + max(0.0, pb - relief))
+        self.relief_flow_m3_s = g_relief * (max(0.0, pa - pc - relief) + max(0.0, pb - pc - relief))

@@ -64,7 +64,8 @@ class CircuitParameters:
 
     tank_pressure_pa: float = quantity(5e4, 5e5, "Pa", "reservoir pressure, absolute")
     bulk_modulus_pa: float = quantity(1e8, 3e9, "Pa", "K, effective bulk modulus of oil and hoses")
-    relief_above_tank_pa: float = quantity(1e6, 5e7, "Pa", "high-pressure relief cracking pressure above tank")
+    relief_above_low_side_pa: float = quantity(1e6, 5e7, "Pa", "high-pressure relief cracking pressure over the "
+                                               "low side (the charge gallery), into which it relieves")
     relief_conductance_m3_s_pa: float = quantity(1e-12, 1e-6, "m^3/(s Pa)", "relief flow per Pa over cracking")
     cavitation_conductance_m3_s_pa: float = quantity(1e-12, 1e-5, "m^3/(s Pa)", "refill from tank below tank pressure")
     hose_burst_conductance_m3_s_pa: float = quantity(1e-12, 1e-5, "m^3/(s Pa)", "flow per Pa out of a burst hose")
