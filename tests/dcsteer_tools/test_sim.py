@@ -171,9 +171,10 @@ def test_process_options_go_to_the_layouts_shared_process_read_as_yaml() -> None
         "steering_chain": {"gc_freeze": True, "cpu_affinity": [0]}}
     assert process_options("controllers", ["process_tap=false"]) == {"controllers": {"process_tap": False}}
     assert process_options("isolated", []) == {}
-    # Real time: without the tap unless asked for (a composed CAN bridge answers sooner without it).
-    assert process_options("composed", [], realtime=True) == {"steering_chain": {"process_tap": False}}
-    assert process_options("composed", ["process_tap=true"], realtime=True) == {"steering_chain": {"process_tap": True}}
+    # Real time: the chain SCHED_FIFO unless asked otherwise.
+    assert process_options("composed", [], realtime=True) == {"steering_chain": {"sched_fifo_priority": 50}}
+    assert process_options("composed", ["sched_fifo_priority=0", "process_tap=false"], realtime=True) == {
+        "steering_chain": {"sched_fifo_priority": 0, "process_tap": False}}
     assert process_options("isolated", [], realtime=True) == {}
 
 

@@ -37,12 +37,11 @@ LAYOUTS = {
 SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
 
 
-#: Process options of the shared process in real time, unless --process-option says otherwise: without the
-#: process tap, because a composed CAN bridge then answered its sensors sooner (sensor to valve median
-#: 14-35 ms in three 20 s runs, against 47 ms-2.9 s in five with the tap: the tap serializes holding the GIL
-#: that the bridge's receive thread needs); on the simulated plant it made little difference. Both are far
-#: from real time on two cores, and one 60 s run each tracked the other way (docs/composition.md).
-REALTIME_PROCESS_OPTIONS = {"process_tap": False}
+#: Process options of the shared process in real time, unless --process-option says otherwise: the 1 kHz
+#: chain SCHED_FIFO at 50, the priority of ros2_control's controller manager (its ``thread_priority``), so
+#: the recorder and the supervisor never preempt a step; where the OS refuses it, the process says so and
+#: runs SCHED_OTHER (docs/composition.md, "Real time").
+REALTIME_PROCESS_OPTIONS = {"sched_fifo_priority": 50}
 
 
 def process_options(layout: str, options: list[str], realtime: bool = False) -> dict[str, dict[str, Any]]:
