@@ -15,7 +15,9 @@ recorder on:
 * sensor to valve: a valve command's arrival at the plant (or at the
   bridge) after the stamp of the sensors it answers, p50, p99, max;
 * CPU of each process, share of one core from the graph's readiness;
-* true tracking error, rms and max, against the same scenario in lockstep.
+* true tracking error, rms and max, against the same scenario in lockstep;
+* the fail-safe verdict: when the supervisor first took the front for lost
+  (a tracking error after it compares a fallback, not the front).
 """
 
 from __future__ import annotations
@@ -68,6 +70,25 @@ def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
     return held, sum(stale.values())
 
 
+def front_lost_at_s(bag: Path) -> float | None:
+    """Seconds from the first /failsafe/status to the first that hands the front over (mode REAR_AXLE or
+    beyond), None if the front steered to the end."""
+    from rosbags.highlevel import AnyReader
+
+    from dcsteer_msgs.msg import FailSafeStatus
+
+    first: int | None = None
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/failsafe/status"]
+        for connection, _, raw in reader.messages(connections=connections):
+            msg = reader.deserialize(raw, connection.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            first = stamp if first is None else first
+            if msg.mode >= FailSafeStatus.REAR_AXLE:
+                return (stamp - first) * 1e-9
+    return None
+
+
 def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
     """One real-time run and its figures."""
     output = _sim(out, "--mode", "realtime", "--duration", str(duration_s), "--plant", plant)
@@ -91,7 +112,12 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
                                   for name, p in processes.items() if p["wall_s_since_ready"]},
         "true_tracking_error_rms_m": metrics["true_tracking_error_rms_m"],
         "true_tracking_error_max_m": metrics["true_tracking_error_max_m"],
+        "front_lost_at_s": front_lost_at_s(out / "bag"),
     }
+
+
+def _lost(at_s: float | None) -> str:
+    return "never" if at_s is None else f"{at_s:.2f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,11 +134,14 @@ def main(argv: list[str] | None = None) -> int:
         _sim(Path(tmp) / "lockstep", "--duration", str(args.duration))
         lockstep = json.loads((Path(tmp) / "lockstep/report/metrics.json").read_text())
         results["lockstep"] = {k: lockstep[k] for k in ("true_tracking_error_rms_m", "true_tracking_error_max_m")}
+        results["lockstep"]["front_lost_at_s"] = front_lost_at_s(Path(tmp) / "lockstep/bag")
         results["realtime"] = {plant: realtime_run(args.duration, Path(tmp) / plant, plant) for plant in plants}
     print(f"{'figure':58s} {'value':>10s} {'target':>9s}")
     rms_lockstep = results["lockstep"]["true_tracking_error_rms_m"]
     print(f"{'lockstep: true tracking error rms / max (mm)':58s} "
           f"{rms_lockstep * 1e3:5.2f}/{results['lockstep']['true_tracking_error_max_m'] * 1e3:4.2f}")
+    print(f"{'lockstep: front declared lost at (s)':58s} {_lost(results['lockstep']['front_lost_at_s']):>10s} "
+          f"{'never':>9s}")
     for plant, run in results["realtime"].items():
         run["tracking_error_rms_ratio"] = run["true_tracking_error_rms_m"] / rms_lockstep
         latency = run["sensor_to_valve_us"]
@@ -129,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
              f"{run['true_tracking_error_rms_m'] * 1e3:5.2f}/{run['true_tracking_error_max_m'] * 1e3:4.2f}", ""),
             ("true tracking error rms, real time / lockstep", f"{run['tracking_error_rms_ratio']:.2f}",
              f"<= {TARGETS['tracking_error_rms_ratio']}"),
+            ("front declared lost at (s)", _lost(run["front_lost_at_s"]), "never"),
             *((f"CPU share of one core, {name}", f"{share:.2f}", "") for name, share in
               run["cpu_share_of_one_core"].items()),
         ]
