@@ -19,6 +19,10 @@ lane change, so the whole manoeuvre is steered by the fallback:
   configured (``castered_front_filter``: the locked front's 6.16) plus (6.26);
 - ``castered_6_24``: the same with (6.24) instead of (6.16).
 
+A last table counts false alarms: healthy runs of each kind of driving with
+every sensor's noise doubled, where the supervisor must stay NORMAL once
+armed.
+
 A second table tracks the yaw rate (6.12) in gentle steering, a 0.3 Hz
 handwheel sinusoid at 0.05 and 0.1 g of the desired lateral acceleration
 (within the rear axle's angle limit from 10 m/s), the pump lost (front
@@ -57,7 +61,7 @@ from dcsteer_plant.driver import (
     lane_keep_path,
 )
 from dcsteer_plant.faults import HOSE_BURST, PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
-from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_plant.parameters import TruckParameters, fl60_parameters
 from dcsteer_tools.batch_sim import ClosedLoopRun, controller_parameters, run_closed_loop
 from dcsteer_tools.bench_tracking import machine
 
@@ -214,6 +218,48 @@ def yaw_large_table(rows: list[dict[str, Any]]) -> str:
         f"{np.degrees(r['rear_wheel_angle_peak_rad']):>9.2f}" for r in rows))
 
 
+#: False alarms: healthy runs of every kind of driving (the sim's scenarios), each sensor's noise at
+#: FALSE_ALARM_NOISE_FACTOR times the nominal, seeds 1..FALSE_ALARM_SEEDS; 20 runs in all.
+FALSE_ALARM_SCENARIOS = {
+    "double lane change 10 m/s": Scenario("double_lane_change", 10.0, ENGINE_SPEED_RPM, LANE_OFFSET_M, 0.0, 0.0),
+    "double lane change 20 m/s": Scenario("double_lane_change", 20.0, ENGINE_SPEED_RPM, LANE_OFFSET_M, 0.0, 0.0),
+    "figure eight 10 m/s": Scenario("figure_eight", 10.0, 1000.0, 25.0, 0.0, 0.0),
+    "lane keeping, 250 m curve, 25 m/s": Scenario("lane_keep", 25.0, ENGINE_SPEED_RPM, 250.0, 0.0, 0.0),
+    "dry park": Scenario("dry_park", 0.0, 2500.0, 0.0, 6.0, 0.5),
+}
+FALSE_ALARM_SEEDS = 4
+FALSE_ALARM_NOISE_FACTOR = 2.0
+FALSE_ALARM_DURATION_S = 10.0
+
+
+def with_sensor_noise(params: TruckParameters, factor: float) -> TruckParameters:
+    """``params`` with every sensor channel's noise standard deviation times ``factor``."""
+    sensors = params.sensors
+    channels = {f.name: getattr(sensors, f.name) for f in dataclasses.fields(sensors)}
+    scaled = {name: dataclasses.replace(c, noise_std=c.noise_std * factor) for name, c in channels.items()}
+    return dataclasses.replace(params, sensors=dataclasses.replace(sensors, **scaled))
+
+
+def false_alarm_row(name: str, seed: int, faults: Sequence[Fault] = ()) -> dict[str, Any]:
+    """One run of FALSE_ALARM_SCENARIOS[``name``] with ``faults`` (none: healthy): when the supervisor, once
+    armed (every input heard for ``arm_after_s``), first left NORMAL, and the worst mode it reached."""
+    controllers = controller_parameters("single_rack")
+    truck = with_sensor_noise(fl60_parameters("single_rack"), FALSE_ALARM_NOISE_FACTOR)
+    run = run_closed_loop(truck, FALSE_ALARM_SCENARIOS[name], controllers, FALSE_ALARM_DURATION_S, seed,
+                          faults=faults)
+    armed = run.time_s >= controllers.failsafe.arm_after_s
+    alarms = np.flatnonzero(armed & (run.failsafe_mode != Mode.NORMAL))
+    return {"scenario": name, "seed": seed, "alarm_at_s": float(run.time_s[alarms[0]]) if alarms.size else None,
+            "worst_mode": Mode(int(np.max(run.failsafe_mode[armed]))).name}
+
+
+def false_alarm_table(rows: list[dict[str, Any]]) -> str:
+    """The false-alarm runs as text."""
+    header = f"{'scenario':<36}{'seed':>5}  {'first alarm s':>13}  {'worst mode':<20}"
+    return _text_table(header, (f"{r['scenario']:<36}{r['seed']:>5}  {_fmt(r['alarm_at_s']):>13}  {r['worst_mode']:<20}"
+                                for r in rows))
+
+
 def _text_table(header: str, lines: Iterable[str]) -> str:
     return "\n".join([header, "-" * len(header), *lines])
 
@@ -293,6 +339,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     large_rows = yaw_large_rows()
     lane_rows = [lane_keep_row(road, speed, case) for road in LANE_KEEP_ROADS_M for speed in LANE_KEEP_SPEEDS_M_S
                  for case in LANE_KEEP_CASES]
+    alarm_rows = [false_alarm_row(name, seed) for name in FALSE_ALARM_SCENARIOS
+                  for seed in range(1, FALSE_ALARM_SEEDS + 1)]
     wall_s = time.perf_counter() - start
     host = machine()
     print(f"machine: {host['platform']}, {host['cpu']}, Python {host['python']}, commit {host['commit']}")
@@ -313,10 +361,16 @@ def main(argv: Sequence[str] | None = None) -> int:
           " clutch and braking: the rear actuator too); front axle off: its largest distance from the lane "
           "centre after the loss")
     print(lane_keep_table(lane_rows))
+    alarms = sum(r["alarm_at_s"] is not None for r in alarm_rows)
+    print(f"\nfalse alarms: healthy runs, every sensor's noise x{FALSE_ALARM_NOISE_FACTOR:g}, "
+          f"{FALSE_ALARM_DURATION_S:g} s; the supervisor leaving NORMAL once armed: {alarms} of {len(alarm_rows)} "
+          "(target 0)")
+    print(false_alarm_table(alarm_rows))
     if args.json is not None:
         document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,
                     "rows": rows, "yaw_tracking_rows": yaw_rows, "yaw_large_rows": large_rows,
-                    "lane_keep_rows": lane_rows}
+                    "lane_keep_rows": lane_rows, "false_alarm_rows": alarm_rows,
+                    "false_alarm_noise_factor": FALSE_ALARM_NOISE_FACTOR}
         args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0
 

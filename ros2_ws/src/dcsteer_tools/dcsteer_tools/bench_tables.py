@@ -21,6 +21,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from dcsteer_failsafe.supervisor import Mode
+
 #: The pages with generated tables, relative to docs/.
 PAGES = ("benchmarks.md", "failsafe.md")
 _BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
@@ -66,6 +68,38 @@ def graph_layouts(doc: dict[str, Any]) -> str:
         cpu = layout["cpu_per_step_us"]
         lines.append(f"| {title}: real-time factor, CPU per step of all processes | "
                      f"{layout['lockstep_real_time_factor']:.2f}x, {sum(cpu.values()):,.0f} us |")
+    return "\n".join(lines)
+
+
+def realtime_runs(doc: dict[str, Any]) -> str:
+    """Each real-time run's figures against their targets, the simulated plant beside the CAN bridge."""
+    runs, targets = doc["realtime"], doc["targets"]
+    plants = [p for p in ("sim", "can") if p in runs]
+    titles = {"sim": "simulated plant", "can": "behind the CAN bridge"}
+
+    def row(title: str, cell: Callable[[str, dict[str, Any]], str]) -> str:
+        return f"| {title} | " + " | ".join(cell(p, runs[p]) for p in plants) + " |"
+
+    def latency(_: str, run: dict[str, Any]) -> str:
+        us = run["sensor_to_valve_us"]
+        return " / ".join(f"{us[k] / 1e3:,.1f}" for k in ("p50_us", "p99_us", "max_us")) + " ms"
+
+    def cpu(_: str, run: dict[str, Any]) -> str:
+        return ", ".join(f"{name} {share:.2f}" for name, share in run["cpu_share_of_one_core"].items())
+
+    p99 = " / ".join(f"{targets['sensor_to_valve_p99_us'][p] / 1e3:g}" for p in plants)
+    lines = ["| figure (target) | " + " | ".join(titles[p] for p in plants) + " |",
+             "| --- |" + " --- |" * len(plants),
+             row(f"overruns, share of steps (<= {targets['overrun_share']})", lambda _, r: f"{r['overrun_share']:.3f}"),
+             row("step lateness p99", lambda _, r: f"{r['step_lateness_p99_us'] / 1e3:.1f} ms"),
+             row(f"steps held on stale inputs, three controllers ({targets['held_on_stale_inputs']})",
+                 lambda _, r: f"{r['held_on_stale_inputs']:,}"),
+             row(f"sensor to valve p50 / p99 / max (p99 <= {p99} ms)", latency),
+             row(f"true tracking error rms, real time / lockstep (<= {targets['tracking_error_rms_ratio']})",
+                 lambda _, r: f"{r['tracking_error_rms_ratio']:.2f}"),
+             row("front declared lost by the supervisor (never)",
+                 lambda _, r: "never" if r["front_lost_at_s"] is None else f"at {r['front_lost_at_s']:.1f} s"),
+             row("CPU, share of one core", cpu)]
     return "\n".join(lines)
 
 
@@ -127,13 +161,28 @@ def failsafe_lane_keep(doc: dict[str, Any]) -> str:
 
 
 #: Each generated table: the JSON it comes from (in docs/benchmarks/) and its renderer.
+def failsafe_false_alarms(doc: dict[str, Any]) -> str:
+    """Healthy runs with the sensors' noise raised: per scenario, the runs and those with an alarm once armed."""
+    rows = doc["false_alarm_rows"]
+    lines = [f"| healthy run, sensor noise x{doc['false_alarm_noise_factor']:g} | runs | alarms once armed (0) "
+             "| worst mode |", "| --- | --- | --- | --- |"]
+    for scenario in dict.fromkeys(r["scenario"] for r in rows):
+        runs = [r for r in rows if r["scenario"] == scenario]
+        alarms = [r for r in runs if r["alarm_at_s"] is not None]
+        worst = max((r["worst_mode"] for r in runs), key=lambda name: Mode[name])
+        lines.append(f"| {scenario} | {len(runs)} | {len(alarms)} | {worst} |")
+    return "\n".join(lines)
+
+
 TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "tracking_perturbed": ("tracking.json", tracking_perturbed),
     "graph_layouts": ("graph.json", graph_layouts),
+    "realtime_runs": ("realtime.json", realtime_runs),
     "failsafe_lane_change": ("failsafe.json", failsafe_lane_change),
     "failsafe_yaw_tracking": ("failsafe.json", failsafe_yaw_tracking),
     "failsafe_yaw_large": ("failsafe.json", failsafe_yaw_large),
     "failsafe_lane_keep": ("failsafe.json", failsafe_lane_keep),
+    "failsafe_false_alarms": ("failsafe.json", failsafe_false_alarms),
 }
 
 

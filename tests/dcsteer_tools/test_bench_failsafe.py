@@ -1,0 +1,34 @@
+"""The false-alarm rows of `bench failsafe`: what they count is the supervisor's own verdict."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from dcsteer_plant.faults import PUMP_LOSS, Fault
+from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_tools.bench_failsafe import FALSE_ALARM_SCENARIOS, false_alarm_row, with_sensor_noise
+
+
+def test_the_noise_factor_scales_every_channels_noise_and_nothing_else() -> None:
+    nominal = fl60_parameters("single_rack")
+    noisy = with_sensor_noise(nominal, 2.0)
+    for field in dataclasses.fields(nominal.sensors):
+        before, after = getattr(nominal.sensors, field.name), getattr(noisy.sensors, field.name)
+        assert after.noise_std == pytest.approx(2.0 * before.noise_std)
+        assert dataclasses.replace(after, noise_std=before.noise_std) == before
+    assert dataclasses.replace(noisy, sensors=nominal.sensors) == nominal
+
+
+def test_a_healthy_figure_eight_raises_no_alarm_and_a_lost_pump_does() -> None:
+    """The 10 m/s figure eight's first turn holds the swash plate at its stop against the relief: the charge
+    pressure must hold, so the supervisor stays NORMAL; the same run with the pump lost is an alarm."""
+    name = "figure eight 10 m/s"
+    assert name in FALSE_ALARM_SCENARIOS
+    healthy = false_alarm_row(name, 1)
+    assert healthy["alarm_at_s"] is None
+    assert healthy["worst_mode"] == "NORMAL"
+    lost = false_alarm_row(name, 1, faults=[Fault(PUMP_LOSS, "", 0.0, True, 2.0)])
+    assert lost["alarm_at_s"] is not None and 2.0 <= lost["alarm_at_s"] < 2.2
+    assert lost["worst_mode"] in ("REAR_AXLE", "CLUTCH", "DIFFERENTIAL_BRAKING", "SAFE_STOP")
