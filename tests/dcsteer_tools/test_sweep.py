@@ -90,6 +90,9 @@ def test_a_sweep_on_a_two_worker_cluster_killed_and_resumed_redoes_only_the_miss
     assert {r["seed"] for r in rows} == {7, 8, 9} and all(r["version"] for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["groups"]["arc2/sine_linear"]["runs"] == 3
+    report = (out / "report/report.html").read_text()
+    worst = summary["groups"]["pid/sine_linear"]["worst_runs"][0]
+    assert f"scripts/dcsteer sweep {spec} --rerun {worst}" in report and report.count("<img ") == 2
     # A row is reproduced exactly in this process.
     rerun = subprocess.run([sys.executable, "-m", "dcsteer_tools.cli", "sweep", str(spec), "--rerun",
                             "p00001-sine_linear-pid"], capture_output=True, text=True, check=True)

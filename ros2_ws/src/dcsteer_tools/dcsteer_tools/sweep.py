@@ -21,7 +21,8 @@ as ``DIR/runs/RUN.parquet``, so ``--resume`` redoes only what is missing; a
 run that raises or gives a NaN is a row with its error; a worker that dies
 is retried once. At the end ``DIR/sweep.parquet`` holds every row (its
 drawn parameters, its seed, the version, its figures) and
-``DIR/summary.json`` the distributions per law and test.
+``DIR/summary.json`` the distributions per law and test, and ``DIR/report``
+the plots and ``report.html`` (:mod:`dcsteer_tools.sweep_report`).
 ``--rerun RUN`` computes one row again in this process.
 """
 
@@ -272,9 +273,11 @@ class _Progress:
 
 
 def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None = None,
-              workers: int | None = None) -> dict[str, Any]:
-    """Every run of ``spec`` not yet in ``out`` (``resume``), then the table and the summary; what was done."""
-    from dcsteer_tools.bench_tracking import machine
+              workers: int | None = None, spec_path: Path | None = None) -> dict[str, Any]:
+    """Every run of ``spec`` not yet in ``out`` (``resume``), then the table, the summary and the report
+    (``out/report``, its reproducing commands naming ``spec_path``); what was done."""
+    from dcsteer_tools.bench_tracking import load_bench, machine
+    from dcsteer_tools.sweep_report import write_sweep_report
 
     runs_dir = out / "runs"
     done = finished_runs(runs_dir)
@@ -305,7 +308,10 @@ def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None
             client.close()
             if scheduler is None and client.cluster is not None:
                 client.cluster.close()
-    summary = _summarize(out, runs_dir, spec)
+    summary, rows = _summarize(out, runs_dir, spec)
+    _, tests = load_bench()
+    write_sweep_report(rows, _spec_json(spec), summary, {name: test.unit for name, test in tests.items()},
+                       out / "report", spec_path=spec_path)
     return {"computed": len(todo), "skipped": len(wanted) - len(todo), **summary}
 
 
@@ -315,11 +321,13 @@ def _spec_json(spec: SweepSpec) -> dict[str, Any]:
             "parameters": {d.parameter: {d.distribution: [d.low, d.high]} for d in spec.draws}}
 
 
-def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> dict[str, Any]:
-    """``sweep.parquet`` of the spec's rows; the true RMS error's distribution per law and test."""
+def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``sweep.parquet`` of the spec's rows; the true RMS error's distribution per law and test, and the rows."""
     import numpy as np
     import pyarrow as pa
     import pyarrow.parquet as pq
+
+    from dcsteer_tools.sweep_report import finished_rows, worst_runs
 
     wanted = set(spec.run_ids())
     tables = [pq.read_table(p) for p in sorted(runs_dir.glob("*.parquet")) if p.stem in wanted]
@@ -330,18 +338,17 @@ def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> dict[str, Any]:
     for law in spec.laws:
         for test in spec.tests:
             mine = [r for r in rows if r.get("law") == law and r.get("test") == test]
-            errors = np.array([r["true_rms"] for r in mine if r.get("error") is None and r.get("true_rms") is not None])
-            worst = sorted((r for r in mine if r.get("error") is None), key=lambda r: -float(r["true_rms"]))[:10]
+            errors = np.array([r["true_rms"] for r in finished_rows(rows, law, test)])
             groups[f"{law}/{test}"] = {
                 "runs": len(mine), "failed": sum(r.get("error") is not None for r in mine),
                 "true_rms_p50": float(np.percentile(errors, 50)) if errors.size else None,
                 "true_rms_p95": float(np.percentile(errors, 95)) if errors.size else None,
                 "true_rms_max": float(errors.max()) if errors.size else None,
-                "worst_runs": [r["run"] for r in worst],
+                "worst_runs": [r["run"] for r in worst_runs(rows, law, test)],
             }
     summary = {"rows": len(rows), "groups": groups}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
+    return summary, rows
 
 
 def table_text(summary: Mapping[str, Any], unit_of: Mapping[str, str]) -> str:
@@ -384,12 +391,13 @@ def run_command(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 1:
             raise SweepError(f"--workers {args.workers}: at least 1")
         out = (args.out or Path.cwd() / "runs" / f"sweep-{args.spec.stem}").resolve()
-        done = run_sweep(spec, out, resume=args.resume, scheduler=args.scheduler, workers=args.workers)
+        done = run_sweep(spec, out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
+                         spec_path=args.spec)
     except SweepError as exc:
         print(f"dcsteer sweep: refused: {exc}", file=sys.stderr)
         return 2
     _, tests = load_bench()
     print(table_text(done, {name: test.unit for name, test in tests.items()}))
     print(f"dcsteer sweep: {done['computed']} run(s) computed, {done['skipped']} already done; "
-          f"table {out / 'sweep.parquet'}, summary {out / 'summary.json'}")
+          f"table {out / 'sweep.parquet'}, summary {out / 'summary.json'}, report {out / 'report/report.html'}")
     return 0
