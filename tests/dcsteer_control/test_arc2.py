@@ -91,14 +91,17 @@ def test_saturation_freezes_adaptation_and_recovers_without_overshoot(
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_non_finite_inputs_hold_last_safe_output(
+def test_non_finite_inputs_hold_the_piston_with_zero_flow(
     steering_parameters: SteeringControllerParameters, limits: SteeringLimits, bad: float
 ) -> None:
+    """A held step commands beta 0 (the cylinder integrates the flow: a held beta would stroke it to its stop)
+    and keeps the last good step's other figures."""
     controller = SteeringController(steering_parameters, limits)
     good = SteeringInputs(0.001, 0.0, 0.0, 0.0, PUMP_RPM, 0.0)
     first = controller.update(replace(good, position_measured_m=bad), DT_S)
     assert (first.beta_command, first.inputs_valid, first.fault) == (0.0, False, InputFault.NOT_FINITE)
     last_good = controller.update(good, DT_S)
+    assert last_good.beta_command > 0.0
     for field in (
         "position_desired_m",
         "velocity_desired_m_s",
@@ -109,7 +112,9 @@ def test_non_finite_inputs_hold_last_safe_output(
         "pressure_difference_pa",
     ):
         held = controller.update(replace(good, **{field: bad}), DT_S)
-        assert held.beta_command == last_good.beta_command
+        assert (held.beta_command, held.beta_feedforward, held.beta_feedback) == (0.0, 0.0, 0.0)
+        assert held.position_desired_m == last_good.position_desired_m
+        assert held.parameter_estimates == last_good.parameter_estimates
         assert not held.inputs_valid and held.fault is InputFault.NOT_FINITE
     assert held.held_count == 8
 
@@ -132,11 +137,11 @@ def test_stale_inputs_and_stopped_pump_are_missing(
 ) -> None:
     controller = SteeringController(steering_parameters, limits)
     good = SteeringInputs(0.001, 0.0, 0.0, 0.0, PUMP_RPM, 0.0)
-    last_good = controller.update(good, DT_S)
+    assert controller.update(good, DT_S).beta_command > 0.0
     stale = controller.update(replace(good, input_age_s=2 * limits.input_timeout_s), DT_S)
-    assert stale.fault is InputFault.STALE and stale.beta_command == last_good.beta_command
+    assert stale.fault is InputFault.STALE and stale.beta_command == 0.0
     stopped = controller.update(replace(good, pump_speed_rpm=0.0), DT_S)
-    assert stopped.fault is InputFault.PUMP_SPEED_LOW and stopped.beta_command == last_good.beta_command
+    assert stopped.fault is InputFault.PUMP_SPEED_LOW and stopped.beta_command == 0.0
     assert controller.update(good, 0.0).fault is InputFault.BAD_TIME_STEP
 
 

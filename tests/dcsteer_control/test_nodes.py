@@ -43,7 +43,7 @@ def _said_until_answered(ros_node: Any, spin: Any, send: Any, answered: Any) -> 
     return False
 
 
-def test_steering_controller_holds_beta_on_nan_and_reports_it(ros_node: Any, spin: Any) -> None:
+def test_steering_controller_holds_the_piston_on_nan_and_reports_it(ros_node: Any, spin: Any) -> None:
     node = _node("steering_controller", "arc_controller.yaml", "lockstep")
     betas: dict[int, float] = {}
     reports: list[str] = []
@@ -79,8 +79,8 @@ def test_steering_controller_holds_beta_on_nan_and_reports_it(ros_node: Any, spi
         node.communicate(timeout=20)
     assert all(math.isfinite(b) for b in betas.values())
     assert betas[99] != 0.0
-    assert all(betas[s] == betas[99] for s in range(100, 110))  # the last safe output, held
-    assert betas[110] != betas[99]
+    assert all(betas[s] == 0.0 for s in range(100, 110))  # no flow: the piston held where it is
+    assert betas[110] != 0.0
 
 
 def test_swash_plate_controller_answers_each_step_with_its_stamp(ros_node: Any, spin: Any) -> None:

@@ -8,7 +8,14 @@ import pytest
 
 from dcsteer_plant.faults import PUMP_LOSS, Fault
 from dcsteer_plant.parameters import fl60_parameters
-from dcsteer_tools.bench_failsafe import FALSE_ALARM_SCENARIOS, false_alarm_row, with_sensor_noise
+from dcsteer_tools.bench_failsafe import (
+    FALSE_ALARM_SCENARIOS,
+    MATRIX_DETECTION_TARGET_S,
+    MATRIX_FAULTS,
+    false_alarm_row,
+    fault_matrix_row,
+    with_sensor_noise,
+)
 
 
 def test_the_noise_factor_scales_every_channels_noise_and_nothing_else() -> None:
@@ -32,3 +39,14 @@ def test_a_healthy_figure_eight_raises_no_alarm_and_a_lost_pump_does() -> None:
     lost = false_alarm_row(name, 1, faults=[Fault(PUMP_LOSS, "", 0.0, True, 2.0)])
     assert lost["alarm_at_s"] is not None and 2.0 <= lost["alarm_at_s"] < 2.2
     assert lost["worst_mode"] in ("REAR_AXLE", "CLUTCH", "DIFFERENTIAL_BRAKING", "SAFE_STOP")
+
+
+def test_a_position_sensor_lost_at_speed_is_caught_at_once_and_the_truck_keeps_its_lane() -> None:
+    """The controllers hold zero flow once the sensor is gone: the lost front stays where it was while the rear
+    axle steers (a held beta stroked it 3.9 deg and put the truck 6.7 m off its lane)."""
+    (fault,) = [f for f in MATRIX_FAULTS if f.label == "sensor_dropout:piston_position"]
+    row = fault_matrix_row("lane keeping 25 m/s", fault, 1)
+    assert row["detected_after_s"] is not None and row["detected_after_s"] <= MATRIX_DETECTION_TARGET_S
+    assert row["named_right"] is True and "controller_holding" in row["named"]
+    assert (row["worst_mode"], row["expected_mode"]) == ("REAR_AXLE", "REAR_AXLE")
+    assert row["lateral_offset_max_m"] < 0.5

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Any
 
@@ -100,9 +100,12 @@ class SteeringController:
 
     - A non-finite input, an input older than ``limits.input_timeout_s``, or
       a pump slower than ``actuator.pump_speed_min_rpm`` (gamma near 0)
-      holds the last good output (beta 0 if none), with ``inputs_valid``
-      false, the ``fault`` and a running ``held_count``; the law's state is
-      not touched. So does a step ``dt_s`` that is not positive.
+      holds the piston where it is: beta 0, with the last good step's other
+      figures, ``inputs_valid`` false, the ``fault`` and a running
+      ``held_count``; the law's state is not touched. So does a step
+      ``dt_s`` that is not positive. The steering cylinder integrates the
+      pump's flow, so a held nonzero beta would stroke it to its stop (as the
+      swash plate controller holds 0 V, not its last voltage).
     - A desired position beyond ``limits.piston_position_max_m`` is limited
       to it and flagged; the desired velocity is limited to
       ``limits.piston_velocity_max_m_s`` and set to 0 where it would push
@@ -186,5 +189,6 @@ class SteeringController:
             fault=InputFault.NONE,
             held_count=self._last.held_count,
         )
-        self._last.remember(output)
+        self._last.remember(replace(output, beta_command=0.0, beta_feedforward=0.0, beta_feedback=0.0,
+                                    saturated=False))
         return output

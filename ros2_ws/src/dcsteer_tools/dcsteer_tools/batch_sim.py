@@ -219,6 +219,8 @@ class ClosedLoopRun:
     x_m: np.ndarray  # true x of the centre of gravity
     heading_rad: np.ndarray  # true
     estimates: dict[str, np.ndarray]  # the law's parameter estimates by name (eta_1_m_s for ARC II)
+    #: (time, mode name, active faults) of the supervisor at its first step and whenever either changed.
+    failsafe_changes: list[tuple[float, str, tuple[str, ...]]]
 
     @property
     def error_measured_m(self) -> np.ndarray:
@@ -231,7 +233,7 @@ class ClosedLoopRun:
         return self.position_true_m - self.position_desired_m
 
 
-_SERIES = [f.name for f in dataclasses.fields(ClosedLoopRun) if f.name != "estimates"]
+_SERIES = [f.name for f in dataclasses.fields(ClosedLoopRun) if f.name not in ("estimates", "failsafe_changes")]
 #: The nodes whose cores the loop computes, in the graph's order within a step (the plant's readings first).
 _CHAIN = step_order()[1:]
 #: What the supervisor commands (held at the start commands when it does not supervise).
@@ -310,6 +312,8 @@ def run_closed_loop(
     late = {topic: STREAMS[topic].applied_late_steps(period) for _, topic in TRUCK_COMMANDS}
     issued: dict[tuple[str, int], SimpleNamespace] = {}  # the truck's commands by (topic, stamp) until applied
     change_step = None if plant_change is None else round(plant_change[0] / dt_s)
+    failsafe_changes: list[tuple[float, str, tuple[str, ...]]] = []
+    last_failsafe: tuple[Any, tuple[str, ...]] | None = None
     for k in range(round(duration_s / dt_s)):
         if k == change_step and plant_change is not None:
             truck.change_hydraulics(plant_change[1])
@@ -366,6 +370,9 @@ def run_closed_loop(
             ("heading_rad", truth.heading_rad),
         ):
             rows[name].append(value)
+        if (failsafe.mode, failsafe.active_faults) != last_failsafe:
+            last_failsafe = (failsafe.mode, failsafe.active_faults)
+            failsafe_changes.append((truth.time_s, failsafe.mode.name, failsafe.active_faults))
         for name in estimates.keys() | steer.parameter_estimates.keys():
             # A held step before the first good one has no estimates: NaN keeps the series aligned.
             estimates.setdefault(name, [math.nan] * k).append(steer.parameter_estimates.get(name, math.nan))
@@ -373,4 +380,5 @@ def run_closed_loop(
     return ClosedLoopRun(
         **{name: np.asarray(values) for name, values in rows.items()},
         estimates={name: np.asarray(values) for name, values in estimates.items()},
+        failsafe_changes=failsafe_changes,
     )

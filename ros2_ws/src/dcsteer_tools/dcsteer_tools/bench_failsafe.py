@@ -60,7 +60,18 @@ from dcsteer_plant.driver import (
     double_lane_change_path,
     lane_keep_path,
 )
-from dcsteer_plant.faults import HOSE_BURST, PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
+from dcsteer_plant.faults import (
+    HOSE_BURST,
+    PUMP_LOSS,
+    REAR_ACTUATOR_UNAVAILABLE,
+    SENSOR_DRIFT,
+    SENSOR_DROPOUT,
+    SENSOR_NOISE,
+    SENSOR_STUCK,
+    SWASH_PLATE_STUCK,
+    VALVE_STUCK,
+    Fault,
+)
 from dcsteer_plant.parameters import TruckParameters, fl60_parameters
 from dcsteer_tools.batch_sim import ClosedLoopRun, controller_parameters, run_closed_loop
 from dcsteer_tools.bench_tracking import machine
@@ -260,6 +271,103 @@ def false_alarm_table(rows: list[dict[str, Any]]) -> str:
                                 for r in rows))
 
 
+@dataclasses.dataclass(frozen=True)
+class MatrixFault:
+    """A fault of the matrix: what is injected, and what the supervisor should make of it.
+
+    ``front`` faults lose the front on the move (REAR_AXLE) and only degrade it at standstill; the others
+    degrade. ``names`` are the supervisor's fault names that identify the cause; empty where no detector that
+    could name it exists (the sensor residuals).
+    """
+
+    label: str
+    kind: str
+    target: str = ""
+    magnitude: float = 0.0
+    front: bool = True
+    names: tuple[str, ...] = ()
+
+
+MATRIX_FAULTS = (
+    MatrixFault("pump_loss", PUMP_LOSS, names=("pump_speed_low",)),
+    MatrixFault("swash_plate_stuck", SWASH_PLATE_STUCK, names=("swash_plate_not_following",)),
+    MatrixFault("valve_stuck", VALVE_STUCK, names=("swash_plate_not_following",)),
+    MatrixFault("hose_burst:a", HOSE_BURST, "a", names=("charge_pressure_low",)),
+    MatrixFault("sensor_stuck:piston_position", SENSOR_STUCK, "piston_position"),
+    MatrixFault("sensor_drift:piston_position:0.1", SENSOR_DRIFT, "piston_position", 0.1),
+    MatrixFault("sensor_dropout:piston_position", SENSOR_DROPOUT, "piston_position", names=("controller_holding",)),
+    MatrixFault("sensor_stuck:pump_speed", SENSOR_STUCK, "pump_speed", front=False),
+    MatrixFault("sensor_noise:piston_position:0.01", SENSOR_NOISE, "piston_position", 0.01, front=False),
+    MatrixFault("sensor_dropout:vehicle_speed", SENSOR_DROPOUT, "vehicle_speed", front=False,
+                names=("vehicle_state_missing",)),
+    MatrixFault("rear_actuator_unavailable", REAR_ACTUATOR_UNAVAILABLE, front=False,
+                names=("rear_axle_unavailable",)),
+)
+#: The matrix's driving (the issue's four): name, scenario, and the path whose distance is the lateral offset.
+MATRIX_SCENARIOS = {
+    "lane keeping 25 m/s": Scenario("lane_keep", 25.0, ENGINE_SPEED_RPM, 0.0, 0.0, 0.0),
+    "double lane change 10 m/s": Scenario("double_lane_change", 10.0, ENGINE_SPEED_RPM, LANE_OFFSET_M, 0.0, 0.0),
+    "figure eight 10 m/s": FALSE_ALARM_SCENARIOS["figure eight 10 m/s"],
+    "dry park": FALSE_ALARM_SCENARIOS["dry park"],
+}
+MATRIX_SEEDS = (1, 2, 3)
+MATRIX_FAULT_AT_S = 2.0
+MATRIX_DURATION_S = 6.0
+#: Detection within this of the fault (an upper bound of the time from its first effect on a measured signal).
+MATRIX_DETECTION_TARGET_S = 0.05
+
+
+def _path_offset_m(scenario: Scenario, run: ClosedLoopRun, after: np.ndarray) -> float | None:
+    """The centre of gravity's largest distance from the scenario's path after the fault (None: no path)."""
+    length_m = float(np.max(run.x_m)) + 50.0
+    if scenario.kind == "lane_keep":
+        path = lane_keep_path(scenario.path_size_m, length_m)
+    elif scenario.kind == "double_lane_change":
+        path = double_lane_change_path(scenario.path_size_m, length_m)
+    else:
+        return None
+    return float(np.max(distance_to_path_m(path, run.x_m[after], run.lateral_position_m[after])))
+
+
+def fault_matrix_row(scenario_name: str, fault: MatrixFault, seed: int) -> dict[str, Any]:
+    """One fault of the matrix in one scenario: when the supervisor left NORMAL after it and what it named,
+    the worst mode against the expected, the true tracking error then and the lateral offset after it."""
+    scenario = MATRIX_SCENARIOS[scenario_name]
+    injected = Fault(fault.kind, fault.target, fault.magnitude, True, MATRIX_FAULT_AT_S)
+    run = run_closed_loop(fl60_parameters("single_rack"), scenario, controller_parameters("single_rack"),
+                          MATRIX_DURATION_S, seed, faults=[injected])
+    standstill = scenario.speed_m_s == 0.0
+    expected = Mode.REAR_AXLE if fault.front and not standstill else Mode.DEGRADED
+    after = run.time_s >= MATRIX_FAULT_AT_S
+    detection = next(((t, mode, names) for t, mode, names in run.failsafe_changes
+                      if t >= MATRIX_FAULT_AT_S and mode != Mode.NORMAL.name), None)
+    worst = Mode(int(np.max(run.failsafe_mode[after])))
+    row: dict[str, Any] = {
+        "scenario": scenario_name, "fault": fault.label, "seed": seed, "expected_mode": expected.name,
+        "worst_mode": worst.name, "detected_after_s": None, "named": [], "named_right": None,
+        "true_error_at_detection_m": None, "lateral_offset_max_m": _path_offset_m(scenario, run, after),
+    }
+    if detection is not None:
+        at = int(np.searchsorted(run.time_s, detection[0]))
+        row.update(detected_after_s=detection[0] - MATRIX_FAULT_AT_S, named=list(detection[2]),
+                   true_error_at_detection_m=float(abs(run.error_true_m[at])),
+                   named_right=bool(set(fault.names) & set(detection[2])) if fault.names else None)
+    return row
+
+
+def fault_matrix_table(rows: list[dict[str, Any]]) -> str:
+    """The matrix as text, one row a run."""
+    header = (f"{'scenario':<27}{'fault':<35}{'seed':>4} {'detected s':>10} {'worst mode':<11}{'expected':<10}"
+              f"{'err mm':>7} {'offset m':>8}  named")
+    def error_mm(r: dict[str, Any]) -> str:
+        return _fmt(None if r["true_error_at_detection_m"] is None else 1e3 * r["true_error_at_detection_m"], 2)
+
+    return _text_table(header, (
+        f"{r['scenario']:<27}{r['fault']:<35}{r['seed']:>4} {_fmt(r['detected_after_s']):>10} {r['worst_mode']:<11}"
+        f"{r['expected_mode']:<10}{error_mm(r):>7} {_fmt(r['lateral_offset_max_m'], 2):>8}  "
+        f"{', '.join(r['named']) or '-'}" for r in rows))
+
+
 def _text_table(header: str, lines: Iterable[str]) -> str:
     return "\n".join([header, "-" * len(header), *lines])
 
@@ -341,6 +449,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                  for case in LANE_KEEP_CASES]
     alarm_rows = [false_alarm_row(name, seed) for name in FALSE_ALARM_SCENARIOS
                   for seed in range(1, FALSE_ALARM_SEEDS + 1)]
+    matrix_rows = [fault_matrix_row(name, fault, seed) for name in MATRIX_SCENARIOS for fault in MATRIX_FAULTS
+                   for seed in MATRIX_SEEDS]
     wall_s = time.perf_counter() - start
     host = machine()
     print(f"machine: {host['platform']}, {host['cpu']}, Python {host['python']}, commit {host['commit']}")
@@ -366,10 +476,16 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{FALSE_ALARM_DURATION_S:g} s; the supervisor leaving NORMAL once armed: {alarms} of {len(alarm_rows)} "
           "(target 0)")
     print(false_alarm_table(alarm_rows))
+    print(f"\nfault matrix: each fault at {MATRIX_FAULT_AT_S:g} s, {MATRIX_DURATION_S:g} s runs; detected: the "
+          f"supervisor leaving NORMAL after it (target {MATRIX_DETECTION_TARGET_S * 1e3:g} ms); expected: REAR_AXLE "
+          "for a front fault on the move, DEGRADED at standstill and for the rest; err: true tracking error then; "
+          "offset: from the path after the fault")
+    print(fault_matrix_table(matrix_rows))
     if args.json is not None:
         document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,
                     "rows": rows, "yaw_tracking_rows": yaw_rows, "yaw_large_rows": large_rows,
-                    "lane_keep_rows": lane_rows, "false_alarm_rows": alarm_rows,
+                    "lane_keep_rows": lane_rows, "false_alarm_rows": alarm_rows, "fault_matrix_rows": matrix_rows,
+                    "fault_matrix_detection_target_s": MATRIX_DETECTION_TARGET_S,
                     "false_alarm_noise_factor": FALSE_ALARM_NOISE_FACTOR}
         args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0

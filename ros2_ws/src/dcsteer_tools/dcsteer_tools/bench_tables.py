@@ -174,6 +174,28 @@ def failsafe_false_alarms(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def failsafe_fault_matrix(doc: dict[str, Any]) -> str:
+    """Per fault over the matrix's scenarios and seeds: detection, naming, the mode against the expected."""
+    rows = doc["fault_matrix_rows"]
+    target_ms = 1e3 * doc["fault_matrix_detection_target_s"]
+    lines = [f"| fault | detected | within {target_ms:g} ms | named right | mode as expected | beyond it "
+             "| true error at detection, max | offset after, max |", "| --- " * 8 + "|"]
+    for fault in dict.fromkeys(r["fault"] for r in rows):
+        runs = [r for r in rows if r["fault"] == fault]
+        found = [r for r in runs if r["detected_after_s"] is not None]
+        quick = [r for r in found if r["detected_after_s"] <= doc["fault_matrix_detection_target_s"] + 1e-9]
+        named = [r for r in found if r["named_right"]]
+        named_cell = "no detector" if found and all(r["named_right"] is None for r in found) else f"{len(named)}"
+        expected = [r for r in runs if r["worst_mode"] == r["expected_mode"]]
+        beyond = [r for r in runs if Mode[r["worst_mode"]] > Mode[r["expected_mode"]]]
+        errors = [r["true_error_at_detection_m"] for r in found]
+        offsets = [r["lateral_offset_max_m"] for r in runs if r["lateral_offset_max_m"] is not None]
+        lines.append(f"| {fault} | {len(found)} of {len(runs)} | {len(quick)} | {named_cell if found else '-'} "
+                     f"| {len(expected)} | {len(beyond)} | {_figure(1e3 * max(errors)) + ' mm' if errors else '-'} "
+                     f"| {_figure(max(offsets)) + ' m' if offsets else '-'} |")
+    return "\n".join(lines)
+
+
 TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "tracking_perturbed": ("tracking.json", tracking_perturbed),
     "graph_layouts": ("graph.json", graph_layouts),
@@ -183,6 +205,7 @@ TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "failsafe_yaw_large": ("failsafe.json", failsafe_yaw_large),
     "failsafe_lane_keep": ("failsafe.json", failsafe_lane_keep),
     "failsafe_false_alarms": ("failsafe.json", failsafe_false_alarms),
+    "failsafe_fault_matrix": ("failsafe.json", failsafe_fault_matrix),
 }
 
 
