@@ -22,11 +22,10 @@ from dcsteer_plant.can_codec import (
     Frame,
     default_dbc_path,
 )
-from dcsteer_plant.can_receive import ACCEPTED, MALFORMED, CanReceiver
+from dcsteer_plant.can_receive import ACCEPTED, MALFORMED, REFUSALS, CanReceiver
 
 STEP_NS = 1_000_000
 #: The families of reasons a frame may be refused for; anything else is a reason nobody counts by name.
-REFUSALS = ("E2E ", "source address not accepted (", MALFORMED, "frame not read here (")
 FRAMES_A_RUN = 1000
 RUNS = 100  # 100,000 frames in all
 

@@ -35,6 +35,13 @@ from dcsteer_plant.can_codec import (
 ACCEPTED = "accepted"
 #: The outcome of a frame the codec refused (length, format, range, unknown id), whatever the detail.
 MALFORMED = "malformed CAN frame"
+#: The start of the other refusals' outcomes (each goes on to name the frame): E2E protection, a J1939 source
+#: address that is not accepted, a frame of the other direction.
+E2E_REFUSED = "E2E "
+SOURCE_NOT_ACCEPTED = "source address not accepted"
+NOT_READ_HERE = "frame not read here"
+#: Every refusal, by the start of its outcome.
+REFUSALS = (MALFORMED, E2E_REFUSED, SOURCE_NOT_ACCEPTED, NOT_READ_HERE)
 #: Each simulation step frame and the direction whose messages it stamps.
 STEP_FRAMES = {SIMULATION_STEP: TRUCK_TO_STEERING, SIMULATION_COMMAND_STEP: STEERING_TO_TRUCK}
 
@@ -113,10 +120,9 @@ class CanReceiver:
             time_s = self._steps[step_frame] * 1e-9 if step_frame in self._steps else receipt_s
             decoded = self.codec.decode(frame, time_s)
         except E2eError as exc:
-            return Received(f"E2E {exc.reason} ({exc.frame_name})", str(exc))
+            return Received(f"{E2E_REFUSED}{exc.reason} ({exc.frame_name})", str(exc))
         except SourceNotAcceptedError as exc:
-            return Received(f"source address not accepted ({exc.frame_name} from 0x{exc.source_address:02x})",
-                            str(exc))
+            return Received(f"{SOURCE_NOT_ACCEPTED} ({exc.frame_name} from 0x{exc.source_address:02x})", str(exc))
         except FrameError as exc:
             return Received(MALFORMED, f"malformed CAN frame: {exc}")
         notes = [f"J1939 {reason} ({decoded.name} {signal})" for signal, reason in decoded.unavailable.items()]
@@ -126,7 +132,7 @@ class CanReceiver:
             self._steps[decoded.name] = int(decoded.signals["step"]) * self._step_ns
             return Received(ACCEPTED, notes=tuple(notes))
         if not self.assembler.carries(decoded.name):
-            return Received(f"frame not read here ({decoded.name})", f"frame {decoded.name} is not read here")
+            return Received(f"{NOT_READ_HERE} ({decoded.name})", f"frame {decoded.name} is not read here")
         step_frame = self._step_frame[decoded.name]
         if self._needs_step and step_frame not in self._steps:
             return Received(MALFORMED, f"malformed CAN frame: {decoded.name} before the first {step_frame} frame")

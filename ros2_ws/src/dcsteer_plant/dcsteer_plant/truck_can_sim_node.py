@@ -15,7 +15,9 @@ module's watchdog does. In lockstep the truck sends a SimulationStep frame
 (simulation only) before each step's sensor frames and waits, as with
 topics, until the command frames of that step are in (the bridge names each
 command's step in a SimulationCommandStep frame before it); a lost one is
-held and counted. A malformed frame is counted and dropped.
+held and counted. Frames are read by the CAN bridge's own receive core
+(:class:`dcsteer_plant.can_receive.CanReceiver`), the other way: a refused
+frame is counted under its reason and dropped.
 """
 
 from __future__ import annotations
@@ -41,15 +43,14 @@ from dcsteer_plant.can_bus import (
     to_message,
 )
 from dcsteer_plant.can_codec import (
-    SIMULATION_COMMAND_STEP,
     SIMULATION_STEP,
     STEERING_TO_TRUCK,
     TRUCK_TO_STEERING,
     CanCodec,
-    E2eError,
     FrameError,
     default_dbc_path,
 )
+from dcsteer_plant.can_receive import ACCEPTED, CanReceiver
 from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, TruckSimNode
 
 #: How long the receive thread blocks on the bus before it looks whether the node is stopping.
@@ -85,7 +86,10 @@ class CanTruckTransport:
                 self.frame_steps[name] = multiple * steps
         self.groups = {g.topic: g for g in TRUCK_TO_STEERING}
         by_topic = {s.topic: s for s in COMMAND_STREAMS}
-        self.command_frames = {g.frames[0]: by_topic[g.topic] for g in STEERING_TO_TRUCK}
+        self.command_streams = {g.topic: by_topic[g.topic] for g in STEERING_TO_TRUCK}
+        # The bridge's receive core, the other way: in lockstep each command is stamped with the step the
+        # bridge named in the SimulationCommandStep frame before it.
+        self.receiver = CanReceiver(self.codec, timing.step_ns, STEERING_TO_TRUCK, needs_step=timing.mode == "lockstep")
         self.safe_commands = {by_topic[g.topic].name: SimpleNamespace(**self.codec.safe_values(g.frames[0]))
                               for g in STEERING_TO_TRUCK}
         self.command_timeout_s = {
@@ -93,7 +97,6 @@ class CanTruckTransport:
             for g in STEERING_TO_TRUCK
         }
         self._received_s: dict[str, float] = {}
-        self._command_step: int | None = None
         try:
             self.server = BusServer(self.bus_params)
         except OSError as exc:
@@ -152,39 +155,21 @@ class CanTruckTransport:
                 self.node.diagnostics.count(f"command frames stopped ({name}); safe value applied", level=WARN)
 
     def on_frame(self, message: can.Message) -> None:
-        """One command frame: decoded into the stream's latest command, or counted as malformed."""
+        """One command frame: into the stream's latest command, or counted under why it was refused."""
         node = self.node
-        # The E2E clock: the step in lockstep (wall time there is the simulation's speed), else the frame's.
-        lockstep = node.timing.mode == "lockstep"
-        time_s = node.step * node.timing.control_period_s if lockstep else message.timestamp
-        try:
-            # The commands are proprietary: no J1939 codes.
-            name, signals, _, e2e_timeout = self.codec.decode(to_frame(message), float(time_s))
-        except E2eError as exc:  # never acted on: a silent command falls back to its safe value
-            node.diagnostics.count(f"E2E {exc.reason} ({exc.frame_name})", level=WARN, message=str(exc))
-            return
-        except FrameError as exc:
-            node.diagnostics.count("malformed CAN frame", level=WARN, message=f"malformed CAN frame: {exc}")
-            return
-        if e2e_timeout:
-            node.diagnostics.count(f"E2E timeout ({name})", level=WARN)
-        if name == SIMULATION_COMMAND_STEP:
-            self._command_step = int(signals["step"])
-            return
-        stream = self.command_frames.get(name)
-        if stream is None:
-            node.diagnostics.count(f"frames not for the truck ({name})", level=WARN)
-            return
-        command = SimpleNamespace(**signals)
         # The sender's time (the virtual bus stamps a frame as it is sent), not when this loop took it.
-        self._received_s[stream.name] = float(message.timestamp)
-        step, self._command_step = self._command_step, None
-        if node.waits_for(stream.name) and step is None:
-            node.diagnostics.count(f"lockstep command without its step ({name})", level=WARN)
-            node.hold_command(stream.name, command)
+        sent_s = float(message.timestamp)
+        received = self.receiver.receive(to_frame(message), sent_s)
+        for note in received.notes:
+            node.diagnostics.count(note, level=WARN)
+        if received.outcome != ACCEPTED:  # never acted on: a silent command falls back to its safe value
+            node.diagnostics.count(received.outcome, level=WARN, message=received.detail)
             return
-        # Lockstep: the bridge names the step a command answers just before it (one connection keeps order).
-        node.offer_command(stream, (step or 0) * node.timing.step_ns, command)
+        if received.topic is None:
+            return
+        stream = self.command_streams[received.topic]
+        self._received_s[stream.name] = sent_s
+        node.offer_command(stream, received.stamp_ns or 0, SimpleNamespace(**received.fields))
 
     def close(self) -> None:
         """Stop receiving, close the bus and stop serving it."""

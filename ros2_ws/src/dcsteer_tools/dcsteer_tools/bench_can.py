@@ -316,8 +316,8 @@ def _refusals(bag: Path) -> dict[str, dict[str, int]]:
     """The last /diagnostics counts of the truck (``plant``) and the bridge that name a refused frame."""
     from rosbags.highlevel import AnyReader
 
-    families = ("malformed CAN frame", "E2E ", "frames not for the truck", "frame not read here",
-                "source address not accepted")
+    from dcsteer_plant.can_receive import REFUSALS
+
     last: dict[str, dict[str, int]] = {"plant": {}, "can_bridge": {}}
     with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages(
@@ -325,7 +325,7 @@ def _refusals(bag: Path) -> dict[str, dict[str, int]]:
             for status in reader.deserialize(raw, connection.msgtype).status:
                 if status.hardware_id in last:
                     last[status.hardware_id].update(
-                        {v.key: int(v.value) for v in status.values if v.key.startswith(families)})
+                        {v.key: int(v.value) for v in status.values if v.key.startswith(REFUSALS)})
     return last
 
 
