@@ -123,10 +123,7 @@ def test_non_finite_and_stale_inputs_never_reach_the_output(
         "handwheel_angle_rad",
         "handwheel_rate_rad_s",
         "handwheel_torque_nm",
-        "vehicle_speed_m_s",
         "front_wheel_angle_rad",
-        "pressure_a_pa",
-        "pressure_b_pa",
         "input_age_s",
     )
     for name in names:
@@ -221,3 +218,25 @@ def test_the_setpoint_uses_the_trucks_own_linkage(actuator: str) -> None:
     linkage = controller_parameters(actuator).handwheel.linkage
     assert linkage.pitch_radius_m * linkage.linkage_ratio == pytest.approx(
         fl60_parameters(actuator).actuator.piston_per_wheel_m_rad, rel=1e-12)
+
+
+def test_a_lost_speed_or_pressure_keeps_the_driver_steering(
+    handwheel_parameters: HandwheelFeedbackParameters, limits: SteeringLimits
+) -> None:
+    """The speed only schedules the ratio and the pressures only give road feel: without them the setpoint
+    still follows the handwheel, at the last filtered speed's ratio (the highway ratio if none came)."""
+    feedback = HandwheelFeedback(handwheel_parameters, limits)
+    good = HandwheelInputs(0.0, 0.0, 0.0, 2.0, 0.0, 1e6, 2e6, 0.0)
+    for _ in range(2000):
+        before = feedback.update(good, DT_S)
+    assert not before.speed_missing
+    turned = replace(good, handwheel_angle_rad=0.5, vehicle_speed_m_s=math.nan, pressure_b_pa=math.nan)
+    for _ in range(2000):
+        out = feedback.update(turned, DT_S)
+    assert out.inputs_valid and out.speed_missing and out.fault is InputFault.NONE
+    assert out.steering_ratio == pytest.approx(before.steering_ratio)
+    assert out.road_wheel_angle_rad == pytest.approx(0.5 / before.steering_ratio, rel=1e-6)
+    assert math.isfinite(out.feel_torque_nm)
+    never = HandwheelFeedback(handwheel_parameters, limits).update(
+        replace(turned, handwheel_angle_rad=0.0), DT_S)
+    assert never.inputs_valid and never.steering_ratio == handwheel_parameters.steering_ratio_highway

@@ -50,3 +50,12 @@ def test_a_position_sensor_lost_at_speed_is_caught_at_once_and_the_truck_keeps_i
     assert row["named_right"] is True and "controller_holding" in row["named"]
     assert (row["worst_mode"], row["expected_mode"]) == ("REAR_AXLE", "REAR_AXLE")
     assert row["lateral_offset_max_m"] < 0.5
+
+
+def test_a_lost_wheel_speed_in_a_lane_change_degrades_and_the_driver_keeps_steering() -> None:
+    """The speed only schedules the steering ratio: without it the setpoint keeps following the handwheel (it
+    froze the setpoint before, and the truck left the 10 m/s lane change's path by 9.8 m)."""
+    (fault,) = [f for f in MATRIX_FAULTS if f.label == "sensor_dropout:vehicle_speed"]
+    row = fault_matrix_row("double lane change 10 m/s", fault, 1)
+    assert (row["worst_mode"], row["named"]) == ("DEGRADED", ["vehicle_state_missing"])
+    assert row["lateral_offset_max_m"] < 0.5

@@ -30,6 +30,11 @@ class LowPassFilter:
         """Forget the state; the next input initializes it."""
         self._value = None
 
+    @property
+    def value(self) -> float | None:
+        """The output so far (None before the first sample): what a lost input holds."""
+        return self._value
+
     def update(self, value: float, dt_s: float) -> float:
         """Filter one sample taken ``dt_s`` after the previous one."""
         if self._value is None:

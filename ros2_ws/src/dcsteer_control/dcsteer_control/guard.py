@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Collection
 from typing import Any, Generic, Protocol, TypeVar
 
 
@@ -25,13 +26,14 @@ class InputFault(enum.Enum):
     BAD_TIME_STEP = "bad_time_step"
 
 
-def input_fault(inputs: Any, timeout_s: float, dt_s: float) -> InputFault:
-    """Check a frozen input dataclass: every float finite, ``input_age_s`` within ``timeout_s``, ``dt_s > 0``.
+def input_fault(inputs: Any, timeout_s: float, dt_s: float, optional: Collection[str] = ()) -> InputFault:
+    """Check a frozen input dataclass: every float finite but the ``optional`` fields (the core copes without
+    them), ``input_age_s`` within ``timeout_s``, ``dt_s > 0``.
 
     The age is the age of the oldest message the inputs were taken from; an
     input older than the deadline counts as missing.
     """
-    values = [getattr(inputs, f.name) for f in dataclasses.fields(inputs)]
+    values = [getattr(inputs, f.name) for f in dataclasses.fields(inputs) if f.name not in optional]
     if not all(math.isfinite(v) for v in values if isinstance(v, float | int)):
         return InputFault.NOT_FINITE
     if inputs.input_age_s > timeout_s or inputs.input_age_s < 0.0:

@@ -139,6 +139,13 @@ class HandwheelOutput:
     inputs_valid: bool
     fault: InputFault
     held_count: int
+    speed_missing: bool = False  # no vehicle speed this step: the schedule ran on the last one
+
+
+#: Inputs the setpoint does without: the speed (the schedule holds the last one) and the pressures (road feel).
+OPTIONAL_INPUTS = ("vehicle_speed_m_s", "pressure_a_pa", "pressure_b_pa")
+#: Inputs taken from each stream (NODE_STREAMS names) the setpoint needs: their age decides whether to hold.
+REQUIRED_STREAMS = ("handwheel", "actuator")
 
 
 class HandwheelFeedback:
@@ -192,8 +199,12 @@ class HandwheelFeedback:
     what holds the piston against the load (eq. 4.16), so the driver feels
     the aligning moment and the dry-park effort through it.
 
-    Bad inputs hold the last setpoint with zero velocity and zero feel
-    torque (position 0 if none yet), flagged.
+    Bad handwheel or actuator inputs hold the last setpoint with zero
+    velocity and zero feel torque (position 0 if none yet), flagged. A
+    missing vehicle speed does not: the schedule runs on the last filtered
+    speed (the highway ratio, the slowest, if none came yet) and says so
+    (``speed_missing``), and missing pressures only drop the road feel, so
+    the driver keeps steering when the wheel-speed signal is lost.
 
     Parameters
     ----------
@@ -245,10 +256,15 @@ class HandwheelFeedback:
 
     def update(self, inputs: HandwheelInputs, dt_s: float) -> HandwheelOutput:
         """One step of ``dt_s`` seconds."""
-        fault = input_fault(inputs, self._limits.input_timeout_s, dt_s)
+        fault = input_fault(inputs, self._limits.input_timeout_s, dt_s, OPTIONAL_INPUTS)
         if fault is not InputFault.NONE:
             return self._last.hold(fault)
-        speed_m_s = self._speed_filter.update(inputs.vehicle_speed_m_s, dt_s)
+        speed_missing = not math.isfinite(inputs.vehicle_speed_m_s)
+        if not speed_missing:
+            speed_m_s = self._speed_filter.update(inputs.vehicle_speed_m_s, dt_s)
+        else:
+            held = self._speed_filter.value
+            speed_m_s = held if held is not None else self._p.schedule.speed_highway_m_s
         ratio = self._p.steering_ratio(speed_m_s)
         requested, stroke_limited = saturate(
             self._travel_per_rad_m * inputs.handwheel_angle_rad / ratio, self._position_max_m
@@ -274,6 +290,7 @@ class HandwheelFeedback:
             inputs_valid=True,
             fault=InputFault.NONE,
             held_count=self._last.held_count,
+            speed_missing=speed_missing,
         )
         if not all_finite(output):
             return self._last.hold(InputFault.OUTPUT_NOT_FINITE)
@@ -288,8 +305,11 @@ class HandwheelFeedback:
         angle, rate = inputs.handwheel_angle_rad, inputs.handwheel_rate_rad_s
         end_angle = ratio * self._wheel_max_rad
         beyond_end = math.copysign(max(0.0, abs(angle) - end_angle), angle)
-        pressure_mpa = self._pressure_filter.update((inputs.pressure_b_pa - inputs.pressure_a_pa) * 1e-6, dt_s)
-        road_nm, _ = saturate(feel.road_feel_gain_nm_mpa * pressure_mpa, feel.road_feel_max_nm)
+        load_pa = inputs.pressure_b_pa - inputs.pressure_a_pa
+        road_nm = 0.0  # no pressure reading, no road feel
+        if math.isfinite(load_pa):
+            pressure_mpa = self._pressure_filter.update(load_pa * 1e-6, dt_s)
+            road_nm, _ = saturate(feel.road_feel_gain_nm_mpa * pressure_mpa, feel.road_feel_max_nm)
         return (
             -stiffness * angle
             - damping * rate

@@ -9,10 +9,16 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from dcsteer_common.diagnostics import WARN
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
+from dcsteer_control.handwheel_feedback import (
+    REQUIRED_STREAMS,
+    HandwheelFeedback,
+    HandwheelFeedbackParameters,
+    HandwheelInputs,
+)
 
 
 class HandwheelFeedbackNode(GraphNode):
@@ -26,10 +32,13 @@ class HandwheelFeedbackNode(GraphNode):
 
     def on_step(self, stamp: int, messages: Mapping[str, Any]) -> None:
         """One step: setpoint and feel torque."""
-        inputs = HandwheelInputs.from_messages(messages, self.input_age_s(messages))
+        required = {name: messages[name] for name in REQUIRED_STREAMS}
+        inputs = HandwheelInputs.from_messages(messages, self.input_age_s(required))
         out = self.core.update(inputs, self.timing.control_period_s)
         if not out.inputs_valid:
             self.report_held(out.fault.value, out.held_count)
+        elif out.speed_missing:
+            self.diagnostics.count("vehicle speed missing: the ratio schedule holds the last speed", level=WARN)
         if out.limited:
             self.diagnostics.count("setpoint limited", level=0)
         self.publish_messages(stamp, self.core.output_messages(inputs, out))
