@@ -133,6 +133,10 @@ def _bench(args: argparse.Namespace) -> int:
         from dcsteer_tools.bench_realtime import main as bench_realtime
 
         return bench_realtime(rest)
+    if args.what == "sweep":
+        from dcsteer_tools.bench_sweep import main as bench_sweep
+
+        return bench_sweep(rest)
     from dcsteer_tools.bench_graph import main as bench_graph
 
     return bench_graph([args.what, *rest])
@@ -224,8 +228,10 @@ def build_parser() -> argparse.ArgumentParser:
     bag.set_defaults(func=_bag)
 
     bench = sub.add_parser(
-        "bench", help="benchmarks: plant, tracking, failsafe, graph, realtime, record, can (print a table, write JSON)")
-    bench.add_argument("what", choices=("plant", "tracking", "failsafe", "graph", "realtime", "record", "can"))
+        "bench", help="benchmarks: plant, tracking, failsafe, graph, realtime, record, can, sweep (print a table, "
+                      "write JSON)")
+    bench.add_argument("what", choices=("plant", "tracking", "failsafe", "graph", "realtime", "record", "can",
+                                        "sweep"))
     bench.add_argument("--json", metavar="FILE", help="write the results as JSON")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="options of the benchmark (see its --help)")
     bench.set_defaults(func=_bench)
