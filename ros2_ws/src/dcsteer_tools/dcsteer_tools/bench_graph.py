@@ -22,6 +22,7 @@ import re
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +84,19 @@ def machine() -> dict[str, Any]:
 
     return {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
             "system": platform.platform(), "commit": host()["commit"]}
+
+
+def emit_figures(rows: Iterable[tuple[str, str, str]], results: dict[str, Any], json_path: Path | None) -> int:
+    """Print the (figure, value, target) table and the machine line of ``results`` (:func:`machine`), write
+    ``results`` to ``json_path`` if given; the exit code, 0."""
+    print(f"{'figure':58s} {'value':>10s} {'target':>9s}")
+    for name, value, target in rows:
+        print(f"{name:58s} {value:>10s} {target:>9s}")
+    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}, "
+          f"commit {results['commit']}")
+    if json_path:
+        json_path.write_text(json.dumps(results, indent=2))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

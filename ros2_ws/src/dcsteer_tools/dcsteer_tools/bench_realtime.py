@@ -31,7 +31,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from dcsteer_tools.bench_graph import machine
+from dcsteer_tools.bench_graph import emit_figures, machine
 
 _FIGURES = re.compile(r"\[(\w+)\]: real-time figures (\{.*\})")
 #: Nodes whose held outputs count.
@@ -136,16 +136,14 @@ def main(argv: list[str] | None = None) -> int:
         results["lockstep"] = {k: lockstep[k] for k in ("true_tracking_error_rms_m", "true_tracking_error_max_m")}
         results["lockstep"]["front_lost_at_s"] = front_lost_at_s(Path(tmp) / "lockstep/bag")
         results["realtime"] = {plant: realtime_run(args.duration, Path(tmp) / plant, plant) for plant in plants}
-    print(f"{'figure':58s} {'value':>10s} {'target':>9s}")
     rms_lockstep = results["lockstep"]["true_tracking_error_rms_m"]
-    print(f"{'lockstep: true tracking error rms / max (mm)':58s} "
-          f"{rms_lockstep * 1e3:5.2f}/{results['lockstep']['true_tracking_error_max_m'] * 1e3:4.2f}")
-    print(f"{'lockstep: front declared lost at (s)':58s} {_lost(results['lockstep']['front_lost_at_s']):>10s} "
-          f"{'never':>9s}")
+    rows = [("lockstep: true tracking error rms / max (mm)",
+             f"{rms_lockstep * 1e3:5.2f}/{results['lockstep']['true_tracking_error_max_m'] * 1e3:4.2f}", ""),
+            ("lockstep: front declared lost at (s)", _lost(results["lockstep"]["front_lost_at_s"]), "never")]
     for plant, run in results["realtime"].items():
         run["tracking_error_rms_ratio"] = run["true_tracking_error_rms_m"] / rms_lockstep
         latency = run["sensor_to_valve_us"]
-        rows = [
+        rows += [(f"plant {plant}: {name}", value, target) for name, value, target in (
             ("overruns (share of steps)", f"{run['overrun_share']:.4f}", f"<= {TARGETS['overrun_share']}"),
             ("step lateness p99 (us)", f"{run['step_lateness_p99_us']:.0f}", ""),
             ("steps held on stale inputs", f"{run['held_on_stale_inputs']}", "0"),
@@ -161,10 +159,5 @@ def main(argv: list[str] | None = None) -> int:
             ("front declared lost at (s)", _lost(run["front_lost_at_s"]), "never"),
             *((f"CPU share of one core, {name}", f"{share:.2f}", "") for name, share in
               run["cpu_share_of_one_core"].items()),
-        ]
-        for name, value, target in rows:
-            print(f"{'plant ' + plant + ': ' + name:58s} {value:>10s} {target:>9s}")
-    print(f"machine: {results['cpus']} cpus, {results['system']}, python {results['python']}")
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2))
-    return 0
+        )]
+    return emit_figures(rows, results, args.json)

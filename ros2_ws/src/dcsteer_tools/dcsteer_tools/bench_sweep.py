@@ -13,7 +13,6 @@ the cluster's rate, against the targets.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
@@ -28,7 +27,7 @@ FULL_SWEEP_PLANTS = 1000
 def main(argv: list[str] | None = None) -> int:
     """``bench sweep [--plants N] [--json FILE]``."""
     from dcsteer_common.config import share_path
-    from dcsteer_tools.bench_tracking import machine
+    from dcsteer_tools.bench_graph import emit_figures, machine
     from dcsteer_tools.sweep import load_spec, run_row, run_sweep
 
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench sweep")
@@ -54,13 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     dask_rate_per_core = len(runs) / dask_s / cores
     full_runs = FULL_SWEEP_PLANTS * len(spec.tests) * len(spec.laws)
     results: dict[str, Any] = {
-        "benchmark": "sweep", **host, "cpus": cores, "spec": spec_path.name, "plants_timed": args.plants,
+        "benchmark": "sweep", **host, "spec": spec_path.name, "plants_timed": args.plants,
         "runs": len(runs), "failed_serial": failed, "failed_dask": sum(g["failed"] for g in done["groups"].values()),
         "serial_s": serial_s, "dask_s": dask_s, "serial_runs_per_s": serial_rate,
         "dask_runs_per_s_per_core": dask_rate_per_core, "dask_overhead": 1.0 - dask_rate_per_core / serial_rate,
         "full_sweep_runs": full_runs, "full_sweep_s": full_runs / (dask_rate_per_core * cores), "targets": TARGETS,
     }
-    print(f"{'figure':52s} {'value':>10s} {'target':>9s}")
     rows = [
         (f"runs ({args.plants} plants x tests x laws), failed", f"{len(runs)}, {failed}", ""),
         ("one process: runs per second", f"{serial_rate:.3f}", ""),
@@ -69,9 +67,4 @@ def main(argv: list[str] | None = None) -> int:
         (f"{FULL_SWEEP_PLANTS} plants ({full_runs} runs) at that rate, min", f"{results['full_sweep_s'] / 60:.1f}",
          f"<= {TARGETS['full_sweep_s'] / 60:g}"),
     ]
-    for name, value, target in rows:
-        print(f"{name:52s} {value:>10s} {target:>9s}")
-    print(f"machine: {cores} cpus, {host['platform']}, python {host['python']}, commit {host['commit']}")
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2))
-    return 0
+    return emit_figures(rows, results, args.json)
