@@ -40,3 +40,11 @@ CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+def latest_only(qos: QoSProfile) -> QoSProfile:
+    """``qos`` keeping only the newest message: what a control input wants in real time, where a reader that
+    fell behind must skip to the present (as ros2_control's real-time buffers do), not work off a backlog of
+    up to STREAM_DEPTH stale messages."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=qos.reliability,
+                      durability=qos.durability)

@@ -8,6 +8,8 @@ calls ``on_step(stamp_ns, values)``:
 * real time: on every message of the trigger stream (the fastest input),
   with the latest message of each other input, or None for an input that
   never came or is older than ``max_age_s`` plus its period less one step.
+  Each input keeps only its newest message (:func:`dcsteer_common.qos.latest_only`),
+  so a node that fell behind answers the present, not a backlog.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from rclpy.qos import QoSProfile
 
 from dcsteer_common.diagnostics import Diagnostics
 from dcsteer_common.lockstep import StepAligner, StepInput
+from dcsteer_common.qos import latest_only
 
 MODES = ("lockstep", "realtime")
 
@@ -73,8 +76,10 @@ class StepInputs:
         self._trigger = min(streams, key=lambda s: s.period_steps).name
         self._latest: dict[str, tuple[int, Any]] = {}
         self.aligner: StepAligner[Any] = StepAligner(step_ns, [StepInput(s.name, s.period_steps) for s in streams])
+        # Real time: each input's newest message only, so a node that fell behind skips to the present.
         self._subscriptions = [
-            node.create_subscription(s.msg_type, s.topic, self._receiver(s.name), s.qos) for s in streams
+            node.create_subscription(s.msg_type, s.topic, self._receiver(s.name),
+                                     s.qos if mode == "lockstep" else latest_only(s.qos)) for s in streams
         ]
         self._lost_input_timeout_s = lost_input_timeout_s
         self._pending_since: tuple[int, float] | None = None  # (step, wall time) of the step waited for
