@@ -19,9 +19,12 @@ lane change, so the whole manoeuvre is steered by the fallback:
   configured (``castered_front_filter``: the locked front's 6.16) plus (6.26);
 - ``castered_6_24``: the same with (6.24) instead of (6.16).
 
-A last table counts false alarms: healthy runs of each kind of driving with
-every sensor's noise doubled, where the supervisor must stay NORMAL once
-armed.
+Two last tables judge the detection: false alarms (healthy runs of each
+kind of driving with every sensor's noise doubled, where the supervisor must
+stay NORMAL once armed), and the fault matrix (every fault kind of
+MATRIX_FAULTS in lane keeping, a lane change, a figure eight and a dry park,
+three seeds: when the supervisor left NORMAL after the fault, what it named,
+the worst mode against the expected, the true error then, the offset after).
 
 A second table tracks the yaw rate (6.12) in gentle steering, a 0.3 Hz
 handwheel sinusoid at 0.05 and 0.1 g of the desired lateral acceleration
