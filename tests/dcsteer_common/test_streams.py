@@ -15,6 +15,7 @@ from dcsteer_common.streams import (
     STREAMS,
     TRUCK_COMMANDS,
     TRUCK_SENSORS,
+    pacing_input,
     step_order,
     streams_at,
 )
@@ -91,3 +92,16 @@ def test_a_stream_is_due_at_the_steps_of_its_rate_and_an_on_change_one_at_none_i
     assert all(STREAMS["actuator/state"].due_at(s, 10) for s in range(25))
     with pytest.raises(ValueError, match="/failsafe/status comes on change"):
         STREAMS["failsafe/status"].due_at(0, 10)
+
+
+def test_each_node_is_paced_by_an_every_step_input_of_the_node_a_step_computes_last() -> None:
+    order = step_order()
+    producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+    for node, io in NODE_STREAMS.items():
+        pacing = pacing_input(node)
+        topic = dict(io.inputs)[pacing]
+        assert STREAMS[topic].rate == PER_STEP, node
+        every_step = [t for _, t in io.inputs if STREAMS[t].rate == PER_STEP]
+        assert all(order.index(producer[t]) <= order.index(producer[topic]) for t in every_step), node
+    # The supervisor computes once the step's valve command is in, not on the controller state before it.
+    assert pacing_input("failsafe_supervisor") == "valve"

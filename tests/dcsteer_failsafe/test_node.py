@@ -106,7 +106,7 @@ def _supervisor_fed_a_moving_truck(ros_node: Any, spin: Any, tmp_path: Path,
 
 def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, spin: Any, tmp_path: Path) -> None:
     with _supervisor_fed_a_moving_truck(ros_node, spin, tmp_path, front=True) as said:
-        # 30 rear-axle commands: the supervisor has decided 300 times on the controller's state.
+        # 30 rear-axle commands: the supervisor has decided 300 times on the front's outputs.
         assert spin(ros_node, lambda: len(said.rear) >= 30, 60.0), [s.reason for s in said.statuses]
         # A message late past the timeout is DEGRADED for a moment; the front is lost only after 0.1 s of it.
         assert said.statuses and all(s.mode <= FailSafeStatus.DEGRADED for s in said.statuses), \
@@ -114,7 +114,7 @@ def test_a_silent_steering_controller_hands_over_by_the_watchdog(ros_node: Any, 
         assert any(s.mode_name == "NORMAL" for s in said.statuses)
         said.front = False
         # Decided by the watchdog, and a rear-axle command sent since the mode changed.
-        assert spin(ros_node, lambda: "no steering controller state: watchdog decides" in said.reports
+        assert spin(ros_node, lambda: "front silent: the watchdog decides" in said.reports
                     and "front lost" in said.statuses[-1].reason
                     and said.rear[-1].active == (said.statuses[-1].mode_name == "REAR_AXLE"), 60.0), \
             (said.reports[-3:], said.statuses[-1].reason, said.rear[-1].active)
@@ -132,7 +132,7 @@ def test_a_front_that_never_starts_is_reported_by_the_watchdog_and_never_taken_f
     front (a graph that starts, a key-on)."""
     with _supervisor_fed_a_moving_truck(ros_node, spin, tmp_path, front=False) as said:
         assert spin(ros_node, lambda: len(said.rear) >= 30 and said.statuses
-                    and "no steering controller state: watchdog decides" in said.reports, 60.0), \
+                    and "front silent: the watchdog decides" in said.reports, 60.0), \
             ([s.reason for s in said.statuses], said.reports[-3:])
     assert all(s.mode_name == "DEGRADED" for s in said.statuses), [(s.mode_name, s.reason) for s in said.statuses]
     last = said.statuses[-1].reason

@@ -346,3 +346,31 @@ def test_a_process_that_does_not_stop_shows_where_it_is_then_is_killed(tmp_path:
     assert stuck.returncode == -signal.SIGKILL
     stacks = stuck.stdout.read()
     assert "(most recent call first)" in stacks and "stuck_in_teardown" in stacks, stacks
+
+
+def test_process_options_reach_every_thread_of_the_process_also_those_started_before() -> None:
+    """Linux sets affinity and policy per thread: the middleware's receive threads, started before the options
+    are applied, must get them too, and a thread started later inherits them."""
+    cpu = max(os.sched_getaffinity(0))  # on a machine of several CPUs, not where a thread runs by default
+    script = f"""
+import os, threading
+from dcsteer_tools.container import _apply_os_options
+ready, done = threading.Event(), threading.Event()
+seen = {{}}
+def before():
+    seen["tid"] = threading.get_native_id()
+    ready.set()
+    done.wait()
+earlier = threading.Thread(target=before)
+earlier.start()
+ready.wait()
+_apply_os_options({{"cpu_affinity": [{cpu}]}})
+later = []
+thread = threading.Thread(target=lambda: later.append(os.sched_getaffinity(0)))
+thread.start(); thread.join()
+print(sorted(os.sched_getaffinity(seen["tid"])), sorted(later[0]), sorted(os.sched_getaffinity(0)))
+done.set()
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True)
+    assert result.stdout.splitlines()[-1] == f"[{cpu}] [{cpu}] [{cpu}]", result.stdout
+    assert "CPU affinity" in result.stdout and "on 2 threads" in result.stdout

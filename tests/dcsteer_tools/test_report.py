@@ -134,6 +134,23 @@ def test_the_report_draws_the_fail_safe_timeline_with_the_faults_marked(tmp_path
     assert (tmp_path / "report/failsafe.png").stat().st_size > 1000
 
 
+def test_the_modes_seen_are_those_of_the_drive_not_of_a_graph_stopping_after_it() -> None:
+    """In real time the supervisor outlives the simulated drive by a moment, sees the front fall silent at
+    speed and says so: a mode stamped after the truck's last reading is no mode of the drive."""
+    import numpy as np
+
+    from dcsteer_msgs.msg import FailSafeStatus
+    from dcsteer_tools.report import metrics
+
+    t = np.arange(0.0, 2.0, 0.001)
+    modes = (np.array([0.0, 1.0, 2.05]), np.array([FailSafeStatus.NORMAL, FailSafeStatus.DEGRADED,
+                                                   FailSafeStatus.CLUTCH], dtype=float))
+    figures = metrics({"failsafe_mode": modes, "position_measured_m": (t, np.zeros_like(t))}, {})
+    assert figures["failsafe_modes_seen"] == [FailSafeStatus.NORMAL, FailSafeStatus.DEGRADED]
+    # Without the truck's readings (a bag of the supervisor alone) every mode counts.
+    assert metrics({"failsafe_mode": modes}, {})["failsafe_modes_seen"] == [0, 1, 3]
+
+
 def test_a_mode_is_drawn_as_steps_with_its_names() -> None:
     import matplotlib
 

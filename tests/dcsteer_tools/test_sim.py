@@ -21,7 +21,7 @@ from rosbags.highlevel import AnyReader
 
 from dcsteer_tools.bag import header_stamp_ns
 from dcsteer_tools.contract import last_sensor_step, missing_steps
-from dcsteer_tools.sim import process_options
+from dcsteer_tools.sim import SUPERVISOR_PROCESS, apply_layout, process_options
 
 pytestmark = pytest.mark.graph
 
@@ -171,11 +171,26 @@ def test_process_options_go_to_the_layouts_shared_process_read_as_yaml() -> None
         "steering_chain": {"gc_freeze": True, "cpu_affinity": [0]}}
     assert process_options("controllers", ["process_tap=false"]) == {"controllers": {"process_tap": False}}
     assert process_options("isolated", []) == {}
-    # Real time: the chain SCHED_FIFO unless asked otherwise.
-    assert process_options("composed", [], realtime=True) == {"steering_chain": {"sched_fifo_priority": 50}}
+    # Real time: the chain SCHED_FIFO unless asked otherwise, and the supervisor just below it in every layout.
+    supervisor = {"failsafe_supervisor": {"sched_fifo_priority": 49, "intra_process": False}}
+    assert process_options("composed", [], realtime=True) == {"steering_chain": {"sched_fifo_priority": 50},
+                                                              **supervisor}
     assert process_options("composed", ["sched_fifo_priority=0", "process_tap=false"], realtime=True) == {
-        "steering_chain": {"sched_fifo_priority": 0, "process_tap": False}}
-    assert process_options("isolated", [], realtime=True) == {}
+        "steering_chain": {"sched_fifo_priority": 0, "process_tap": False}, **supervisor}
+    assert process_options("isolated", [], realtime=True) == supervisor
+
+
+@pytest.mark.parametrize("layout", ["composed", "controllers", "isolated"])
+def test_in_real_time_the_supervisor_has_the_process_its_options_name(layout: str) -> None:
+    nodes = [{"name": n} for n in ("recorder", "plant", "handwheel_feedback", "steering_controller",
+                                   "swash_plate_controller", "failsafe_supervisor")]
+    realtime = {n["name"]: n.get("process") for n in apply_layout(nodes, layout, "plant", realtime=True)}
+    lockstep = {n["name"]: n.get("process") for n in apply_layout(nodes, layout, "plant")}
+    assert realtime["failsafe_supervisor"] == SUPERVISOR_PROCESS
+    assert SUPERVISOR_PROCESS in process_options(layout, [], realtime=True)
+    assert lockstep["failsafe_supervisor"] is None
+    assert {n: p for n, p in realtime.items() if n != "failsafe_supervisor"} == \
+        {n: p for n, p in lockstep.items() if n != "failsafe_supervisor"}
 
 
 def _replay(bag: Path, out: Path, *options: str) -> subprocess.CompletedProcess[str]:

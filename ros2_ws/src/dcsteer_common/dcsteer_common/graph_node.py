@@ -14,7 +14,7 @@ from dcsteer_common.limits import LIMITS_PREFIX, SteeringLimits
 from dcsteer_common.parameters import declare
 from dcsteer_common.qos import QOS_OF_ROLE
 from dcsteer_common.step_inputs import InputStream, StepInputs, to_time_msg
-from dcsteer_common.streams import NODE_STREAMS, STREAMS
+from dcsteer_common.streams import NODE_STREAMS, STREAMS, pacing_input
 
 #: Lockstep: the longest a node holds its first answer for each of its outputs to have a reader; then it
 #: answers, and says which had none (a graph without a recorder).
@@ -77,6 +77,7 @@ class GraphNode(ComposableNode):
         self._graph_pubs: dict[str, Any] = {}  # graph_publishers(), by topic
         super().__init__(name, **node_options)
         self.streams = NODE_STREAMS[name]
+        self._pacing_input = pacing_input(name)  # by the node's kind: a launch may rename the node
         self.timing = declare(self, GraphTiming, GRAPH_PREFIX)
         self.limits = declare(self, SteeringLimits, LIMITS_PREFIX)
         self.diagnostics = Diagnostics(self)
@@ -134,7 +135,8 @@ class GraphNode(ComposableNode):
                 self._release_first_answer()
 
         self._inputs = StepInputs(
-            self, streams, step, mode=self.timing.mode, step_ns=self.timing.step_ns,
+            self, streams, step, trigger=self._pacing_input, mode=self.timing.mode,
+            step_ns=self.timing.step_ns,
             max_age_s=self.limits.input_timeout_s, diagnostics=self.diagnostics, on_repeat=self._say_again,
             lost_input_timeout_s=self.timing.command_timeout_s if self.steps_without_lost_inputs else None,
         )

@@ -5,7 +5,8 @@ calls ``on_step(stamp_ns, values)``:
 
 * lockstep: once per plant step, when every input of that step is in
   (:class:`dcsteer_common.lockstep.StepAligner`), with the stamp of the step;
-* real time: on every message of the trigger stream (the fastest input),
+* real time: on every message of the trigger stream (an input of every
+  step, the one a step produces last: :func:`dcsteer_common.streams.pacing_input`),
   with the latest message of each other input, or None for an input that
   never came or is older than ``max_age_s`` plus its period less one step.
   Each input keeps only its newest message (:func:`dcsteer_common.qos.latest_only`),
@@ -56,6 +57,7 @@ class StepInputs:
         streams: list[InputStream],
         on_step: Callable[[int, Mapping[str, Any]], None],
         *,
+        trigger: str,
         mode: str,
         step_ns: int,
         max_age_s: float,
@@ -73,7 +75,11 @@ class StepInputs:
         self._max_age_s = max_age_s
         self._max_age_ns = {s.name: int(max_age_s * 1e9) + (s.period_steps - 1) * step_ns for s in streams}
         self._diagnostics = diagnostics
-        self._trigger = min(streams, key=lambda s: s.period_steps).name
+        fastest = min(s.period_steps for s in streams)
+        if trigger not in {s.name for s in streams if s.period_steps == fastest}:
+            raise ValueError(f"trigger {trigger!r} is not one of the fastest inputs "
+                             f"({', '.join(s.name for s in streams if s.period_steps == fastest)})")
+        self._trigger = trigger
         self._latest: dict[str, tuple[int, Any]] = {}
         self.aligner: StepAligner[Any] = StepAligner(step_ns, [StepInput(s.name, s.period_steps) for s in streams])
         # Real time: each input's newest message only, so a node that fell behind skips to the present.

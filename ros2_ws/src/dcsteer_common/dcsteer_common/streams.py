@@ -150,6 +150,19 @@ def step_order() -> tuple[str, ...]:
     return tuple(order)
 
 
+def pacing_input(node: str) -> str:
+    """The input that paces ``node`` in real time: of its every-step inputs, one of the node computed last in
+    a step (:func:`step_order`; the first listed of that node's), so the node computes once all of a step's
+    inputs are in. Paced by an earlier input (the supervisor by the controller state, before the valve
+    command) it would compare the step's first messages with the last step's others, and a tap message that
+    carries several steps (a chain catching up) leaves those others a stall old."""
+    order = step_order()
+    producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+    every_step = [(name, topic) for name, topic in NODE_STREAMS[node].inputs if STREAMS[topic].rate == PER_STEP]
+    last = max(order.index(producer[topic]) for _, topic in every_step)
+    return next(name for name, topic in every_step if order.index(producer[topic]) == last)
+
+
 def streams_at(rate: str) -> tuple[str, ...]:
     """The topics of one rate, in the order above."""
     return tuple(t for t, s in STREAMS.items() if s.rate == rate)

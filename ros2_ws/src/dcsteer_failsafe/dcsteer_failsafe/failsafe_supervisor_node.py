@@ -6,10 +6,12 @@ stamped with the step of its inputs, so the plant in lockstep knows which
 step they answer. /failsafe/status (transient local) is sent at the step the
 mode, the faults or the reason change, and every ``STATUS_EVERY`` sends
 besides.
-In real time a watchdog decides from what is still coming in when the
-steering controller's state, which paces the node, stops, or has not come
-once the truck's own inputs have: a front that never starts is reported
-too (the core keeps it DEGRADED, "not armed yet", as it never armed).
+The node computes a step once the front's last output of it, the valve
+command, is in (:func:`dcsteer_common.streams.pacing_input`). In real time
+a watchdog decides from what is still coming in when the front stops, or
+has not come once the truck's own inputs have: a front that never starts
+is reported too (the core keeps it DEGRADED, "not armed yet", as it never
+armed).
 """
 
 from __future__ import annotations
@@ -83,18 +85,18 @@ class FailSafeSupervisorNode(GraphNode):
         self._report(inputs, out, stamp, sends)
 
     def _watchdog(self) -> None:
-        """Real time: no controller state for a vehicle period and the timeout; decide from what is left."""
+        """Real time: no valve command for a vehicle period and the timeout; decide from what is left."""
         now = time.monotonic_ns()
         if self._last_step_ns is None:
             if self.heard_inputs():  # the truck speaks: from now on a silent front is reported
                 self._last_step_ns = now
             return
         silent_s = (now - self._last_step_ns) * 1e-9
-        # Once silent, every tick decides until a controller state comes again.
+        # Once silent, every tick decides until the front speaks again.
         if not self._silent and silent_s < self._watchdog_period_s + self.limits.input_timeout_s:
             return
         self._silent = True
-        self.diagnostics.count("no steering controller state: watchdog decides")
+        self.diagnostics.count("front silent: the watchdog decides")
         dt_s = self._elapsed_s(now, self._last_step_ns)
         self._last_step_ns = now
         inputs = SupervisorInputs.from_messages(self.fresh_inputs())

@@ -72,21 +72,27 @@ def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
 
 def front_lost_at_s(bag: Path) -> float | None:
     """Seconds from the first /failsafe/status to the first that hands the front over (mode REAR_AXLE or
-    beyond), None if the front steered to the end."""
+    beyond) while the truck still read its sensors (/actuator/state), None if the front steered to the end:
+    once the simulated drive ends the front falls silent at speed, and the supervisor rightly says so."""
     from rosbags.highlevel import AnyReader
 
     from dcsteer_msgs.msg import FailSafeStatus
 
     first: int | None = None
+    lost: int | None = None
+    last_reading = 0
     with AnyReader([bag]) as reader:
-        connections = [c for c in reader.connections if c.topic == "/failsafe/status"]
+        connections = [c for c in reader.connections if c.topic in ("/failsafe/status", "/actuator/state")]
         for connection, _, raw in reader.messages(connections=connections):
             msg = reader.deserialize(raw, connection.msgtype)
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            if connection.topic == "/actuator/state":
+                last_reading = max(last_reading, stamp)
+                continue
             first = stamp if first is None else first
-            if msg.mode >= FailSafeStatus.REAR_AXLE:
-                return (stamp - first) * 1e-9
-    return None
+            if lost is None and msg.mode >= FailSafeStatus.REAR_AXLE:
+                lost = stamp
+    return None if first is None or lost is None or lost > last_reading else (lost - first) * 1e-9
 
 
 def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:

@@ -136,16 +136,30 @@ def _culprit(tb: TracebackType | None, hosted: dict[Any, HostedNode]) -> Any:
     return None
 
 
+def _on_every_thread(apply: Callable[[int], None]) -> int:
+    """``apply(thread id)`` on each thread of the process, how many: Linux sets affinity and policy per thread,
+    and the middleware's receive threads exist by now (a thread started later inherits from its starter)."""
+    done = 0
+    for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
+        try:
+            apply(tid)
+            done += 1
+        except ProcessLookupError:
+            continue  # a thread that ended meanwhile
+    return done
+
+
 def _apply_os_options(options: dict[str, Any]) -> None:
-    """CPU affinity and SCHED_FIFO, when asked for; each is reported."""
+    """CPU affinity and SCHED_FIFO, when asked for, on every thread of the process; each is reported."""
     if options.get("cpu_affinity"):
-        os.sched_setaffinity(0, set(options["cpu_affinity"]))
-        print(f"[container] CPU affinity {sorted(os.sched_getaffinity(0))}", flush=True)
+        cpus = set(options["cpu_affinity"])
+        count = _on_every_thread(lambda tid: os.sched_setaffinity(tid, cpus))
+        print(f"[container] CPU affinity {sorted(cpus)} on {count} threads", flush=True)
     priority = options.get("sched_fifo_priority", 0)
     if priority:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-            print(f"[container] SCHED_FIFO priority {priority}", flush=True)
+            count = _on_every_thread(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority)))
+            print(f"[container] SCHED_FIFO priority {priority} on {count} threads", flush=True)
         except PermissionError as exc:
             print(f"[container] SCHED_FIFO priority {priority} refused by the OS ({exc}); running SCHED_OTHER",
                   flush=True)

@@ -119,7 +119,11 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
     if "pressure_a_pa" in series:
         out["pressure_peak_pa"] = float(max(np.max(series["pressure_a_pa"][1]), np.max(series["pressure_b_pa"][1])))
     if "failsafe_mode" in series:
-        out["failsafe_modes_seen"] = sorted({int(m) for m in series["failsafe_mode"][1]})
+        t, modes = series["failsafe_mode"]
+        readings = series.get("position_measured_m", (np.array([]), None))[0]
+        if readings.size:  # the drive's modes: a graph that stops after the truck's last reading is silent at speed
+            modes = modes[t <= readings.max()]
+        out["failsafe_modes_seen"] = sorted({int(m) for m in modes})
     silent = silent_nodes(series)
     if silent:
         out["silent_from_s"] = silent

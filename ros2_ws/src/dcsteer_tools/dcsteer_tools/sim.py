@@ -42,19 +42,25 @@ SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
 #: the recorder and the supervisor never preempt a step; where the OS refuses it, the process says so and
 #: runs SCHED_OTHER (docs/composition.md, "Real time").
 REALTIME_PROCESS_OPTIONS = {"sched_fifo_priority": 50}
+#: In real time the fail-safe supervisor runs SCHED_FIFO just below the chain, in a process of its own (over
+#: plain DDS, as in lockstep): it judges each step by its age, and as SCHED_OTHER the recorder's slices left
+#: its inputs over 5 ms old, which is a silent front to it (docs/composition.md, "Real time").
+SUPERVISOR_PROCESS = "failsafe_supervisor"
+REALTIME_SUPERVISOR_OPTIONS = {"sched_fifo_priority": 49, "intra_process": False}
 
 
 def process_options(layout: str, options: list[str], realtime: bool = False) -> dict[str, dict[str, Any]]:
     """The profile's ``processes:`` section for ``--process-option NAME=VALUE`` (each value read as YAML),
-    for the shared process of ``layout`` (in ``realtime``, over REALTIME_PROCESS_OPTIONS); CompositionError
-    names what is wrong."""
+    for the shared process of ``layout`` (in ``realtime``, over REALTIME_PROCESS_OPTIONS), and in
+    ``realtime`` the supervisor's (REALTIME_SUPERVISOR_OPTIONS); CompositionError names what is wrong."""
     from dcsteer_tools.container import CompositionError, check_options
 
+    supervisor = {SUPERVISOR_PROCESS: dict(REALTIME_SUPERVISOR_OPTIONS)} if realtime else {}
     if layout not in SHARED_PROCESS:
         if options:
             raise CompositionError(f"--process-option needs a layout with a shared process "
                                    f"({', '.join(SHARED_PROCESS)}), not {layout}")
-        return {}
+        return supervisor
     values: dict[str, Any] = dict(REALTIME_PROCESS_OPTIONS) if realtime else {}
     for option in options:
         name, sep, value = option.partition("=")
@@ -62,12 +68,15 @@ def process_options(layout: str, options: list[str], realtime: bool = False) -> 
             raise CompositionError(f"--process-option {option!r} must be NAME=VALUE")
         values[name] = yaml.safe_load(value)
     process = SHARED_PROCESS[layout]
-    return {process: check_options(values, f"--process-option (process {process})")} if values else {}
+    shared = {process: check_options(values, f"--process-option (process {process})")} if values else {}
+    return {**shared, **supervisor}
 
 
-def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> list[dict[str, Any]]:
-    """``nodes`` with the ``process`` of each chain node in ``layout``; the plant side (``plant`` or
-    ``can_bridge``) is built last in its process, after the controllers it serves."""
+def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str,
+                 realtime: bool = False) -> list[dict[str, Any]]:
+    """``nodes`` with the ``process`` of each chain node in ``layout``, and in ``realtime`` the supervisor's
+    (SUPERVISOR_PROCESS); the plant side (``plant`` or ``can_bridge``) is built last in its process, after the
+    controllers it serves."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout {layout!r} is not one of {', '.join(LAYOUTS)}")
     shared = {"composed": (*CHAIN_CONTROLLERS, plant_side), "controllers": CHAIN_CONTROLLERS, "isolated": ()}[layout]
@@ -75,6 +84,8 @@ def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str) -> l
     # Where the plant outlives the front, a lost front leaves the rest running (section 6.2's fallback).
     on_exit = {"on_exit": "continue"} if layout == "controllers" else {}
     placed = [{**n, "process": process, **on_exit} if n["name"] in shared else n for n in nodes]
+    if realtime:
+        placed = [{**n, "process": SUPERVISOR_PROCESS} if n["name"] == "failsafe_supervisor" else n for n in placed]
     return sorted(placed, key=lambda n: n["name"] == plant_side and layout == "composed")
 
 
@@ -149,7 +160,8 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
                             "package://dcsteer_plant/config/can_truck.yaml"),
                  can_bridge_node(args.mode, args.actuator)]
     recorder, *controllers = recorder_and_controllers(args.mode, args.actuator)
-    return apply_layout([recorder, *plant, *controllers], args.layout, "can_bridge" if args.plant == "can" else "plant")
+    return apply_layout([recorder, *plant, *controllers], args.layout, "can_bridge" if args.plant == "can" else "plant",
+                        realtime=args.mode == "realtime")
 
 
 def run_sim(args: argparse.Namespace) -> int:

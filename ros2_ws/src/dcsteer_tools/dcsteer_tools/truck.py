@@ -44,7 +44,7 @@ def run_truck(args: argparse.Namespace) -> int:
         return 2
     recorder, *controllers = recorder_and_controllers("realtime", args.actuator)
     nodes = apply_layout([recorder, can_bridge_node("realtime", args.actuator), *controllers], args.layout,
-                         "can_bridge")
+                         "can_bridge", realtime=True)
     overrides: dict[str, Any] = {
         "recorder": {"bag_path": str(run_dir / "bag")},
         "steering_controller": {"controller": args.controller},
