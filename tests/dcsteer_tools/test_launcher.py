@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -254,6 +256,10 @@ def test_a_composed_process_stops_cleanly_on_sigint_and_its_nodes_have_their_own
         assert launcher.returncode == 0, rest
         assert all(f"node spc_{i} stopped (code 0)" in rest for i in range(3)), rest
         assert "stopped cleanly" in rest
+        # As it ends, the process says its collector's pauses, per generation.
+        said = re.search(r"\[container\] collector pauses (\{.*\})", rest)
+        assert said is not None, rest
+        assert set(json.loads(said.group(1))) == {"0", "1", "2"}
     finally:
         if launcher.poll() is None:
             os.killpg(launcher.pid, signal.SIGKILL)
@@ -374,3 +380,24 @@ done.set()
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True)
     assert result.stdout.splitlines()[-1] == f"[{cpu}] [{cpu}] [{cpu}]", result.stdout
     assert "CPU affinity" in result.stdout and "on 2 threads" in result.stdout
+
+
+def test_the_collector_pauses_are_counted_per_generation_with_their_longest() -> None:
+    import gc
+
+    from dcsteer_tools.container import CollectorPauses
+
+    pauses = CollectorPauses()
+    gc.callbacks.append(pauses)
+    try:
+        for _ in range(3):
+            cycle: list[object] = []
+            cycle.append(cycle)  # garbage only the collector frees
+            del cycle
+            gc.collect(2)
+    finally:
+        gc.callbacks.remove(pauses)
+    figures = pauses.figures()
+    assert figures["2"]["count"] >= 3  # the three asked for, and any the allocations started
+    assert 0.0 < figures["2"]["max_ms"] <= figures["2"]["total_ms"]
+    assert figures["2"]["total_ms"] == pytest.approx(sum(pauses.pauses[2]), abs=2e-3)

@@ -15,6 +15,8 @@ recorder on:
 * sensor to valve: a valve command's arrival at the plant (or at the
   bridge) after the stamp of the sensors it answers, p50, p99, max;
 * CPU of each process, share of one core from the graph's readiness;
+* the garbage collector's pauses in each process of nodes (the container's
+  own count): how many of the full (generation 2) ones, and the longest;
 * true tracking error, rms and max, against the same scenario in lockstep;
 * the fail-safe verdict: when the supervisor first took the front for lost
   (a tracking error after it compares a fallback, not the front).
@@ -34,6 +36,7 @@ from typing import Any
 from dcsteer_tools.bench_graph import emit_figures, machine
 
 _FIGURES = re.compile(r"\[(\w+)\]: real-time figures (\{.*\})")
+_PAUSES = re.compile(r"^\[(\w+)\] \[container\] collector pauses (\{.*\})", re.MULTILINE)
 #: Nodes whose held outputs count.
 CONTROLLERS = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
 #: Targets of a run in real time.
@@ -119,6 +122,7 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
         "true_tracking_error_rms_m": metrics["true_tracking_error_rms_m"],
         "true_tracking_error_max_m": metrics["true_tracking_error_max_m"],
         "front_lost_at_s": front_lost_at_s(out / "bag"),
+        "collector_pauses": {name: json.loads(text) for name, text in _PAUSES.findall(output)},
     }
 
 
@@ -165,5 +169,8 @@ def main(argv: list[str] | None = None) -> int:
             ("front declared lost at (s)", _lost(run["front_lost_at_s"]), "never"),
             *((f"CPU share of one core, {name}", f"{share:.2f}", "") for name, share in
               run["cpu_share_of_one_core"].items()),
+            *((f"collector, {name}: full pauses / longest pause (ms)",
+               f"{pauses['2']['count']}/{max(g['max_ms'] for g in pauses.values()):.1f}", "")
+              for name, pauses in run["collector_pauses"].items()),
         )]
     return emit_figures(rows, results, args.json)

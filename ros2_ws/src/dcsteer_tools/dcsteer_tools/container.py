@@ -25,6 +25,7 @@ import importlib
 import json
 import os
 import sys
+import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -165,6 +166,27 @@ def _apply_os_options(options: dict[str, Any]) -> None:
                   flush=True)
 
 
+class CollectorPauses:
+    """The garbage collector's pauses in the process, per generation (``gc.callbacks``): how many, the
+    longest and their sum. A pause of the collector is a pause of every node of the process, so the
+    process says them as it ends (``collector pauses {JSON}``)."""
+
+    def __init__(self) -> None:
+        self.pauses: dict[int, list[float]] = {0: [], 1: [], 2: []}
+        self._started_ns = 0
+
+    def __call__(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._started_ns = time.perf_counter_ns()
+        else:
+            self.pauses[info["generation"]].append((time.perf_counter_ns() - self._started_ns) * 1e-6)
+
+    def figures(self) -> dict[str, dict[str, float]]:
+        """Per generation: count, max_ms, total_ms."""
+        return {str(g): {"count": len(p), "max_ms": round(max(p, default=0.0), 3), "total_ms": round(sum(p), 3)}
+                for g, p in self.pauses.items()}
+
+
 def _nothing() -> None:
     """The task that wakes the host's executor."""
 
@@ -212,6 +234,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     install_stop_signal()
     hosted: dict[Any, HostedNode] = {}
+    pauses = CollectorPauses()
     worst = 0
     executor = None
     bus = enable_intra_process() if options.get("intra_process", True) else None
@@ -268,6 +291,7 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
             gc.freeze()
             print(f"[container] gc.freeze: {gc.get_freeze_count()} objects out of the collector's reach", flush=True)
         _apply_os_options(options)
+        gc.callbacks.append(pauses)
         stopping = False
         while hosted and not stopping and not stop_signalled() and executor is not None:
             ended: list[tuple[Any, str, int]] = []
@@ -289,6 +313,9 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
                 worst = max(worst, 1 if code else 0)
                 retire(node, event, code)
     finally:
+        if pauses in gc.callbacks:
+            gc.callbacks.remove(pauses)
+            print(f"[container] collector pauses {json.dumps(pauses.figures())}", flush=True)
         for node in list(hosted):
             retire(node, "stopped", 0)
         if bus is not None and bus.tap is not None:
