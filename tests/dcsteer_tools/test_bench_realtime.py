@@ -10,7 +10,7 @@ from rclpy.serialization import serialize_message
 from dcsteer_common.step_inputs import to_time_msg
 from dcsteer_msgs.msg import ActuatorState, FailSafeStatus
 from dcsteer_tools.bag import BagWriter, TopicInfo
-from dcsteer_tools.bench_realtime import front_lost_at_s
+from dcsteer_tools.bench_realtime import front_lost
 from dcsteer_tools.msgdef import full_definition
 
 
@@ -19,7 +19,8 @@ def _bag(path: Path, modes: list[tuple[float, int]], readings_until_s: float) ->
     for topic, type_name in (("/failsafe/status", "dcsteer_msgs/msg/FailSafeStatus"),
                              ("/actuator/state", "dcsteer_msgs/msg/ActuatorState")):
         writer.add_topic(TopicInfo(topic, type_name, full_definition(type_name), []))
-    records = [(t, "/failsafe/status", FailSafeStatus(mode=mode, mode_name="x")) for t, mode in modes]
+    records = [(t, "/failsafe/status", FailSafeStatus(mode=mode, mode_name="x", reason=f"at {t:g}"))
+               for t, mode in modes]
     records += [(k * 0.01, "/actuator/state", ActuatorState()) for k in range(round(readings_until_s / 0.01) + 1)]
     for t, topic, msg in sorted(records, key=lambda r: r[0]):
         msg.header.stamp = to_time_msg(round((100.0 + t) * 1e9))
@@ -32,5 +33,6 @@ def _bag(path: Path, modes: list[tuple[float, int]], readings_until_s: float) ->
 def test_the_front_counts_as_lost_only_while_the_truck_still_reads_its_sensors(
         tmp_path: Path, readings_until_s: float, lost_at_s: float | None) -> None:
     modes = [(0.5, FailSafeStatus.NORMAL), (1.0, FailSafeStatus.DEGRADED), (2.55, FailSafeStatus.CLUTCH)]
-    lost = front_lost_at_s(_bag(tmp_path / "bag", modes, readings_until_s))
+    lost, why = front_lost(_bag(tmp_path / "bag", modes, readings_until_s))
     assert lost == (None if lost_at_s is None else pytest.approx(lost_at_s, abs=1e-9))
+    assert why == ("" if lost_at_s is None else "at 2.55")

@@ -73,16 +73,17 @@ def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
     return held, sum(stale.values())
 
 
-def front_lost_at_s(bag: Path) -> float | None:
+def front_lost(bag: Path) -> tuple[float | None, str]:
     """Seconds from the first /failsafe/status to the first that hands the front over (mode REAR_AXLE or
-    beyond) while the truck still read its sensors (/actuator/state), None if the front steered to the end:
-    once the simulated drive ends the front falls silent at speed, and the supervisor rightly says so."""
+    beyond) while the truck still read its sensors (/actuator/state), and that status's reason; (None, "")
+    if the front steered to the end: once the simulated drive ends the front falls silent at speed, and the
+    supervisor rightly says so."""
     from rosbags.highlevel import AnyReader
 
     from dcsteer_msgs.msg import FailSafeStatus
 
     first: int | None = None
-    lost: int | None = None
+    lost: tuple[int, str] | None = None
     last_reading = 0
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic in ("/failsafe/status", "/actuator/state")]
@@ -94,8 +95,10 @@ def front_lost_at_s(bag: Path) -> float | None:
                 continue
             first = stamp if first is None else first
             if lost is None and msg.mode >= FailSafeStatus.REAR_AXLE:
-                lost = stamp
-    return None if first is None or lost is None or lost > last_reading else (lost - first) * 1e-9
+                lost = (stamp, msg.reason)
+    if first is None or lost is None or lost[0] > last_reading:
+        return None, ""
+    return (lost[0] - first) * 1e-9, lost[1]
 
 
 def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
@@ -107,6 +110,7 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
     processes = json.loads((out / "processes.json").read_text())
     metrics = json.loads((out / "report/metrics.json").read_text())
     held, stale_commands = held_and_stale(out / "bag")
+    lost_at_s, lost_reason = front_lost(out / "bag")
     return {
         "steps": loop["steps"],
         "overruns": loop["overruns"],
@@ -121,7 +125,8 @@ def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:
                                   for name, p in processes.items() if p["wall_s_since_ready"]},
         "true_tracking_error_rms_m": metrics["true_tracking_error_rms_m"],
         "true_tracking_error_max_m": metrics["true_tracking_error_max_m"],
-        "front_lost_at_s": front_lost_at_s(out / "bag"),
+        "front_lost_at_s": lost_at_s,
+        "front_lost_reason": lost_reason,
         "collector_pauses": {name: json.loads(text) for name, text in _PAUSES.findall(output)},
     }
 
@@ -144,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         _sim(Path(tmp) / "lockstep", "--duration", str(args.duration))
         lockstep = json.loads((Path(tmp) / "lockstep/report/metrics.json").read_text())
         results["lockstep"] = {k: lockstep[k] for k in ("true_tracking_error_rms_m", "true_tracking_error_max_m")}
-        results["lockstep"]["front_lost_at_s"] = front_lost_at_s(Path(tmp) / "lockstep/bag")
+        results["lockstep"]["front_lost_at_s"], results["lockstep"]["front_lost_reason"] = \
+            front_lost(Path(tmp) / "lockstep/bag")
         results["realtime"] = {plant: realtime_run(args.duration, Path(tmp) / plant, plant) for plant in plants}
     rms_lockstep = results["lockstep"]["true_tracking_error_rms_m"]
     rows = [("lockstep: true tracking error rms / max (mm)",
@@ -167,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
             ("true tracking error rms, real time / lockstep", f"{run['tracking_error_rms_ratio']:.2f}",
              f"<= {TARGETS['tracking_error_rms_ratio']}"),
             ("front declared lost at (s)", _lost(run["front_lost_at_s"]), "never"),
+            *([("  why", run["front_lost_reason"], "")] if run["front_lost_reason"] else []),
             *((f"CPU share of one core, {name}", f"{share:.2f}", "") for name, share in
               run["cpu_share_of_one_core"].items()),
             *((f"collector, {name}: full pauses / longest pause (ms)",
