@@ -8,7 +8,7 @@ import pytest
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_control.steering import SteeringController, SteeringControllerParameters, SteeringInputs
-from dcsteer_control.tracking import ActuatorModel
+from dcsteer_control.tracking import ActuatorModel, TrackingStep
 
 DT_S = 0.001
 PUMP_RPM = 1000.0
@@ -98,3 +98,27 @@ def test_arc1_reports_its_three_estimates(
     controller = SteeringController(replace(steering_parameters, controller="arc1"), limits)
     out = controller.update(SteeringInputs(STEP_M, 0.0, 0.0, 0.0, PUMP_RPM, 0.0), DT_S)
     assert set(out.parameter_estimates) == {"eta_1_1_s", "eta_2_1_m4s2", "eta_3_m_s3"}
+
+
+def test_arc1_keeps_the_noise_of_a_differentiated_position_out_of_its_flow_term(
+        steering_parameters: SteeringControllerParameters, limits: SteeringLimits) -> None:
+    """At rest, a velocity that is the 1 kHz difference quotient of a position reading flickering by one
+    20 um step (what the ECU computes, eq. 5.37's x_2 is no sensor): the flow term x_2 / gamma would pass
+    it into beta whole, about 0.36 at 1000 rev/min; ARC I takes x_2 from its derivative filter."""
+    from dcsteer_control.arc1 import Arc1Controller
+
+    actuator = steering_parameters.actuator
+    # Adaptation off, the estimates at their initial values: the feedforward's noise is the filters' alone.
+    still = replace(steering_parameters.arc1, adaptation_rate_eta_1_s3_m2=0.0, adaptation_rate_eta_2_1_m10=0.0,
+                    adaptation_rate_eta_3_1_s2=0.0)
+    law = Arc1Controller(still, actuator, limits)
+    quantum_m = 20e-6
+    feedforward = []
+    for k in range(400):
+        velocity = (quantum_m if k % 2 else -quantum_m) / DT_S
+        step = TrackingStep(position_desired_m=0.0, velocity_desired_m_s=0.0, position_measured_m=0.0,
+                            velocity_measured_m_s=velocity, pump_speed_rpm=PUMP_RPM)
+        feedforward.append(law.update(step, DT_S).beta_feedforward)
+    raw = quantum_m / DT_S / actuator.gamma_m_s(PUMP_RPM)
+    assert raw > 0.3
+    assert max(abs(b) for b in feedforward[200:]) < 0.1 * raw

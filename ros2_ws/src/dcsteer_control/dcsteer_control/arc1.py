@@ -107,7 +107,11 @@ class Arc1Controller:
     \le -\frac{h_3^2}{4\epsilon_3} z_3^2 + h_3|z_3| \le \epsilon_3` (complete the square).
 
     :math:`x_3`, :math:`\dot x_{1,d}`'s derivatives come from
-    state-variable filters; the derivatives of :math:`x_{2,d}` follow
+    state-variable filters, and :math:`x_2` is the measured velocity's
+    filtered value: the ECU differentiates the position reading, and raw,
+    the flow term :math:`x_2/\gamma` passed its quantization into
+    :math:`\beta` whole (0.36 for a 20 um flicker at 1000 rev/min). The
+    derivatives of :math:`x_{2,d}` follow
     analytically: :math:`\dot x_{2,d} = \ddot x_{1,d} - k_1(x_2 - \dot x_{1,d})`,
     :math:`\ddot x_{2,d} = \dddot x_{1,d} - k_1(x_3 - \ddot x_{1,d})`,
     :math:`\dot x_{3,eq} = \ddot x_{2,d} - k_2(x_3 - \dot x_{2,d})`.
@@ -146,8 +150,9 @@ class Arc1Controller:
         p = self._p
         k1, k2 = p.gain_k1_1_s, p.gain_k2_1_s
         desired = self._desired_filter.update(step.velocity_desired_m_s, dt_s)
-        x3 = self._measured_filter.update(step.velocity_measured_m_s, dt_s).first
-        x2, v_d, a_d, j_d = step.velocity_measured_m_s, step.velocity_desired_m_s, desired.first, desired.second
+        measured = self._measured_filter.update(step.velocity_measured_m_s, dt_s)
+        x2, x3 = measured.value, measured.first  # both of the filter: a consistent, smoothed (x_2, x_3)
+        v_d, a_d, j_d = step.velocity_desired_m_s, desired.first, desired.second
         x2d = v_d - k1 * step.tracking_error_m
         x2d_dot = a_d - k1 * (x2 - v_d)
         x2d_ddot = j_d - k1 * (x3 - a_d)
