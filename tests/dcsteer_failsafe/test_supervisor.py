@@ -346,3 +346,28 @@ def test_any_input_sequence_keeps_limits_and_leaves_a_lost_front_only_at_standst
             assert not (out.yaw_moment_active and standing), "no braking budget spent standing"
             assert out.mode is not Mode.CLUTCH or clutch_installed
             previous_angle, previous_mode = out.rear_angle_rad, out.mode
+
+
+def test_the_names_it_reports_are_its_published_sets_and_each_front_fault_name_is_reached(
+        supervisor_parameters: SupervisorParameters, limits: SteeringLimits) -> None:
+    """``FRONT_FAULT_NAMES`` and ``REPORTED_CONDITION_NAMES`` are what benchmarks and tests match faults by: every
+    name a run reports is in them, and each front fault name is reported by the input that stands for it."""
+    from dcsteer_failsafe.supervisor import FRONT_FAULT_NAMES, REPORTED_CONDITION_NAMES
+
+    p = supervisor_parameters
+    causes = {
+        "front_silent": dataclasses.replace(HEALTHY, tracking_error_m=math.nan),
+        "tracking_error": dataclasses.replace(HEALTHY, tracking_error_m=2 * p.tracking_error_max_m),
+        "pump_speed_low": dataclasses.replace(HEALTHY, pump_speed_rpm=0.0),
+        "swash_plate_not_following": dataclasses.replace(HEALTHY, beta_command=1.0, beta_measured=0.0),
+        "charge_pressure_low": dataclasses.replace(HEALTHY, charge_pressure_pa=0.0),
+        "controller_holding": dataclasses.replace(HEALTHY, controller_inputs_valid=False),
+        "rear_axle_unavailable": dataclasses.replace(HEALTHY, rear_axle_available=False),
+        "vehicle_state_missing": dataclasses.replace(HEALTHY, speed_m_s=math.nan, yaw_rate_rad_s=math.nan),
+    }
+    assert set(causes) == FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES
+    for name, inputs in causes.items():
+        outputs = _run(_armed(p, limits), inputs, 1.0)
+        reported = {n for o in outputs for n in o.active_faults}
+        assert name in reported, (name, reported)
+        assert reported <= FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES, reported

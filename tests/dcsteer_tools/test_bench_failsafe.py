@@ -12,6 +12,7 @@ from dcsteer_tools.bench_failsafe import (
     FALSE_ALARM_SCENARIOS,
     MATRIX_DETECTION_TARGET_S,
     MATRIX_FAULTS,
+    MatrixFault,
     false_alarm_row,
     fault_matrix_row,
     with_sensor_noise,
@@ -59,3 +60,8 @@ def test_a_lost_wheel_speed_in_a_lane_change_degrades_and_the_driver_keeps_steer
     row = fault_matrix_row("double lane change 10 m/s", fault, 1)
     assert (row["worst_mode"], row["named"]) == ("DEGRADED", ["vehicle_state_missing"])
     assert row["lateral_offset_max_m"] < 0.5
+
+
+def test_a_matrix_fault_named_by_no_name_the_supervisor_reports_is_refused() -> None:
+    with pytest.raises(ValueError, match="fault pump_loss: pump_speed_lo is no name the supervisor reports"):
+        MatrixFault("pump_loss", PUMP_LOSS, names=("pump_speed_lo",))

@@ -117,6 +117,12 @@ class Mode(enum.IntEnum):
 #: The modes of a lost front.
 FRONT_LOST_MODES = (Mode.REAR_AXLE, Mode.CLUTCH, Mode.DIFFERENTIAL_BRAKING, Mode.SAFE_STOP)
 
+#: What /failsafe/status's ``active_faults`` can hold: the front faults (each confirmed over its time, above),
+#: and the conditions that choose among the fallbacks (two of them reported while the front steers).
+FRONT_FAULT_NAMES = frozenset({"front_silent", "tracking_error", "pump_speed_low", "swash_plate_not_following",
+                               "charge_pressure_low", "controller_holding"})
+REPORTED_CONDITION_NAMES = frozenset({"rear_axle_unavailable", "vehicle_state_missing"})
+
 
 @dataclass(frozen=True)
 class SupervisorParameters:
@@ -373,7 +379,7 @@ class FailSafeSupervisor:
         if inputs.chamber_pressure_max_pa < p.caster_pressure_max_pa:
             conditions["chambers_vented"] = p.fallback_confirm_s
         fallback_confirmed = self._fallback_timers.update(conditions, dt_s)
-        notes = tuple(n for n in ("rear_axle_unavailable", "vehicle_state_missing") if n in conditions)
+        notes = tuple(n for n in sorted(REPORTED_CONDITION_NAMES) if n in conditions)
         active = tuple(sorted(present)) + notes
 
         if self._front_lost and at_standstill and self._healthy_s >= p.rearm_after_s - _TIME_SLACK_S:

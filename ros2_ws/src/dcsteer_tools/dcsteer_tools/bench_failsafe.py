@@ -54,7 +54,7 @@ import numpy as np
 import yaml
 
 from dcsteer_common.config import share_path
-from dcsteer_failsafe.supervisor import Mode
+from dcsteer_failsafe.supervisor import FRONT_FAULT_NAMES, REPORTED_CONDITION_NAMES, Mode
 from dcsteer_plant.driver import (
     Gate,
     Scenario,
@@ -289,6 +289,12 @@ class MatrixFault:
     magnitude: float = 0.0
     front: bool = True
     names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.names) - FRONT_FAULT_NAMES - REPORTED_CONDITION_NAMES)
+        if unknown:
+            raise ValueError(f"fault {self.label}: {', '.join(unknown)} is no name the supervisor reports "
+                             f"({', '.join(sorted(FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES))})")
 
 
 MATRIX_FAULTS = (
