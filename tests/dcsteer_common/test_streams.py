@@ -105,3 +105,8 @@ def test_each_node_is_paced_by_an_every_step_input_of_the_node_a_step_computes_l
         assert all(order.index(producer[t]) <= order.index(producer[topic]) for t in every_step), node
     # The supervisor computes once the step's valve command is in, not on the controller state before it.
     assert pacing_input("failsafe_supervisor") == "valve"
+
+
+def test_the_pacing_input_of_a_node_that_is_none_of_the_graphs_is_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="node 'nobody' is none of the graph's \\(plant, "):
+        pacing_input("nobody")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import pytest
@@ -102,9 +103,12 @@ def test_arc1_reports_its_three_estimates(
 
 def test_arc1_keeps_the_noise_of_a_differentiated_position_out_of_its_flow_term(
         steering_parameters: SteeringControllerParameters, limits: SteeringLimits) -> None:
-    """At rest, a velocity that is the 1 kHz difference quotient of a position reading flickering by one
-    20 um step (what the ECU computes, eq. 5.37's x_2 is no sensor): the flow term x_2 / gamma would pass
-    it into beta whole, about 0.36 at 1000 rev/min; ARC I takes x_2 from its derivative filter."""
+    """At rest, a position reading that flickers at random by one 20 um step, and its 1 kHz difference quotient
+    as the velocity (what the ECU computes: eq. 5.37's x_2 has no sensor of its own). The flow term x_2 / gamma
+    would pass that velocity into beta whole (0.36 a quantum at 1000 rev/min); through the derivative
+    filter, the feedforward keeps well under half of it."""
+    import random
+
     from dcsteer_control.arc1 import Arc1Controller
 
     actuator = steering_parameters.actuator
@@ -112,13 +116,16 @@ def test_arc1_keeps_the_noise_of_a_differentiated_position_out_of_its_flow_term(
     still = replace(steering_parameters.arc1, adaptation_rate_eta_1_s3_m2=0.0, adaptation_rate_eta_2_1_m10=0.0,
                     adaptation_rate_eta_3_1_s2=0.0)
     law = Arc1Controller(still, actuator, limits)
-    quantum_m = 20e-6
-    feedforward = []
-    for k in range(400):
-        velocity = (quantum_m if k % 2 else -quantum_m) / DT_S
-        step = TrackingStep(position_desired_m=0.0, velocity_desired_m_s=0.0, position_measured_m=0.0,
+    flicker = random.Random(7)
+    quantum_m, position, feedforward, velocities = 20e-6, 0.0, [], []
+    for _ in range(2000):
+        last, position = position, quantum_m * flicker.choice((-1, 0, 1))
+        velocity = (position - last) / DT_S
+        step = TrackingStep(position_desired_m=0.0, velocity_desired_m_s=0.0, position_measured_m=position,
                             velocity_measured_m_s=velocity, pump_speed_rpm=PUMP_RPM)
         feedforward.append(law.update(step, DT_S).beta_feedforward)
-    raw = quantum_m / DT_S / actuator.gamma_m_s(PUMP_RPM)
-    assert raw > 0.3
-    assert max(abs(b) for b in feedforward[200:]) < 0.1 * raw
+        velocities.append(velocity)
+    gamma = actuator.gamma_m_s(PUMP_RPM)
+    raw_rms = math.sqrt(sum(v * v for v in velocities[500:]) / 1500) / gamma
+    assert raw_rms > 0.3
+    assert math.sqrt(sum(b * b for b in feedforward[500:]) / 1500) < 0.5 * raw_rms

@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_failsafe.supervisor import (
+    FRONT_FAULT_NAMES,
     FRONT_LOST_MODES,
+    REPORTED_CONDITION_NAMES,
     FailSafeSupervisor,
     Mode,
     SupervisorInputs,
@@ -345,6 +347,7 @@ def test_any_input_sequence_keeps_limits_and_leaves_a_lost_front_only_at_standst
             assert out.yaw_moment_active == (out.mode is Mode.DIFFERENTIAL_BRAKING)
             assert not (out.yaw_moment_active and standing), "no braking budget spent standing"
             assert out.mode is not Mode.CLUTCH or clutch_installed
+            assert set(out.active_faults) <= FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES, out.active_faults
             previous_angle, previous_mode = out.rear_angle_rad, out.mode
 
 
@@ -352,8 +355,6 @@ def test_the_names_it_reports_are_its_published_sets_and_each_front_fault_name_i
         supervisor_parameters: SupervisorParameters, limits: SteeringLimits) -> None:
     """``FRONT_FAULT_NAMES`` and ``REPORTED_CONDITION_NAMES`` are what benchmarks and tests match faults by: every
     name a run reports is in them, and each front fault name is reported by the input that stands for it."""
-    from dcsteer_failsafe.supervisor import FRONT_FAULT_NAMES, REPORTED_CONDITION_NAMES
-
     p = supervisor_parameters
     causes = {
         "front_silent": dataclasses.replace(HEALTHY, tracking_error_m=math.nan),

@@ -388,6 +388,7 @@ def test_the_collector_pauses_are_counted_per_generation_with_their_longest() ->
     from dcsteer_tools.container import CollectorPauses
 
     pauses = CollectorPauses()
+    pauses("stop", {"generation": 2})  # a collection that began before the hook: not timed
     gc.callbacks.append(pauses)
     try:
         for _ in range(3):

@@ -171,13 +171,19 @@ def test_process_options_go_to_the_layouts_shared_process_read_as_yaml() -> None
         "steering_chain": {"gc_freeze": True, "cpu_affinity": [0]}}
     assert process_options("controllers", ["process_tap=false"]) == {"controllers": {"process_tap": False}}
     assert process_options("isolated", []) == {}
-    # Real time: the chain SCHED_FIFO unless asked otherwise, and the supervisor just below it in every layout.
-    supervisor = {"failsafe_supervisor": {"sched_fifo_priority": 49, "intra_process": False}}
+    # Real time: the chain SCHED_FIFO unless asked otherwise, and the supervisor one below it, never above it.
+    def supervisor(priority: int) -> dict[str, dict[str, Any]]:
+        return {"failsafe_supervisor": {"sched_fifo_priority": priority, "intra_process": False}}
+
     assert process_options("composed", [], realtime=True) == {"steering_chain": {"sched_fifo_priority": 50},
-                                                              **supervisor}
+                                                              **supervisor(49)}
     assert process_options("composed", ["sched_fifo_priority=0", "process_tap=false"], realtime=True) == {
-        "steering_chain": {"sched_fifo_priority": 0, "process_tap": False}, **supervisor}
-    assert process_options("isolated", [], realtime=True) == supervisor
+        "steering_chain": {"sched_fifo_priority": 0, "process_tap": False}, **supervisor(0)}
+    assert process_options("controllers", ["sched_fifo_priority=1"], realtime=True) == {
+        "controllers": {"sched_fifo_priority": 1}, **supervisor(0)}
+    assert process_options("controllers", ["sched_fifo_priority=70"], realtime=True)["failsafe_supervisor"] == \
+        supervisor(69)["failsafe_supervisor"]
+    assert process_options("isolated", [], realtime=True) == supervisor(0)  # no chain in SCHED_FIFO to stay below
 
 
 @pytest.mark.parametrize("layout", ["composed", "controllers", "isolated"])

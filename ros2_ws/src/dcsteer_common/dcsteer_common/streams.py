@@ -156,9 +156,13 @@ def pacing_input(node: str) -> str:
     inputs are in. Paced by an earlier input (the supervisor by the controller state, before the valve
     command) it would compare the step's first messages with the last step's others, and a tap message that
     carries several steps (a chain catching up) leaves those others a stall old."""
+    if node not in NODE_STREAMS:
+        raise ValueError(f"node {node!r} is none of the graph's ({', '.join(NODE_STREAMS)})")
     order = step_order()
     producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
     every_step = [(name, topic) for name, topic in NODE_STREAMS[node].inputs if STREAMS[topic].rate == PER_STEP]
+    if not every_step:
+        raise ValueError(f"node {node!r} reads no stream of every step: nothing paces it")
     last = max(order.index(producer[topic]) for _, topic in every_step)
     return next(name for name, topic in every_step if order.index(producer[topic]) == last)
 

@@ -75,30 +75,30 @@ def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
 
 def front_lost(bag: Path) -> tuple[float | None, str]:
     """Seconds from the first /failsafe/status to the first that hands the front over (mode REAR_AXLE or
-    beyond) while the truck still read its sensors (/actuator/state), and that status's reason; (None, "")
-    if the front steered to the end: once the simulated drive ends the front falls silent at speed, and the
-    supervisor rightly says so."""
+    beyond) in the drive (:func:`dcsteer_tools.report.in_the_drive`, by /actuator/state), and that status's
+    reason; (None, "") if the front steered to the end."""
+    import numpy as np
     from rosbags.highlevel import AnyReader
 
     from dcsteer_msgs.msg import FailSafeStatus
+    from dcsteer_tools.report import in_the_drive
 
-    first: int | None = None
-    lost: tuple[int, str] | None = None
-    last_reading = 0
+    statuses: list[tuple[int, int, str]] = []
+    readings: list[int] = []
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic in ("/failsafe/status", "/actuator/state")]
         for connection, _, raw in reader.messages(connections=connections):
             msg = reader.deserialize(raw, connection.msgtype)
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if connection.topic == "/actuator/state":
-                last_reading = max(last_reading, stamp)
-                continue
-            first = stamp if first is None else first
-            if lost is None and msg.mode >= FailSafeStatus.REAR_AXLE:
-                lost = (stamp, msg.reason)
-    if first is None or lost is None or lost[0] > last_reading:
+                readings.append(stamp)
+            else:
+                statuses.append((stamp, msg.mode, msg.reason))
+    if not statuses:
         return None, ""
-    return (lost[0] - first) * 1e-9, lost[1]
+    inside = in_the_drive(np.array([s[0] for s in statuses]), np.array(readings))
+    lost = [s for s, keep in zip(statuses, inside, strict=True) if keep and s[1] >= FailSafeStatus.REAR_AXLE]
+    return ((lost[0][0] - statuses[0][0]) * 1e-9, lost[0][2]) if lost else (None, "")
 
 
 def realtime_run(duration_s: float, out: Path, plant: str) -> dict[str, Any]:

@@ -173,18 +173,19 @@ class CollectorPauses:
 
     def __init__(self) -> None:
         self.pauses: dict[int, list[float]] = {0: [], 1: [], 2: []}
-        self._started_ns = 0
+        self._started_ns: int | None = None
 
     def __call__(self, phase: str, info: dict[str, int]) -> None:
         if phase == "start":
             self._started_ns = time.perf_counter_ns()
-        else:
+        elif self._started_ns is not None:  # a collection that began before the hook is not timed
             self.pauses[info["generation"]].append((time.perf_counter_ns() - self._started_ns) * 1e-6)
+            self._started_ns = None
 
     def figures(self) -> dict[str, dict[str, float]]:
         """Per generation: count, max_ms, total_ms."""
-        return {str(g): {"count": len(p), "max_ms": round(max(p, default=0.0), 3), "total_ms": round(sum(p), 3)}
-                for g, p in self.pauses.items()}
+        return {str(g): {"count": len(p), "max_ms": round(max(p, default=0.0), 3),
+                         "total_ms": round(sum(p, 0.0), 3)} for g, p in self.pauses.items()}
 
 
 def _nothing() -> None:

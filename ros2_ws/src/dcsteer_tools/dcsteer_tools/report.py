@@ -89,6 +89,16 @@ def _aligned(series: Series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np
     return ta[inside], xa[inside], np.interp(ta[inside], tb[order], xb[order])
 
 
+def in_the_drive(stamps_s: np.ndarray, reading_stamps_s: np.ndarray) -> np.ndarray:
+    """Which of ``stamps_s`` came while the truck still read its sensors (at or before its last reading, of
+    ``reading_stamps_s``); all of them where there is no reading (a bag without the truck). A graph that
+    stops after a simulated drive at speed sees its front fall silent, and the supervisor rightly says so:
+    that is no mode of the drive."""
+    if not reading_stamps_s.size:
+        return np.ones(stamps_s.shape, dtype=bool)
+    return np.asarray(stamps_s <= reading_stamps_s.max())
+
+
 def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
     """The figures of merit of a run."""
     out: dict[str, Any] = {"message_counts": counts}
@@ -121,9 +131,7 @@ def metrics(series: Series, counts: dict[str, int]) -> dict[str, Any]:
     if "failsafe_mode" in series:
         t, modes = series["failsafe_mode"]
         readings = series.get("position_measured_m", (np.array([]), None))[0]
-        if readings.size:  # the drive's modes: a graph that stops after the truck's last reading is silent at speed
-            modes = modes[t <= readings.max()]
-        out["failsafe_modes_seen"] = sorted({int(m) for m in modes})
+        out["failsafe_modes_seen"] = sorted({int(m) for m in modes[in_the_drive(t, readings)]})
     silent = silent_nodes(series)
     if silent:
         out["silent_from_s"] = silent

@@ -42,25 +42,30 @@ SHARED_PROCESS = {"composed": "steering_chain", "controllers": "controllers"}
 #: the recorder and the supervisor never preempt a step; where the OS refuses it, the process says so and
 #: runs SCHED_OTHER (docs/composition.md, "Real time").
 REALTIME_PROCESS_OPTIONS = {"sched_fifo_priority": 50}
-#: In real time the fail-safe supervisor runs SCHED_FIFO just below the chain, in a process of its own (over
-#: plain DDS, as in lockstep): it judges each step by its age, and as SCHED_OTHER the recorder's slices left
-#: its inputs over 5 ms old, which is a silent front to it (docs/composition.md, "Real time").
-SUPERVISOR_PROCESS = "failsafe_supervisor"
-REALTIME_SUPERVISOR_OPTIONS = {"sched_fifo_priority": 49, "intra_process": False}
+#: In real time the fail-safe supervisor runs in a process of its own (over plain DDS, as in lockstep),
+#: SCHED_FIFO one priority below the chain's (:func:`supervisor_options`): it judges each step by its age,
+#: and as SCHED_OTHER the recorder's slices left its inputs over 5 ms old, which is a silent front to it
+#: (docs/composition.md, "Real time").
+SUPERVISOR_NODE = SUPERVISOR_PROCESS = "failsafe_supervisor"
+
+
+def supervisor_options(chain_priority: int) -> dict[str, Any]:
+    """The supervisor's process options in real time: SCHED_FIFO just below ``chain_priority`` (so it never
+    preempts a step), SCHED_OTHER where the chain has no SCHED_FIFO (1 or less) to stay below."""
+    return {"sched_fifo_priority": chain_priority - 1 if chain_priority > 1 else 0, "intra_process": False}
 
 
 def process_options(layout: str, options: list[str], realtime: bool = False) -> dict[str, dict[str, Any]]:
     """The profile's ``processes:`` section for ``--process-option NAME=VALUE`` (each value read as YAML),
     for the shared process of ``layout`` (in ``realtime``, over REALTIME_PROCESS_OPTIONS), and in
-    ``realtime`` the supervisor's (REALTIME_SUPERVISOR_OPTIONS); CompositionError names what is wrong."""
+    ``realtime`` the supervisor's (:func:`supervisor_options`); CompositionError names what is wrong."""
     from dcsteer_tools.container import CompositionError, check_options
 
-    supervisor = {SUPERVISOR_PROCESS: dict(REALTIME_SUPERVISOR_OPTIONS)} if realtime else {}
     if layout not in SHARED_PROCESS:
         if options:
             raise CompositionError(f"--process-option needs a layout with a shared process "
                                    f"({', '.join(SHARED_PROCESS)}), not {layout}")
-        return supervisor
+        return {SUPERVISOR_PROCESS: supervisor_options(0)} if realtime else {}
     values: dict[str, Any] = dict(REALTIME_PROCESS_OPTIONS) if realtime else {}
     for option in options:
         name, sep, value = option.partition("=")
@@ -69,7 +74,9 @@ def process_options(layout: str, options: list[str], realtime: bool = False) -> 
         values[name] = yaml.safe_load(value)
     process = SHARED_PROCESS[layout]
     shared = {process: check_options(values, f"--process-option (process {process})")} if values else {}
-    return {**shared, **supervisor}
+    if realtime:
+        shared[SUPERVISOR_PROCESS] = supervisor_options(values.get("sched_fifo_priority", 0))
+    return shared
 
 
 def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str,
@@ -85,7 +92,7 @@ def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str,
     on_exit = {"on_exit": "continue"} if layout == "controllers" else {}
     placed = [{**n, "process": process, **on_exit} if n["name"] in shared else n for n in nodes]
     if realtime:
-        placed = [{**n, "process": SUPERVISOR_PROCESS} if n["name"] == "failsafe_supervisor" else n for n in placed]
+        placed = [{**n, "process": SUPERVISOR_PROCESS} if n["name"] == SUPERVISOR_NODE else n for n in placed]
     return sorted(placed, key=lambda n: n["name"] == plant_side and layout == "composed")
 
 
