@@ -10,6 +10,7 @@ import pytest
 
 from dcsteer_common import composition
 from dcsteer_common.composition import (
+    DELIVER_PASS_MESSAGES,
     REROUTE_EVERY,
     TAP_BATCH_MESSAGES,
     ComposableNode,
@@ -371,3 +372,24 @@ def test_a_message_queued_from_another_thread_wakes_the_host_once_until_it_deliv
             break
         threading.Event().wait(0.01)
     assert wakes == [1, 1]
+
+
+def test_a_pass_of_delivery_ends_after_its_share_of_messages_that_beget_each_other() -> None:
+    """A lockstep chain in one process: each message's callback publishes the next, for ever. A pass must end
+    so that its host spins its executor and sees a stop; the rest waits, in order, for the next pass."""
+    bus = IntraProcessBus()
+    got: list[float] = []
+    publisher: list[IntraProcessPublisher] = []
+
+    def step(value: float) -> None:
+        got.append(value)
+        publisher[0].publish(value + 1.0)
+
+    publisher.append(_wire(bus, "/a", step)[0])
+    bus.link()
+    publisher[0].publish(0.0)
+    bus.deliver(max_messages=10)
+    assert got == [float(k) for k in range(10)]
+    assert len(bus.queue) == 1
+    bus.deliver()
+    assert got == [float(k) for k in range(10 + DELIVER_PASS_MESSAGES)]

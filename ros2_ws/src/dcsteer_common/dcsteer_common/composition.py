@@ -65,6 +65,10 @@ TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=R
 TAP_BATCH_MESSAGES = 256
 #: Publications between two looks at who reads a topic (a reader's node name may come after its match).
 REROUTE_EVERY = 1000
+#: Messages one pass of in-process delivery runs at most: in lockstep the chain's messages beget each other
+#: step after step, and an unbounded pass never gave its host back its executor and its stop check (a
+#: composed sim ran on 5 s after Ctrl-C and was killed). About ten steps of the composed chain.
+DELIVER_PASS_MESSAGES = 256
 #: How often a node looks for the taps of other processes, s (steady clock; until then it hears DDS).
 TAP_DISCOVERY_PERIOD_S = 0.2
 
@@ -243,12 +247,14 @@ class IntraProcessBus:
         self.publishers = [p for p in self.publishers if p.node is not node]
         self.queue = deque(item for item in self.queue if item[0].node is not node)
 
-    def deliver(self) -> None:
-        """Run the callback of every queued message, oldest first, and of those they publish; then send
-        what the tap gathered."""
+    def deliver(self, max_messages: int = DELIVER_PASS_MESSAGES) -> None:
+        """Run the callback of the queued messages, oldest first, and of those they publish, at most
+        ``max_messages`` of them (the rest stay queued for the next pass); then send what the tap gathered."""
         self._wake_pending = False
         queue = self.queue
-        while queue:
+        for _ in range(max_messages):
+            if not queue:
+                break
             subscriber, msg = queue.popleft()
             subscriber.callback(msg)
         if self.tap is not None:
