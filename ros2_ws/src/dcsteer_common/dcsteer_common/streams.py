@@ -135,10 +135,15 @@ NODE_STREAMS: dict[str, NodeStreams] = {
 }
 
 
+def _producers() -> dict[str, str]:
+    """The node that writes each topic."""
+    return {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+
+
 def step_order() -> tuple[str, ...]:
     """The nodes in the order one control step computes them: the plant's readings first, then each node
     after every node whose outputs it reads (the plant reads the step's commands only to go to the next)."""
-    producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+    producer = _producers()
     order = ["plant"]
     waiting = [name for name in NODE_STREAMS if name != "plant"]
     while waiting:
@@ -159,7 +164,7 @@ def pacing_input(node: str) -> str:
     if node not in NODE_STREAMS:
         raise ValueError(f"node {node!r} is none of the graph's ({', '.join(NODE_STREAMS)})")
     order = step_order()
-    producer = {topic: name for name, io in NODE_STREAMS.items() for topic in io.outputs}
+    producer = _producers()
     every_step = [(name, topic) for name, topic in NODE_STREAMS[node].inputs if STREAMS[topic].rate == PER_STEP]
     if not every_step:
         raise ValueError(f"node {node!r} reads no stream of every step: nothing paces it")
