@@ -195,3 +195,50 @@ def test_a_node_whose_outputs_end_before_the_plant_is_named_with_its_last_stamp(
     assert "silent_from_s" not in metrics(alive, {})
     dead = {**alive, "rear_command_rad": (t[:1360:10], np.zeros(136))}  # the supervisor's last command at 1.35 s
     assert metrics(dead, {})["silent_from_s"] == {"failsafe_supervisor": pytest.approx(1.35)}
+
+
+def _actuator_bag(path: Path, steps: list[int], close: bool) -> Path:
+    """/actuator/state at ``steps`` (in that file order, position = step in mm) and /diagnostics once."""
+    from rclpy.serialization import serialize_message
+
+    from dcsteer_common.step_inputs import to_time_msg
+    from dcsteer_msgs.msg import ActuatorState
+    from dcsteer_tools.bag import BagWriter, TopicInfo
+    from dcsteer_tools.msgdef import full_definition
+
+    writer = BagWriter(path)
+    writer.add_topic(TopicInfo("/actuator/state", "dcsteer_msgs/msg/ActuatorState",
+                               full_definition("dcsteer_msgs/msg/ActuatorState"), []))
+    writer.add_topic(TopicInfo("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+                               full_definition("diagnostic_msgs/msg/DiagnosticArray"), []))
+    for step in steps:
+        msg = ActuatorState(position_m=step * 1e-3)
+        msg.header.stamp = to_time_msg(step * 1_000_000)
+        writer.write("/actuator/state", serialize_message(msg), step * 1_000_000, step * 1_000_000)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    writer.write("/diagnostics", serialize_message(DiagnosticArray()), 0, 0)
+    if close:
+        writer.close()
+    return path
+
+
+def test_series_come_in_time_order_whatever_the_file_order_and_every_topic_is_counted(tmp_path: Path) -> None:
+    from dcsteer_tools.report import load_series
+
+    series, counts, faults = load_series(_actuator_bag(tmp_path / "bag", [5, 1, 4, 2, 3, 0], close=True))
+    stamps, positions = series["position_measured_m"]
+    assert list(stamps) == pytest.approx([0.0, 0.001, 0.002, 0.003, 0.004, 0.005])
+    assert list(positions) == pytest.approx(list(stamps))
+    assert counts == {"/actuator/state": 6, "/diagnostics": 1}
+    assert faults == []
+
+
+def test_a_bag_its_recorder_did_not_close_is_refused_by_name(tmp_path: Path) -> None:
+    from dcsteer_tools.bag import BagError, mcap_file
+    from dcsteer_tools.report import load_series
+
+    bag = _actuator_bag(tmp_path / "bag", [0, 1], close=False)
+    with pytest.raises(BagError, match="is not closed") as refused:
+        load_series(bag)
+    assert str(mcap_file(bag)) in str(refused.value)

@@ -64,7 +64,7 @@ def missing_steps(bag: Path, steps: int, step_ns: int = 1_000_000, slow_period_s
     """
     stamps: dict[str, set[int]] = {t: set() for t in (*EVERY_STEP, *EVERY_TENTH_STEP)}
     with open(mcap_file(bag), "rb") as stream:
-        for _, channel, message in make_reader(stream).iter_messages(topics=list(stamps)):
+        for _, channel, message in make_reader(stream).iter_messages(topics=list(stamps), log_time_order=False):
             stamps[channel.topic].add(header_stamp_ns(message.data) // step_ns)
 
     def through(topic: str) -> int:
@@ -84,7 +84,7 @@ def last_sensor_step(bag: Path, step_ns: int = 1_000_000) -> int | None:
     """
     last = None
     with open(mcap_file(bag), "rb") as stream:
-        for _, _, message in make_reader(stream).iter_messages(topics=["/actuator/state"]):
+        for _, _, message in make_reader(stream).iter_messages(topics=["/actuator/state"], log_time_order=False):
             step = header_stamp_ns(message.data) // step_ns
             last = step if last is None else max(last, step)
     return last

@@ -20,7 +20,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dcsteer_common.config import share_path
 from dcsteer_plant.driver import Gate, double_lane_change_gates
-from dcsteer_tools.bag import mcap_file
+from dcsteer_tools.bag import BagError, is_closed, mcap_file
 
 #: Time series by name: header stamps (s) and values.
 Series = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -59,18 +59,30 @@ def load_series(bag: Path) -> tuple[Series, dict[str, int], list[tuple[float, st
     for name, (topic, field) in SERIES.items():
         wanted[topic].append((name, field))
     samples: dict[str, list[tuple[float, float]]] = defaultdict(list)
-    counts: dict[str, int] = defaultdict(int)
     faults: list[tuple[float, str]] = []
+    if not is_closed(bag):
+        raise BagError(f"{mcap_file(bag)} is not closed: its recorder did not finish it (dcsteer bag repair)")
     with open(mcap_file(bag), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
-            counts[channel.topic] += 1
+        summary = reader.get_summary()
+        if summary is None or summary.statistics is None:
+            raise BagError(f"{mcap_file(bag)} is closed but holds no statistics")
+        counts: dict[str, int] = defaultdict(int)
+        for channel_id, count in summary.statistics.channel_message_counts.items():
+            counts[summary.channels[channel_id].topic] += count
+        # Only the topics plotted are decoded: a long bag is millions of messages.
+        for _, channel, message, decoded in reader.iter_decoded_messages(topics=[*wanted, "/sim/fault"],
+                                                                         log_time_order=False):
             if channel.topic == "/sim/fault":
                 faults.append((_stamp_s(decoded, message.log_time), f"{decoded.kind}:{decoded.target}"))
             for name, field in wanted.get(channel.topic, []):
                 samples[name].append((_stamp_s(decoded, message.log_time), float(getattr(decoded, field))))
-    series = {n: (np.array([t for t, _ in v]), np.array([x for _, x in v])) for n, v in samples.items()}
-    return series, dict(counts), faults
+    series = {}
+    for name, values in samples.items():
+        stamps, data = np.array([t for t, _ in values]), np.array([x for _, x in values])
+        order = np.argsort(stamps, kind="stable")  # read in file order; the plots and metrics want time order
+        series[name] = (stamps[order], data[order])
+    return series, dict(counts), sorted(faults)
 
 
 def _aligned(series: Series, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
