@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import weakref
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dcsteer_common.limits import SteeringLimits
+from dcsteer_common.spec import load_yaml
 from dcsteer_failsafe.supervisor import (
     FRONT_FAULT_NAMES,
     FRONT_LOST_MODES,
@@ -24,17 +27,42 @@ from dcsteer_failsafe.supervisor import (
 
 DT_S = 0.001  # the control period: the supervisor runs every step
 HEALTHY = SupervisorInputs(
-    tracking_error_m=2e-4, controller_inputs_valid=True, controller_saturated=False, beta_command=0.1,
-    valve_voltage_v=0.5, beta_measured=0.1, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6,
+    tracking_error_m=2e-4, controller_inputs_valid=True, controller_saturated=False, beta_command=0.0,
+    valve_voltage_v=0.5, beta_measured=0.0, pump_speed_rpm=1400.0, charge_pressure_pa=2.1e6,
     driver_wheel_angle_rad=0.02,
     speed_m_s=20.0, yaw_rate_rad_s=0.0, front_wheel_angle_rad=0.0, rear_axle_available=True,
-    chamber_pressure_max_pa=2.5e6,
+    piston_position_m=0.0, pressure_a_pa=2.5e6, pressure_b_pa=2.5e6,
 )
 PUMP_LOST = dataclasses.replace(HEALTHY, pump_speed_rpm=0.0, controller_inputs_valid=False)
 
 
-def _run(supervisor: FailSafeSupervisor, inputs: SupervisorInputs, seconds: float) -> list[SupervisorOutput]:
-    return [supervisor.update(inputs, DT_S) for _ in range(round(seconds / DT_S))]
+FLOW = load_yaml(SupervisorParameters, Path(__file__).resolve().parents[2]
+                 / "ros2_ws/src/dcsteer_failsafe/config/failsafe_supervisor.yaml", "failsafe_supervisor").flow
+
+
+#: Where each supervisor's piston is, truly and as read, after the last ``_run`` of it.
+_PISTONS: weakref.WeakKeyDictionary[FailSafeSupervisor, tuple[float, float]] = weakref.WeakKeyDictionary()
+
+
+def _run(supervisor: FailSafeSupervisor, inputs: SupervisorInputs, seconds: float,
+         piston_follows: bool = True) -> list[SupervisorOutput]:
+    """``inputs`` for ``seconds``. The piston's reading goes on from where the last run left it, moving as the
+    flow the inputs imply moves a healthy piston (through the position sensor's lag), or standing still
+    (``piston_follows`` false: a stuck sensor)."""
+    area, lag = FLOW.piston_area_m2, FLOW.position_settling_s / math.log(10.0)
+    velocity_m_s = (inputs.beta_measured * FLOW.pump_displacement_m3_rev * inputs.pump_speed_rpm / 60.0
+                    - FLOW.leakage_m3_s_pa * (inputs.pressure_b_pa - inputs.pressure_a_pa)) / area
+    if not (piston_follows and math.isfinite(velocity_m_s)):
+        velocity_m_s = 0.0
+    true_m, reading_m = _PISTONS.get(supervisor, (inputs.piston_position_m, inputs.piston_position_m))
+    outputs = []
+    for _ in range(round(seconds / DT_S)):
+        outputs.append(supervisor.update(dataclasses.replace(inputs, piston_position_m=reading_m), DT_S))
+        true_m += velocity_m_s * DT_S
+        if piston_follows:
+            reading_m += (1.0 - math.exp(-DT_S / lag)) * (true_m - reading_m) if lag else true_m - reading_m
+    _PISTONS[supervisor] = (true_m, reading_m)
+    return outputs
 
 
 def _modes(outputs: list[SupervisorOutput]) -> list[Mode]:
@@ -128,7 +156,8 @@ def test_a_lost_front_with_both_chambers_vented_is_castered_and_the_rear_steers_
     _run(supervisor, PUMP_LOST, 0.1)
     drifting = _run(supervisor, dataclasses.replace(PUMP_LOST, front_wheel_angle_rad=0.1), 0.5)[-1]
     assert drifting.mode is Mode.REAR_AXLE and not drifting.front_castered
-    vented = dataclasses.replace(PUMP_LOST, chamber_pressure_max_pa=0.9 * supervisor_parameters.caster_pressure_max_pa)
+    vented = dataclasses.replace(PUMP_LOST, pressure_a_pa=0.9 * supervisor_parameters.caster_pressure_max_pa,
+                                 pressure_b_pa=0.9 * supervisor_parameters.caster_pressure_max_pa)
     confirm_steps = round(supervisor_parameters.fallback_confirm_s / DT_S)
     castered = [o.front_castered for o in _run(supervisor, vented, 10.0)]
     assert castered.index(True) == confirm_steps - 1 and all(castered[confirm_steps - 1:])
@@ -150,7 +179,7 @@ def test_a_lost_front_with_both_chambers_vented_is_castered_and_the_rear_steers_
 
 
 def test_vented_chambers_of_a_front_that_is_not_lost_are_no_caster(supervisor: FailSafeSupervisor) -> None:
-    out = _run(supervisor, dataclasses.replace(HEALTHY, chamber_pressure_max_pa=1e5), 0.5)[-1]
+    out = _run(supervisor, dataclasses.replace(HEALTHY, pressure_a_pa=1e5, pressure_b_pa=1e5), 0.5)[-1]
     assert out.mode is Mode.NORMAL and not out.front_castered
 
 
@@ -361,6 +390,7 @@ def test_the_names_it_reports_are_its_published_sets_and_each_front_fault_name_i
         "tracking_error": dataclasses.replace(HEALTHY, tracking_error_m=2 * p.tracking_error_max_m),
         "pump_speed_low": dataclasses.replace(HEALTHY, pump_speed_rpm=0.0),
         "swash_plate_not_following": dataclasses.replace(HEALTHY, beta_command=1.0, beta_measured=0.0),
+        "piston_not_following_flow": dataclasses.replace(HEALTHY, beta_command=0.3, beta_measured=0.3),
         "charge_pressure_low": dataclasses.replace(HEALTHY, charge_pressure_pa=0.0),
         "controller_holding": dataclasses.replace(HEALTHY, controller_inputs_valid=False),
         "rear_axle_unavailable": dataclasses.replace(HEALTHY, rear_axle_available=False),
@@ -368,7 +398,7 @@ def test_the_names_it_reports_are_its_published_sets_and_each_front_fault_name_i
     }
     assert set(causes) == FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES
     for name, inputs in causes.items():
-        outputs = _run(_armed(p, limits), inputs, 1.0)
+        outputs = _run(_armed(p, limits), inputs, 1.0, piston_follows=name != "piston_not_following_flow")
         reported = {n for o in outputs for n in o.active_faults}
         assert name in reported, (name, reported)
         assert reported <= FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES, reported

@@ -65,3 +65,17 @@ def test_a_lost_wheel_speed_in_a_lane_change_degrades_and_the_driver_keeps_steer
 def test_a_matrix_fault_named_by_no_name_the_supervisor_reports_is_refused() -> None:
     with pytest.raises(ValueError, match="fault pump_loss: pump_speed_lo is no name the supervisor reports"):
         MatrixFault("pump_loss", PUMP_LOSS, names=("pump_speed_lo",))
+
+
+@pytest.mark.parametrize(("scenario", "label"), [("figure eight 10 m/s", "sensor_stuck:piston_position"),
+                                                 ("lane keeping 25 m/s", "sensor_drift:piston_position:0.1")])
+def test_a_position_reading_that_contradicts_the_pumps_flow_loses_the_front_by_name(scenario: str,
+                                                                                    label: str) -> None:
+    """The controllers track the wrong reading, so the tracking error stays small; the piston's motion
+    against the flow the swash plate, the pump speed and the pressures imply is what tells (it went
+    unseen before: the drift took the truck 6.8 m off its lane)."""
+    (fault,) = [f for f in MATRIX_FAULTS if f.label == label]
+    row = fault_matrix_row(scenario, fault, 1)
+    assert row["named"] == ["piston_not_following_flow"] and row["named_right"] is True
+    assert (row["worst_mode"], row["expected_mode"]) == ("REAR_AXLE", "REAR_AXLE")
+    assert row["detected_after_s"] is not None and row["detected_after_s"] < 1.0

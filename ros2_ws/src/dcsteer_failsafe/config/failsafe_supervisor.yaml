@@ -19,6 +19,9 @@ failsafe_supervisor:
     beta_error_max: 0.25
     beta_residual_cutoff_rad_s: 10.0
     beta_confirm_s: 0.3
+    # Assumption: 20 ms (20 steps) beyond the flow residual's threshold (flow below), which holds
+    # the model's uncertainty already; a jump of the reading is then a fault 20 ms later.
+    flow_residual_confirm_s: 0.02
     # Assumption: the steering controller's own floor (arc_controller.yaml): below it gamma
     # of eq. 5.60 is near 0 and the ARC holds its output.
     pump_speed_min_rpm: 300.0
@@ -69,6 +72,49 @@ failsafe_supervisor:
     # the FL60's service-brake limit (fl60_truck.yaml); from 25 m/s it stands after 12.5 s and
     # 156 m. The seed names the stop (section 6.3), not its deceleration.
     safe_stop_deceleration_m_s2: 2.0
+    flow:
+      # The supervisor's model of the steering circuit is the nominal single rack of dcsteer_plant's
+      # fl60_truck.yaml and actuator_single_rack.yaml, as if identified on it; the linear cylinder's
+      # is in failsafe_supervisor_linear.yaml. Table 7.3: the 18 cm3/rev P1 pump.
+      pump_displacement_m3_rev: 18.0e-6
+      # Appendix A.2.1: pi (1.626 in)^2, no rod on either side.
+      piston_area_m2: 5.3587e-3
+      # The pump's laminar leakage at 1000 rev/min and half displacement, (0.02 + 0.005 x 0.28 +
+      # 0.005 x 0.5) x 18 cm3 x 60 rev/s / 280 bar = 9.2e-13, plus the cylinder's 8.3e-14 m3/(s Pa).
+      leakage_m3_s_pa: 1.0e-12
+      # (75 mm / 2) x A + 20 cm3 dead + 190 cm3 line, at mid-stroke.
+      chamber_volume_m3: 4.11e-4
+      # fl60_truck.yaml: 1.2 GPa effective.
+      bulk_modulus_pa: 1.2e9
+      # fl60_truck.yaml: the high-pressure reliefs open 190 bar over the charge gallery and pass
+      # 40 L/min at 10 bar over that.
+      relief_above_charge_pa: 1.9e7
+      relief_conductance_m3_s_pa: 6.7e-10
+      # Table 7.2: the Pitman arm's tilt sensor settles to 90 % in 0.1 s.
+      position_settling_s: 0.1
+      # Assumption: a quarter second of memory: a relief's uncertain flow is forgotten within a
+      # second, and a 4.6 mm/s drift (0.1 rad/s at the tilt sensor) builds 1.1 mm against it.
+      horizon_s: 0.25
+      # Assumption: smooths the reading's 0.1 degree steps (80 um of piston) over 50 ms.
+      cutoff_rad_s: 20.0
+      # The threshold: each term is a bound of the model's error, and the healthy runs measure it.
+      # bench tracking (54 runs: 3 laws, 9 tests, nominal and perturbed: leakage x3, bulk modulus
+      # -40 %) and bench failsafe (20 runs at twice the sensors' noise) print the residual's
+      # largest share of its threshold once armed. Assumption: 0.2 mm/s of what the model leaves
+      # out at any pressure (the nominal runs stay under a tenth of their threshold).
+      velocity_uncertainty_m_s: 0.0002
+      # Assumption: the leakage may be 4x the nominal (worn pump), as the ARC's eta_2 bound says.
+      leakage_uncertainty_m3_s_pa: 3.0e-12
+      # The potentiometer's 0.5 % linearity (fl60_truck.yaml).
+      beta_uncertainty: 0.005
+      # Assumption: the effective bulk modulus may be half the nominal (air, hose swell).
+      compression_uncertainty: 1.0
+      # The transducers' 0.625 bar linearity and their 0.25 bar noise, for a pressure over the
+      # charge pressure: 2 bar (fl60_truck.yaml).
+      pressure_uncertainty_pa: 2.0e5
+      # Assumption: four steps of the tilt sensor's 0.1 degree (table 7.2) over its 45.7 mm pitch
+      # radius, 0.3 mm, above its 0.05 degree noise (40 um).
+      residual_floor_m: 3.0e-4
     vehicle:
       # The supervisor's model is the nominal truck of dcsteer_plant's fl60_truck.yaml, as
       # if identified on it (section 6.2.2 fits I_v and the C_i to measured yaw rates).

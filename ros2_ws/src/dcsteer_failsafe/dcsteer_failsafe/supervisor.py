@@ -50,6 +50,11 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
 - ``swash_plate_not_following``: the command minus the measured swash-plate
   angle, low-passed at ``beta_residual_cutoff_rad_s``, beyond
   ``beta_error_max``, ``beta_confirm_s`` (a stuck plate or valve);
+- ``piston_not_following_flow``: the measured piston motion that the pump's
+  measured flow does not explain (:mod:`dcsteer_failsafe.flow_residual`,
+  4.1-4.10) beyond what the model's uncertainty explains, ``flow_residual_confirm_s``: the
+  position sensor stuck, drifting or jumping, or oil lost between pump and
+  piston;
 - ``charge_pressure_low``: below ``charge_pressure_min_pa``,
   ``charge_pressure_confirm_s`` (no swash-plate control, A.4);
 - ``controller_holding``: the steering controller held its output (inputs
@@ -91,6 +96,7 @@ from typing import Any
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import choice, flag, quantity
 from dcsteer_control.guard import saturate
+from dcsteer_failsafe.flow_residual import FlowReadings, FlowResidual, FlowResidualParameters
 from dcsteer_failsafe.rear_steer import (
     CasteredRearSteerFeedforward,
     DesiredYawRate,
@@ -120,7 +126,7 @@ FRONT_LOST_MODES = (Mode.REAR_AXLE, Mode.CLUTCH, Mode.DIFFERENTIAL_BRAKING, Mode
 #: What /failsafe/status's ``active_faults`` can hold: the front faults (each confirmed over its time, above),
 #: and the conditions that choose among the fallbacks (two of them reported while the front steers).
 FRONT_FAULT_NAMES = frozenset({"front_silent", "tracking_error", "pump_speed_low", "swash_plate_not_following",
-                               "charge_pressure_low", "controller_holding"})
+                               "piston_not_following_flow", "charge_pressure_low", "controller_holding"})
 REPORTED_CONDITION_NAMES = frozenset({"rear_axle_unavailable", "vehicle_state_missing"})
 
 
@@ -129,6 +135,7 @@ class SupervisorParameters:
     """Thresholds and gains of the supervisor (node key ``failsafe_supervisor``)."""
 
     vehicle: LinearVehicleModel
+    flow: FlowResidualParameters
     tracking_error_max_m: float = quantity(1e-4, 0.1, "m", "|z_1| beyond this, not saturated, is a front fault")
     fault_confirm_s: float = quantity(0.0, 2.0, "s", "a tracking error or low pump speed this long loses the front")
     tracking_error_saturated_max_m: float = quantity(1e-4, 0.2, "m", "|z_1| beyond this, saturated: a front fault")
@@ -137,6 +144,8 @@ class SupervisorParameters:
     beta_error_max: float = quantity(0.01, 2.0, "1", "low-passed |beta command - measured beta| beyond this: fault")
     beta_residual_cutoff_rad_s: float = quantity(0.1, 100.0, "rad/s", "low-pass of the swash-plate residual")
     beta_confirm_s: float = quantity(0.0, 5.0, "s", "a swash plate not following this long loses the front")
+    flow_residual_confirm_s: float = quantity(0.0, 5.0, "s", "a piston not following the flow this long loses "
+                                              "the front")
     charge_pressure_min_pa: float = quantity(0.0, 1e7, "Pa", "charge pressure (absolute) below this is a front fault")
     charge_pressure_confirm_s: float = quantity(0.0, 5.0, "s", "a low charge pressure this long loses the front")
     controller_hold_confirm_s: float = quantity(0.0, 5.0, "s", "the controller holding this long loses the front")
@@ -175,7 +184,15 @@ class SupervisorInputs:
     yaw_rate_rad_s: float  # /vehicle/state
     front_wheel_angle_rad: float  # /vehicle/state: what the front delivers
     rear_axle_available: bool  # /rear_axle/state
-    chamber_pressure_max_pa: float  # /actuator/state: the higher of the steering cylinder's two chambers
+    piston_position_m: float  # /actuator/state
+    pressure_a_pa: float  # /actuator/state
+    pressure_b_pa: float  # /actuator/state
+
+    @property
+    def chamber_pressure_max_pa(self) -> float:
+        """The higher of the steering cylinder's two chamber pressures (NaN if either is missing)."""
+        return math.nan if math.isnan(self.pressure_a_pa + self.pressure_b_pa) else max(self.pressure_a_pa,
+                                                                                         self.pressure_b_pa)
 
     @classmethod
     def from_messages(cls, messages: Mapping[str, Any], input_age_s: float = 0.0) -> SupervisorInputs:
@@ -201,7 +218,9 @@ class SupervisorInputs:
             yaw_rate_rad_s=vehicle.yaw_rate_rad_s if vehicle else nan,
             front_wheel_angle_rad=vehicle.front_wheel_angle_rad if vehicle else nan,
             rear_axle_available=bool(rear_axle.available) if rear_axle else False,
-            chamber_pressure_max_pa=max(actuator.pressure_a_pa, actuator.pressure_b_pa) if actuator else nan,
+            piston_position_m=actuator.position_m if actuator else nan,
+            pressure_a_pa=actuator.pressure_a_pa if actuator else nan,
+            pressure_b_pa=actuator.pressure_b_pa if actuator else nan,
         )
 
 
@@ -223,6 +242,8 @@ class SupervisorOutput:
     desired_yaw_rate_rad_s: float
     deceleration_m_s2: float  # of the service brakes (SAFE_STOP), else 0
     front_castered: bool  # the lost front pivots freely (both chambers vented)
+    flow_residual_m: float  # the piston motion the pump's flow does not explain (flow_residual)
+    flow_threshold_m: float  # what the model's uncertainty explains of it
 
 
 class _Timers:
@@ -254,6 +275,7 @@ class FailSafeSupervisor:
         self._desired = DesiredYawRate(parameters.vehicle)
         self._feedforward = RearSteerFeedforward(parameters.vehicle)
         self._castered_feedforward = CasteredRearSteerFeedforward(parameters.vehicle)
+        self._flow_residual = FlowResidual(parameters.flow)
         self.reset()
 
     def reset(self) -> None:
@@ -261,6 +283,7 @@ class FailSafeSupervisor:
         self._desired.reset()
         self._feedforward.reset()
         self._castered_feedforward.reset()
+        self._flow_residual.reset()
         self._mode = Mode.NORMAL
         self._reason = "no fault"
         self._front_lost = False
@@ -289,6 +312,9 @@ class FailSafeSupervisor:
         if math.isfinite(beta_difference):
             self._beta_residual += (1.0 - math.exp(-p.beta_residual_cutoff_rad_s * dt_s)) * (
                 beta_difference - self._beta_residual)
+        self._flow_residual.update(FlowReadings(inputs.piston_position_m, inputs.beta_measured, inputs.pump_speed_rpm,
+                                                inputs.pressure_a_pa, inputs.pressure_b_pa, inputs.charge_pressure_pa),
+                                   dt_s)
         present: dict[str, float] = {}
         if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.valve_voltage_v)
                 and math.isfinite(inputs.pump_speed_rpm)):
@@ -302,6 +328,8 @@ class FailSafeSupervisor:
             present["pump_speed_low"] = p.fault_confirm_s
         if abs(self._beta_residual) > p.beta_error_max:
             present["swash_plate_not_following"] = p.beta_confirm_s
+        if self._flow_residual.exceeded:
+            present["piston_not_following_flow"] = p.flow_residual_confirm_s
         if inputs.charge_pressure_pa < p.charge_pressure_min_pa:
             present["charge_pressure_low"] = p.charge_pressure_confirm_s
         if not inputs.controller_inputs_valid:
@@ -458,4 +486,6 @@ class FailSafeSupervisor:
             deceleration_m_s2=min(p.safe_stop_deceleration_m_s2, limits.deceleration_max_m_s2)
             if mode is Mode.SAFE_STOP else 0.0,
             front_castered=self._front_castered,
+            flow_residual_m=self._flow_residual.residual_m,
+            flow_threshold_m=self._flow_residual.threshold_m,
         )

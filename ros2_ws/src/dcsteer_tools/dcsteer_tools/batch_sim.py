@@ -95,31 +95,23 @@ class ControllerParameters:
 def controller_parameters(actuator: str, controller: str = "arc2") -> ControllerParameters:
     """The source tree's controller files for ``actuator`` (single_rack, linear), the law ``controller``.
 
-    The linear cylinder adds ``arc_controller_linear.yaml`` and
-    ``handwheel_feedback_linear.yaml`` over the single-rack defaults.
+    The linear cylinder adds ``arc_controller_linear.yaml``, ``handwheel_feedback_linear.yaml`` and
+    ``failsafe_supervisor_linear.yaml`` over the single-rack defaults.
     """
     if actuator not in ACTUATORS:
         raise ValueError(f"actuator {actuator!r} is not one of {', '.join(ACTUATORS)}")
-    overrides = (lambda name: [_control_config() / f"{name}_linear.yaml"]) if actuator == "linear" else (lambda _: [])
+    control, failsafe = _control_config(), share_path("dcsteer_failsafe", "config")
+
+    def files(config: Path, name: str) -> list[Path]:
+        return [config / f"{name}.yaml", *([config / f"{name}_linear.yaml"] if actuator == "linear" else [])]
+
     parameters = ControllerParameters(
-        handwheel=load_merged(
-            HandwheelFeedbackParameters,
-            "handwheel_feedback",
-            [_control_config() / "handwheel_feedback.yaml", *overrides("handwheel_feedback")],
-        ),
-        steering=load_merged(
-            SteeringControllerParameters,
-            "steering_controller",
-            [_control_config() / "arc_controller.yaml", *overrides("arc_controller")],
-        ),
+        handwheel=load_merged(HandwheelFeedbackParameters, "handwheel_feedback", files(control, "handwheel_feedback")),
+        steering=load_merged(SteeringControllerParameters, "steering_controller", files(control, "arc_controller")),
         swash_plate=load_merged(
-            SwashPlateParameters, "swash_plate_controller", [_control_config() / "swash_plate_controller.yaml"]
+            SwashPlateParameters, "swash_plate_controller", [control / "swash_plate_controller.yaml"]
         ),
-        failsafe=load_yaml(
-            SupervisorParameters,
-            share_path("dcsteer_failsafe", "config/failsafe_supervisor.yaml"),
-            "failsafe_supervisor",
-        ),
+        failsafe=load_merged(SupervisorParameters, "failsafe_supervisor", files(failsafe, "failsafe_supervisor")),
         limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix=LIMITS_PREFIX),
     )
     return parameters.with_law(controller)
@@ -209,6 +201,8 @@ class ClosedLoopRun:
     inputs_valid: np.ndarray  # every core used its inputs (nothing held)
     failsafe_mode: np.ndarray  # the supervisor's Mode, every step
     front_castered: np.ndarray  # the supervisor takes the lost front for castered (its rear filter is 6.24)
+    flow_residual_m: np.ndarray  # the supervisor's piston motion that the pump's flow does not explain
+    flow_threshold_m: np.ndarray  # what the model's uncertainty explains of it
     rear_angle_command_rad: np.ndarray  # the supervisor's /rear_axle/command
     rear_wheel_angle_rad: np.ndarray  # true
     front_wheel_angle_rad: np.ndarray  # true
@@ -359,6 +353,8 @@ def run_closed_loop(
             ("inputs_valid", setpoint.inputs_valid and steer.inputs_valid and valve.inputs_valid),
             ("failsafe_mode", int(failsafe.mode)),
             ("front_castered", failsafe.front_castered),
+            ("flow_residual_m", failsafe.flow_residual_m),
+            ("flow_threshold_m", failsafe.flow_threshold_m),
             ("rear_angle_command_rad", failsafe.rear_angle_rad),
             ("rear_wheel_angle_rad", truth.rear_wheel_angle_rad),
             ("front_wheel_angle_rad", truth.front_wheel_angle_rad),

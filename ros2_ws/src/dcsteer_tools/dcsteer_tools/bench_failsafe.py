@@ -77,7 +77,7 @@ from dcsteer_plant.faults import (
 )
 from dcsteer_plant.parameters import TruckParameters, fl60_parameters
 from dcsteer_tools.batch_sim import ClosedLoopRun, controller_parameters, run_closed_loop
-from dcsteer_tools.bench_tracking import machine
+from dcsteer_tools.bench_tracking import flow_residual_ratio_max, machine
 
 CASES = ("front", "none", "rear_axle", "rear_axle_ff", "clutch", "braking", "castered", "castered_6_24")
 #: The lane change of `dcsteer sim` (simulation.yaml): ISO 3888-1, 3.5 m offset, 10 s.
@@ -264,14 +264,15 @@ def false_alarm_row(name: str, seed: int, faults: Sequence[Fault] = ()) -> dict[
     armed = run.time_s >= controllers.failsafe.arm_after_s
     alarms = np.flatnonzero(armed & (run.failsafe_mode != Mode.NORMAL))
     return {"scenario": name, "seed": seed, "alarm_at_s": float(run.time_s[alarms[0]]) if alarms.size else None,
-            "worst_mode": Mode(int(np.max(run.failsafe_mode[armed]))).name}
+            "worst_mode": Mode(int(np.max(run.failsafe_mode[armed]))).name,
+            "flow_residual_ratio_max": flow_residual_ratio_max(run, controllers.failsafe)}
 
 
 def false_alarm_table(rows: list[dict[str, Any]]) -> str:
     """The false-alarm runs as text."""
-    header = f"{'scenario':<36}{'seed':>5}  {'first alarm s':>13}  {'worst mode':<20}"
+    header = f"{'scenario':<36}{'seed':>5}  {'first alarm s':>13}  {'worst mode':<20}  {'flow residual':>13}"
     return _text_table(header, (f"{r['scenario']:<36}{r['seed']:>5}  {_fmt(r['alarm_at_s']):>13}  {r['worst_mode']:<20}"
-                                for r in rows))
+                                f"  {r['flow_residual_ratio_max']:>13.2f}" for r in rows))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -280,7 +281,7 @@ class MatrixFault:
 
     ``front`` faults lose the front on the move (REAR_AXLE) and only degrade it at standstill; the others
     degrade. ``names`` are the supervisor's fault names that identify the cause; empty where no detector that
-    could name it exists (the sensor residuals).
+    could name it exists (a stuck pump-speed or a noisy position reading).
     """
 
     label: str
@@ -302,8 +303,9 @@ MATRIX_FAULTS = (
     MatrixFault("swash_plate_stuck", SWASH_PLATE_STUCK, names=("swash_plate_not_following",)),
     MatrixFault("valve_stuck", VALVE_STUCK, names=("swash_plate_not_following",)),
     MatrixFault("hose_burst:a", HOSE_BURST, "a", names=("charge_pressure_low",)),
-    MatrixFault("sensor_stuck:piston_position", SENSOR_STUCK, "piston_position"),
-    MatrixFault("sensor_drift:piston_position:0.1", SENSOR_DRIFT, "piston_position", 0.1),
+    MatrixFault("sensor_stuck:piston_position", SENSOR_STUCK, "piston_position", names=("piston_not_following_flow",)),
+    MatrixFault("sensor_drift:piston_position:0.1", SENSOR_DRIFT, "piston_position", 0.1,
+                names=("piston_not_following_flow",)),
     MatrixFault("sensor_dropout:piston_position", SENSOR_DROPOUT, "piston_position", names=("controller_holding",)),
     MatrixFault("sensor_stuck:pump_speed", SENSOR_STUCK, "pump_speed", front=False),
     MatrixFault("sensor_noise:piston_position:0.01", SENSOR_NOISE, "piston_position", 0.01, front=False),
@@ -483,7 +485,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     alarms = sum(r["alarm_at_s"] is not None for r in alarm_rows)
     print(f"\nfalse alarms: healthy runs, every sensor's noise x{FALSE_ALARM_NOISE_FACTOR:g}, "
           f"{FALSE_ALARM_DURATION_S:g} s; the supervisor leaving NORMAL once armed: {alarms} of {len(alarm_rows)} "
-          "(target 0)")
+          "(target 0); flow residual: the largest share of its threshold once armed (1 is a fault)")
     print(false_alarm_table(alarm_rows))
     print(f"\nfault matrix: each fault at {MATRIX_FAULT_AT_S:g} s, {MATRIX_DURATION_S:g} s runs; detected: the "
           f"supervisor leaving NORMAL after it (target {MATRIX_DETECTION_TARGET_S * 1e3:g} ms); expected: REAR_AXLE "

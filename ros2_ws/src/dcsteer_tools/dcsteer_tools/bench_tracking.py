@@ -55,7 +55,7 @@ import numpy as np
 from dcsteer_common.config import share_path
 from dcsteer_common.spec import ParameterError, build, choice, flag, flatten, integer, parse_yaml, quantity, text
 from dcsteer_control.steering import CONTROLLERS
-from dcsteer_failsafe.supervisor import FRONT_LOST_MODES, Mode
+from dcsteer_failsafe.supervisor import FRONT_LOST_MODES, Mode, SupervisorParameters
 from dcsteer_plant.driver import KINDS, OPEN_LOOP, Scenario
 from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_tools.batch_sim import (
@@ -269,7 +269,14 @@ def figures(settings: BenchSettings, test: TrackingTest, run: ClosedLoopRun) -> 
         "peak_valve_v": float(np.max(np.abs(run.valve_voltage_v))),
         "saturated_share": float(np.mean(run.saturated)),
         "failsafe_worst_mode": Mode(int(np.max(run.failsafe_mode))).name,
+        "flow_residual_ratio_max": flow_residual_ratio_max(run, controller_parameters(test.actuator).failsafe),
     }
+
+
+def flow_residual_ratio_max(run: ClosedLoopRun, supervisor: SupervisorParameters) -> float:
+    """The largest share of its threshold the supervisor's flow residual reached once armed (1: a fault)."""
+    armed = run.time_s >= supervisor.arm_after_s
+    return float(np.max(np.abs(run.flow_residual_m[armed]) / run.flow_threshold_m[armed]))
 
 
 def _row(job: tuple[BenchSettings, str, TrackingTest, str, str]) -> dict[str, Any]:
@@ -414,6 +421,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if Mode[r["failsafe_worst_mode"]] in FRONT_LOST_MODES]
     print(f"fail-safe supervisor (decides, does not act): front lost in {len(lost)} of {len(rows)} runs"
           + (f": {', '.join(lost)}" if lost else ""))
+    closest = max(rows, key=lambda r: r["flow_residual_ratio_max"])
+    print(f"flow residual: at most {closest['flow_residual_ratio_max']:.2f} of its threshold once armed "
+          f"({closest['test']}/{closest['controller']}/{closest['plant']}; 1 is a fault)")
     print(f"\nadaptation: pump speed held at {settings.nominal_engine_speed_rpm:g} rev/min, the plant stepped to "
           f"the perturbation's factor at {settings.adaptation.change_s:g} s of {settings.adaptation.duration_s:g} s")
     print(adaptation_table(adaptation_rows, tests))

@@ -114,11 +114,11 @@ def fault_kinds() -> list[tuple[str, str]]:
     return kinds
 
 
-def control_files(name: str, actuator: str) -> list[str]:
+def control_files(name: str, actuator: str, package: str = "dcsteer_control") -> list[str]:
     """A control node's parameter files: the single-rack set, then the linear cylinder's overrides."""
-    files = [f"package://dcsteer_control/config/{name}.yaml"]
+    files = [f"package://{package}/config/{name}.yaml"]
     if actuator == "linear":
-        files.append(f"package://dcsteer_control/config/{name}_linear.yaml")
+        files.append(f"package://{package}/config/{name}_linear.yaml")
     return files
 
 
@@ -145,7 +145,7 @@ def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
         graph_node("swash_plate_controller", "dcsteer_control", "swash_plate_controller", mode, actuator,
                    "package://dcsteer_control/config/swash_plate_controller.yaml", **goes_on),
         graph_node("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor", mode, actuator,
-                   "package://dcsteer_failsafe/config/failsafe_supervisor.yaml", **goes_on),
+                   *control_files("failsafe_supervisor", actuator, "dcsteer_failsafe"), **goes_on),
     ]
 
 
