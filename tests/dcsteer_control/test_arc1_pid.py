@@ -76,11 +76,15 @@ def assert_tracks_step(positions: list[float], settle_s: float, overshoot_m: flo
 def test_step_on_third_order_plant(
     steering_parameters: SteeringControllerParameters, limits: SteeringLimits, controller_name: str
 ) -> None:
-    """The model (5.26)-(5.28) of ARC I with eta_2 at 60 % (bulk modulus -40 %) and a loss eta_3."""
+    """The model (5.26)-(5.28) of ARC I with eta_2 at 60 % (bulk modulus -40 %) and a loss eta_3.
+
+    ARC I's position error decays at its k_1 once the rate loops have settled (x_2d = xdot_1d - k_1 z_1):
+    the tuned k_1 (tune_arc1) is slow, so it gets 1.5 s plus the ln(2 mm / 20 um) / k_1 to settle."""
     parameters = replace(steering_parameters, controller=controller_name)
     plant = ThirdOrderPlant(parameters.actuator, 75.0, 0.6 * 6.1e8, -200.0)
-    positions = step_response_third_order(SteeringController(parameters, limits), plant, 3.0)
-    assert_tracks_step(positions, settle_s=1.5, overshoot_m=0.3 * STEP_M)
+    settle_s = 1.5 + (math.log(STEP_M / 2e-5) / parameters.arc1.gain_k1_1_s if controller_name == "arc1" else 0.0)
+    positions = step_response_third_order(SteeringController(parameters, limits), plant, settle_s + 1.5)
+    assert_tracks_step(positions, settle_s=settle_s, overshoot_m=0.3 * STEP_M)
 
 
 @pytest.mark.parametrize("controller_name", ["arc2", "pid"])

@@ -63,16 +63,23 @@ steering_controller:
       # x 0.025 x 10/28 MPa = 9.64e-6 m^3/s over A_A = 5.3587e-3 m^2: 1.8 mm/s.
       eta_2_initial_m_s: 0.0018
     arc1:
-      # Assumption: outer position loop at 15 1/s, below the rate loop k_2.
-      gain_k1_1_s: 15.0
-      # Assumption: sliding line at 40 1/s.
-      gain_k2_1_s: 40.0
-      # Assumption: k_3 = 60 1/s. Section 5.2.3 wants k_3 eta_2/eta_2min below the
-      # derivative filter: 183 1/s at the nominal eta_2 (6.1e8, 3x eta_2min),
-      # 600 1/s at eta_2max, which the 400 rad/s filter below does not cover.
+      # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
+      # and omega_f below, on the four single-rack tests, nominal and perturbed: saturated at most
+      # 3.8 % of the time (36-45 % before), no lost front (6 of 8 runs before). k_1 = 2 1/s
+      # saturated the perturbed square 9.9 % of the time; 1 1/s is a slow position loop (true
+      # error up to 3.7 deg on the lab square, 3.4 deg on the perturbed lab sinusoid).
+      gain_k1_1_s: 1.0
+      # Tuned (tune_arc1): 20 1/s left the nominal square's setpoint never holding, 40 1/s
+      # saturated the perturbed square 6.1 % of the time (eps_3 2e7) or left the perturbed lab
+      # square's setpoint never holding (eps_3 2e6).
+      gain_k2_1_s: 30.0
+      # Tuned (tune_arc1): 45 1/s saturated the perturbed square 9.8 % of the time and missed its
+      # hold by 6 mm. Section 5.2.3 wants k_3 eta_2/eta_2min below omega_f: 183 1/s at the
+      # nominal eta_2 (3x eta_2min) against the 70 rad/s below, not met (tune_arc1's k3 ratio 2.6).
       gain_k3_1_s: 60.0
-      # Assumption: eps_3 = 2e4 m^2/s^5: h_3^2/(4 eps_3) = 17 1/s at rest.
-      epsilon_3_m2_s5: 2.0e4
+      # Tuned (tune_arc1): h_3^2/(4 eps_3) = 0.17 1/s at rest (h_3 = 1150 m/s^3), the robust
+      # term nearly off; 2e5..2e8 gave worst errors of 6.9-7.3x the tests' limits.
+      epsilon_3_m2_s5: 2.0e6
       # Assumption: a third of the eta_3 range.
       disturbance_bound_m_s3: 150.0
       # Assumption: eta_1 = b/m_eq = 2 zeta omega_c = 75 1/s for m_eq = 5000 kg,
@@ -98,16 +105,11 @@ steering_controller:
       eta_3_initial_m_s3: 0.0
       # Assumption: scaled so eta_3 moves by hundreds of m/s^3 in a second.
       adaptation_rate_eta_3_1_s2: 5.0e3
-      # Assumption: 400 rad/s, above k_3 eta_2/eta_2min for eta_2 up to 1.3e9
-      # (twice nominal) but not at eta_2max (600 1/s: the condition of section
-      # 5.2.3 is not met there), and below the 1 kHz control rate's Nyquist
-      # (3142 rad/s) with margin for the position noise it differentiates.
-      # Section 5.2.3's conflict, measured (bench tracking, ARC I, max error mm,
-      # sinusoid and square on the perturbed plant): 400 rad/s 2.9 and 4.0;
-      # 700 rad/s, which meets the condition, 5.5 and 12.5 (the noise it passes);
-      # 1000 rad/s 7.4 and 12.3; k_3 = 36 1/s with 400 rad/s, which meets it by
-      # a lower gain, 2.7 and 4.3 (worse on 5 of the 8 runs tried).
-      derivative_filter_cutoff_rad_s: 400.0
+      # Tuned (tune_arc1): the lowest of its ladder above k_3 (Arc1Parameters wants k_3 below
+      # it); 100 rad/s, passing more of the position noise it differentiates, gave a worst error
+      # of 7.3x the tests' limits against 6.9x, and with 400 rad/s (and k_1 15, k_2 40, eps_3
+      # 2e4) ARC I was saturated 36-45 % of the time.
+      derivative_filter_cutoff_rad_s: 70.0
       # Assumption: critically damped derivative filter (no ringing).
       derivative_filter_damping: 1.0
     pid:

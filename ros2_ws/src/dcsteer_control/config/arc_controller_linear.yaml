@@ -39,6 +39,25 @@ steering_controller:
       # 362 1/s^2 in all: damping 0.51 at a reversal.
       leakage_adaptation_rate_1_s2: 50.0
     arc1:
+      # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
+      # and omega_f below, on the five linear tests, nominal and perturbed: saturated at most
+      # 2.8 % of the time (41-88 % with the single rack's gains before), no lost front (2 of 10
+      # runs before). 8 1/s: the nominal step's setpoint never held; 3 1/s lost the front in the
+      # perturbed step.
+      gain_k1_1_s: 5.0
+      # Tuned (tune_arc1): 15 1/s missed the perturbed dry park's hold by 2.0 mm (9.7x its
+      # 0.2 mm), 30 1/s left the nominal step's setpoint never holding.
+      gain_k2_1_s: 20.0
+      # Tuned (tune_arc1): 20 1/s left the nominal step never holding, 45 1/s missed the perturbed
+      # dry park's hold by 1.6 mm. Section 5.2.3's k_3 eta_2/eta_2min = 263 1/s at the initial
+      # eta_2 (8.75x eta_2min) against 50 rad/s: not met (tune_arc1's k3 ratio 5.3).
+      gain_k3_1_s: 30.0
+      # Tuned (tune_arc1): h_3^2/(4 eps_3) = 0.017 1/s at rest, the robust term off; 2e6 and 2e8
+      # missed the perturbed dry park's hold by 1.9-2.0 mm.
+      epsilon_3_m2_s5: 2.0e7
+      # Tuned (tune_arc1): the bottom of its ladder; 70 rad/s missed the perturbed low-speed lane
+      # change's 0.1 mm hold by 1.1 mm (11x), 150 rad/s saturated the dry park 15-21 % of the time.
+      derivative_filter_cutoff_rad_s: 50.0
       # Assumption: eta_2 = 1/(m_eq C_H) with m_eq = 6 kg + 17 kg m^2 / (0.15 m)^2 = 762 kg
       # and C_H = 0.9 L (5 m of hose, 20 cm^3 dead volume, half the 250 mm stroke) at
       # 1.2 GPa = 7.5e-13 m^3/Pa: 1.75e9. Bulk modulus -40 % and mass +50 % give 7.0e8.

@@ -60,6 +60,7 @@ from dcsteer_plant.driver import KINDS, OPEN_LOOP, Scenario
 from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_tools.batch_sim import (
     ClosedLoopRun,
+    ControllerParameters,
     PlantPerturbation,
     controller_parameters,
     perturb_plant,
@@ -160,25 +161,29 @@ def scenario_for(test: TrackingTest, engine_speed_rpm: float) -> Scenario:
     return Scenario(test.kind, test.speed_m_s, engine_speed_rpm, test.path_size_m, amplitude_rad, test.frequency_hz)
 
 
-def simulate(settings: BenchSettings, test: TrackingTest, controller: str, plant: str) -> ClosedLoopRun:
-    """One run of ``test`` with ``controller`` on the ``plant`` (nominal or perturbed)."""
+def simulate(settings: BenchSettings, test: TrackingTest, controller: str, plant: str,
+             controllers: ControllerParameters | None = None) -> ClosedLoopRun:
+    """One run of ``test`` with ``controller`` on the ``plant`` (nominal or perturbed); ``controllers``:
+    parameter sets other than the source tree's (:mod:`dcsteer_tools.tune_arc1`'s candidates)."""
     perturbation = settings.perturbation if plant == "perturbed" else None
-    return simulate_plant(settings, test, controller, perturbation, seed=settings.seed, duration_s=test.duration_s)
+    return simulate_plant(settings, test, controller, perturbation, seed=settings.seed, duration_s=test.duration_s,
+                          controllers=controllers)
 
 
 def simulate_plant(settings: BenchSettings, test: TrackingTest, controller: str,
-                   perturbation: PlantPerturbation | None, *, seed: int, duration_s: float) -> ClosedLoopRun:
+                   perturbation: PlantPerturbation | None, *, seed: int, duration_s: float,
+                   controllers: ControllerParameters | None = None) -> ClosedLoopRun:
     """``test`` with ``controller`` for ``duration_s`` on the nominal plant (``perturbation`` None) or on
-    the plant ``perturbation`` makes, its pump speed swept over the test's duration; ``seed``: sensor noise."""
+    the plant ``perturbation`` makes, its pump speed swept over the test's duration; ``seed``: sensor noise;
+    ``controllers``: the parameter sets (default: the source tree's for the test's actuator)."""
     params = fl60_parameters(test.actuator)
     scenario = scenario_for(test, settings.nominal_engine_speed_rpm)
     if perturbation is not None:
         params = perturb_plant(params, perturbation)
         scenario = sweep_engine(scenario, perturbation, test.duration_s)
     # The supervisor decides but does not act: a false trip would change the steering law's figures.
-    return run_closed_loop(
-        params, scenario, controller_parameters(test.actuator, controller), duration_s, seed, supervise=False,
-    )
+    chosen = (controllers or controller_parameters(test.actuator)).with_law(controller)
+    return run_closed_loop(params, scenario, chosen, duration_s, seed, supervise=False)
 
 
 def _max_or_none(values: np.ndarray) -> float | None:
