@@ -14,8 +14,8 @@ failsafe_supervisor:
     saturated_confirm_s: 0.2
     # Measured (bench tracking, the residual below): ARC II and PID stay under 0.1 on every test,
     # nominal and perturbed; ARC I with its gains before tune_arc1, which banged beta between its
-    # limits most of the time, reached 0.4-0.9. Assumption: 0.25 for 0.3 s, twice the plate's full stroke (appendix A: -100 % to
-    # +100 % in 0.15 s), low-passed at 10 rad/s.
+    # limits most of the time, reached 0.4-0.9. Assumption: 0.25 for 0.3 s, twice the plate's
+    # full stroke (appendix A: -100 % to +100 % in 0.15 s), low-passed at 10 rad/s.
     beta_error_max: 0.25
     beta_residual_cutoff_rad_s: 10.0
     beta_confirm_s: 0.3
