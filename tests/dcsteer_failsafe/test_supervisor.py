@@ -253,7 +253,13 @@ def test_a_saturated_controller_is_not_a_lost_front_a_plate_that_does_not_follow
     outrun = dataclasses.replace(HEALTHY, tracking_error_m=0.5 * (p.tracking_error_max_m
                                                                   + p.tracking_error_saturated_max_m),
                                  controller_saturated=True, beta_command=1.0, beta_measured=0.95)
-    assert set(_modes(_run(supervisor, outrun, 1.0))) == {Mode.NORMAL}, "the setpoint outruns a pump that follows"
+    # The plate strokes toward the command at its fastest rate, and stops 5 % short of it.
+    stroke_s = outrun.beta_measured / p.swash_plate_rate_max_1_s
+    stroking = [dataclasses.replace(outrun, beta_measured=p.swash_plate_rate_max_1_s * k * DT_S)
+                for k in range(round(stroke_s / DT_S))]
+    modes = [m for inputs in stroking for m in _modes(_run(supervisor, inputs, DT_S))]
+    assert set(modes + _modes(_run(supervisor, outrun, 1.0))) == {Mode.NORMAL}, \
+        "the setpoint outruns a pump that follows"
     stuck = dataclasses.replace(outrun, beta_measured=0.3)
     modes = _modes(_run(supervisor, stuck, 1.0))
     # The residual (0.05, low-passed toward 0.7) crosses beta_error_max within one time constant,

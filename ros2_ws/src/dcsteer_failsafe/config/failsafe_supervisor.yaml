@@ -12,13 +12,16 @@ failsafe_supervisor:
     # 600 rev/min pump in the linear step of bench tracking); 15 mm for 0.2 s is not that.
     tracking_error_saturated_max_m: 0.015
     saturated_confirm_s: 0.2
-    # Measured (bench tracking, the residual below): ARC II and PID stay under 0.1 on every test,
-    # nominal and perturbed; ARC I with its gains before tune_arc1, which banged beta between its
-    # limits most of the time, reached 0.4-0.9. Assumption: 0.25 for 0.3 s, twice the plate's
-    # full stroke (appendix A: -100 % to +100 % in 0.15 s), low-passed at 10 rad/s.
-    beta_error_max: 0.25
-    beta_residual_cutoff_rad_s: 10.0
-    beta_confirm_s: 0.3
+    # swash_plate_controller.yaml: the swash-plate loop is tuned to 125 rad/s.
+    swash_plate_bandwidth_rad_s: 125.0
+    # Appendix A: the charge pump strokes the plate from -100 % to +100 % in 0.15 s.
+    swash_plate_rate_max_1_s: 13.3
+    # Measured (bench tracking, 54 runs, ARC I, ARC II and PID, nominal and perturbed): the
+    # residual of a healthy plate, low-passed at 30 rad/s, stays under 0.065 (PID's squares).
+    # Assumption: 0.1 for 20 ms, 1.5 times that.
+    beta_error_max: 0.1
+    beta_residual_cutoff_rad_s: 30.0
+    beta_confirm_s: 0.02
     # Assumption: 20 ms (20 steps) beyond the flow residual's threshold (flow below), which holds
     # the model's uncertainty already; a jump of the reading is then a fault 20 ms later.
     flow_residual_confirm_s: 0.02

@@ -47,9 +47,12 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
   ``saturated_confirm_s``;
 - ``pump_speed_low``: the DC pump's shaft below ``pump_speed_min_rpm`` (no
   flow, eq. 5.20), ``fault_confirm_s``;
-- ``swash_plate_not_following``: the command minus the measured swash-plate
-  angle, low-passed at ``beta_residual_cutoff_rad_s``, beyond
-  ``beta_error_max``, ``beta_confirm_s`` (a stuck plate or valve);
+- ``swash_plate_not_following``: the measured swash-plate angle against the
+  angle a healthy plate would have reached, the command through the
+  swash-plate loop (first order at ``swash_plate_bandwidth_rad_s``, its
+  stroke rate at most ``swash_plate_rate_max_1_s``), low-passed at
+  ``beta_residual_cutoff_rad_s``, beyond ``beta_error_max``,
+  ``beta_confirm_s`` (a stuck plate or valve);
 - ``piston_not_following_flow``: the measured piston motion that the pump's
   measured flow does not explain (:mod:`dcsteer_failsafe.flow_residual`,
   4.1-4.10) beyond what the model's uncertainty explains, ``flow_residual_confirm_s``: the
@@ -141,7 +144,12 @@ class SupervisorParameters:
     tracking_error_saturated_max_m: float = quantity(1e-4, 0.2, "m", "|z_1| beyond this, saturated: a front fault")
     saturated_confirm_s: float = quantity(0.0, 5.0, "s", "a saturated tracking error this long loses the front")
     pump_speed_min_rpm: float = quantity(0.0, 3000.0, "rev/min", "DC pump shaft speed below this is a front fault")
-    beta_error_max: float = quantity(0.01, 2.0, "1", "low-passed |beta command - measured beta| beyond this: fault")
+    swash_plate_bandwidth_rad_s: float = quantity(1.0, 1e4, "rad/s", "the swash-plate loop's bandwidth: a "
+                                                  "healthy plate follows the command as a first order at it")
+    swash_plate_rate_max_1_s: float = quantity(0.1, 1e3, "1/s", "the plate's fastest stroke, normalized angle "
+                                               "per second")
+    beta_error_max: float = quantity(0.01, 2.0, "1", "low-passed |beta a healthy plate reaches - measured beta| "
+                                     "beyond this: fault")
     beta_residual_cutoff_rad_s: float = quantity(0.1, 100.0, "rad/s", "low-pass of the swash-plate residual")
     beta_confirm_s: float = quantity(0.0, 5.0, "s", "a swash plate not following this long loses the front")
     flow_residual_confirm_s: float = quantity(0.0, 5.0, "s", "a piston not following the flow this long loses "
@@ -295,6 +303,7 @@ class FailSafeSupervisor:
         self._fallback_timers = _Timers()
         self._healthy_s = 0.0
         self._beta_residual = 0.0
+        self._beta_expected = 0.0
         self._rear_angle_rad = 0.0
         self._front_castered = False
         # The last vehicle state seen: speed, yaw rate, front wheel angle (NaN: never seen).
@@ -308,7 +317,12 @@ class FailSafeSupervisor:
     def _front_faults(self, inputs: SupervisorInputs, dt_s: float) -> dict[str, float]:
         """Each front fault present now and how long it must last to be confirmed, s."""
         p = self._p
-        beta_difference = inputs.beta_command - inputs.beta_measured
+        if math.isfinite(inputs.beta_command):
+            # Where a healthy plate would be: the command through the loop's first order and its stroke rate.
+            rate, _ = saturate(p.swash_plate_bandwidth_rad_s * (inputs.beta_command - self._beta_expected),
+                               p.swash_plate_rate_max_1_s)
+            self._beta_expected += rate * dt_s
+        beta_difference = self._beta_expected - inputs.beta_measured
         if math.isfinite(beta_difference):
             self._beta_residual += (1.0 - math.exp(-p.beta_residual_cutoff_rad_s * dt_s)) * (
                 beta_difference - self._beta_residual)
