@@ -113,10 +113,36 @@ def test_a_piston_at_its_stop_with_the_pump_into_the_relief_leaves_no_residual(
     assert shut.exceeded
 
 
-def test_a_lost_reading_starts_it_afresh_and_the_threshold_begins_at_its_floor(flow: FlowResidualParameters) -> None:
+def test_a_missing_sample_is_bridged_and_a_long_gap_starts_afresh(flow: FlowResidualParameters) -> None:
+    """A stroke at full rate through the tilt sensor's lag: one lost sample, its motion judged with the next
+    one's, leaves the residual as it was; a gap longer than the horizon restarts it, and while the restarted
+    prediction's lag settles nothing is judged, so the stroke under way raises no fault."""
+    lagged = dataclasses.replace(flow, position_settling_s=0.1)
+    tau, velocity = 0.1 / math.log(10.0), _ideal_velocity_m_s(flow, 1.0)
+    steps = round(0.6 / DT_S)
+    readings = [_readings(velocity * (k * DT_S - tau), 1.0) for k in range(steps)]
+
+    def run(missing: range) -> list[float]:
+        residual, out = FlowResidual(lagged), []
+        for k, reading in enumerate(readings):
+            out.append(residual.update(_readings(math.nan, 1.0) if k in missing else reading, DT_S))
+            assert not residual.exceeded, k
+        return out
+
+    whole, bridged = run(range(0)), run(range(300, 301))
+    assert max(abs(a - b) for a, b in zip(whole, bridged, strict=True)) < 1e-9
+    restarted = run(range(100, 100 + round(1.5 * flow.horizon_s / DT_S)))
+    assert restarted[-1] == pytest.approx(whole[-1], abs=1e-6)
+
+
+def test_a_sample_is_judged_over_its_own_time_not_the_calls(flow: FlowResidualParameters) -> None:
+    """In real time a call may come late (it then sees samples 40 ms apart) or twice on the same sample: with
+    the stamps, the motion is judged over the samples' time and a repeat changes nothing."""
+    velocity = _ideal_velocity_m_s(flow, 0.6)
     residual = FlowResidual(flow)
-    _ramp(residual, 0.3, lambda t: 0.0, 0.5)
-    assert residual.exceeded
-    residual.update(_readings(math.nan, 0.3), DT_S)
-    assert residual.residual_m == 0.0 and residual.threshold_m == flow.residual_floor_m
-    assert not residual.exceeded
+    for k in range(300):
+        t = k * 0.001 if k < 200 else 0.2 + (k - 200) * 0.04  # from the 200th call on, one sample per 40 ms
+        reading = dataclasses.replace(_readings(velocity * t, 0.6), stamp_s=t)
+        judged = residual.update(reading, 0.001)
+        assert residual.update(reading, 0.001) == judged  # the same sample again
+    assert abs(residual.residual_m) < 1e-9 and not residual.exceeded

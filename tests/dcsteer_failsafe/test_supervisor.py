@@ -408,3 +408,16 @@ def test_the_names_it_reports_are_its_published_sets_and_each_front_fault_name_i
         reported = {n for o in outputs for n in o.active_faults}
         assert name in reported, (name, reported)
         assert reported <= FRONT_FAULT_NAMES | REPORTED_CONDITION_NAMES, reported
+
+
+def test_the_swash_plate_model_is_the_swash_plate_loop_as_its_controller_is_tuned(
+        supervisor_parameters: SupervisorParameters) -> None:
+    """The supervisor's healthy plate follows the controller's bandwidth and the charge pump's full swing
+    (-1 to +1 in full_swing_time_s): a retuned loop without the supervisor's model would raise false alarms."""
+    from dcsteer_control.swash_plate import SwashPlateParameters
+
+    controller = load_yaml(SwashPlateParameters, Path(__file__).resolve().parents[2]
+                           / "ros2_ws/src/dcsteer_control/config/swash_plate_controller.yaml", "swash_plate_controller")
+    assert supervisor_parameters.swash_plate_bandwidth_rad_s == controller.bandwidth_rad_s
+    assert supervisor_parameters.swash_plate_rate_max_1_s == pytest.approx(
+        2.0 / controller.charge_pump.full_swing_time_s, rel=5e-3)

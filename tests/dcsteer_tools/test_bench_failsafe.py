@@ -72,8 +72,7 @@ def test_a_matrix_fault_named_by_no_name_the_supervisor_reports_is_refused() -> 
 def test_a_position_reading_that_contradicts_the_pumps_flow_loses_the_front_by_name(scenario: str,
                                                                                     label: str) -> None:
     """The controllers track the wrong reading, so the tracking error stays small; the piston's motion
-    against the flow the swash plate, the pump speed and the pressures imply is what tells (it went
-    unseen before: the drift took the truck 6.8 m off its lane)."""
+    against the flow the swash plate, the pump speed and the pressures imply is what tells."""
     (fault,) = [f for f in MATRIX_FAULTS if f.label == label]
     row = fault_matrix_row(scenario, fault, 1)
     assert row["named"] == ["piston_not_following_flow"] and row["named_right"] is True

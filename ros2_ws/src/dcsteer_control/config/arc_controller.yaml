@@ -65,7 +65,7 @@ steering_controller:
     arc1:
       # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
       # and omega_f below, on the four single-rack tests, nominal and perturbed: saturated at most
-      # 3.8 % of the time (36-45 % before), no lost front (6 of 8 runs before). k_1 = 2 1/s
+      # 3.8 % of the time, no lost front. k_1 = 2 1/s
       # saturated the perturbed square 9.9 % of the time; 1 1/s is a slow position loop (true
       # error up to 3.7 deg on the lab square, 3.4 deg on the perturbed lab sinusoid).
       gain_k1_1_s: 1.0

@@ -41,9 +41,9 @@ steering_controller:
     arc1:
       # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
       # and omega_f below, on the five linear tests, nominal and perturbed: saturated at most
-      # 2.8 % of the time (41-88 % with the single rack's gains before), no lost front (2 of 10
-      # runs before). 8 1/s: the nominal step's setpoint never held; 3 1/s lost the front in the
-      # perturbed step.
+      # 2.8 % of the time, no lost front (with the single rack's gains: 41-88 %, and the front lost
+      # in 2 of 10 runs). 8 1/s: the nominal step's setpoint never held; 3 1/s lost the front in
+      # one of the runs.
       gain_k1_1_s: 5.0
       # Tuned (tune_arc1): 15 1/s missed the perturbed dry park's hold by 2.0 mm (9.7x its
       # 0.2 mm), 30 1/s left the nominal step's setpoint never holding.

@@ -103,8 +103,8 @@ failsafe_supervisor:
       # The threshold: each term is a bound of the model's error, and the healthy runs measure it.
       # bench tracking (54 runs: 3 laws, 9 tests, nominal and perturbed: leakage x3, bulk modulus
       # -40 %) and bench failsafe (20 runs at twice the sensors' noise) print the residual's
-      # largest share of its threshold once armed. Assumption: 0.2 mm/s of what the model leaves
-      # out at any pressure (the nominal runs stay under a tenth of their threshold).
+      # largest share of its threshold once armed: at most 0.31 on the nominal plant, 0.80 on the
+      # perturbed one. Assumption: 0.2 mm/s of what the model leaves out at any pressure.
       velocity_uncertainty_m_s: 0.0002
       # Assumption: the leakage may be 4x the nominal (worn pump), as the ARC's eta_2 bound says.
       leakage_uncertainty_m3_s_pa: 3.0e-12
@@ -112,8 +112,8 @@ failsafe_supervisor:
       beta_uncertainty: 0.005
       # Assumption: the effective bulk modulus may be half the nominal (air, hose swell).
       compression_uncertainty: 1.0
-      # The transducers' 0.625 bar linearity and their 0.25 bar noise, for a pressure over the
-      # charge pressure: 2 bar (fl60_truck.yaml).
+      # Assumption: 2 bar for a pressure over the charge pressure, two transducers' 0.625 bar
+      # linearity and about two standard deviations of their 0.25 bar noise (fl60_truck.yaml).
       pressure_uncertainty_pa: 2.0e5
       # Assumption: four steps of the tilt sensor's 0.1 degree (table 7.2) over its 45.7 mm pitch
       # radius, 0.3 mm, above its 0.05 degree noise (40 um).

@@ -33,22 +33,24 @@ forgotten over ``horizon_s`` and smoothed at ``cutoff_rad_s``:
 in metres: a constant velocity error :math:`e` settles at :math:`e T_h`. The
 reading enters by its increments, not its difference quotient, so its noise
 and quantization stay the size they are in metres rather than growing with
-the control rate. A position sensor that sticks, drifts or jumps, or oil that
-leaves the circuit (a burst hose), makes it grow; a stuck swash plate does
-not, because the potentiometer reads where the plate is.
+the control rate. A position sensor that sticks, drifts or jumps makes it
+grow; a stuck swash plate does not, because the potentiometer reads where the
+plate is.
 
 **The threshold follows the model's uncertainty** (an adaptive threshold):
 the bound of the predicted velocity's error,
 
 .. math::
 
-    b_k = e_0 + \frac{\Delta G\,|p_B - p_A|}{A} + \epsilon_\beta \frac{V_d n}{A}
-          + \kappa_C \frac{|C_{H,A}\dot p_A - C_{H,B}\dot p_B|}{2A},
+    b_k = e_0 + \frac{\Delta G\,|p_B - p_A| + \epsilon_\beta V_d n
+          + \kappa_C\,|\mathrm{LPF}(C_H(x)\,\dot p)_{high}|}{A}
+          \; [+\, G_r\,\delta p / A \text{ while the relief may be open}],
 
-plus, while the relief may be open, :math:`G_r \delta p / A` for the pressure
-transducers' error :math:`\delta p` (a stiff relief turns a bar into tens of
-mm/s), goes through the residual's own filters, and a floor for the reading's noise
-and quantization is added: :math:`\theta_k = r_{floor} + \mathrm{LPF}(\sum
+(the high chamber's compression flow smoothed at :math:`\omega_c`, since the
+pressures' noise, differentiated, is no flow; :math:`\delta p` the pressure
+transducers' error, which a stiff relief turns into tens of mm/s) goes
+through the residual's own filters, and a floor for the reading's noise and
+quantization is added: :math:`\theta_k = r_{floor} + \mathrm{LPF}(\sum
 e^{-(k-j)\Delta t/T_h} b_j \Delta t)`. A worn pump that leaks four times the
 nominal at 200 bar is no fault; a drifting sensor on the straight, where the
 pressures are low, is.
@@ -104,6 +106,7 @@ class FlowReadings:
     pressure_a_pa: float  # /actuator/state
     pressure_b_pa: float  # /actuator/state
     charge_pressure_pa: float  # /pump/state
+    stamp_s: float = math.nan  # /actuator/state's stamp: when position and pressures were sampled
 
 
 class FlowResidual:
@@ -120,14 +123,23 @@ class FlowResidual:
         self.reset()
 
     def reset(self) -> None:
-        """Nothing seen: the next step only takes its readings."""
-        self._last: tuple[float, float, float] | None = None  # position, p_A, p_B of the last step
+        """Nothing seen: the next sample only starts it."""
+        self._last: FlowReadings | None = None
+        self._gap_s = 0.0  # time of the calls since the last sample, s
+        self._settling_s = 0.0  # the prediction's lag still settling: the residual held at 0 meanwhile, s
         self._predicted_m_s = math.nan
         self._forgetting = 0.0
         self._residual_m = 0.0
         self._bound_forgetting = 0.0
         self._bound_m = 0.0
         self._compression_m3_s = 0.0
+
+    def _restart(self, readings: FlowReadings) -> None:
+        """Start afresh from ``readings``: the lag of a prediction begun on a moving piston is not the
+        reading's, so nothing is judged for five of the sensor's time constants."""
+        self.reset()
+        self._last = readings
+        self._settling_s = 5.0 * self._time_constant_s
 
     @property
     def residual_m(self) -> float:
@@ -145,35 +157,50 @@ class FlowResidual:
         return abs(self._residual_m) > self.threshold_m
 
     def update(self, readings: FlowReadings, dt_s: float) -> float:
-        """One step of ``dt_s`` seconds with this step's readings; the residual, m. A reading that is
-        missing (NaN) starts it afresh: what is lost cannot be judged."""
+        """One call ``dt_s`` seconds after the last; the residual, m.
+
+        A sample is judged over the time since the one before: its stamps' difference where both have one
+        (a real-time call that comes late judges the motion of the samples it sees over their own time, and
+        one that sees the same sample again changes nothing), else the calls' time. Missing readings (NaN)
+        are bridged: the next sample's motion is judged over the gap; a gap longer than ``horizon_s``, or a
+        prediction that is not finite, starts it afresh.
+        """
         p = self._p
         position_m, beta, pump_speed_rpm = readings.position_m, readings.beta, readings.pump_speed_rpm
         pressure_a_pa, pressure_b_pa = readings.pressure_a_pa, readings.pressure_b_pa
         if not all(math.isfinite(v) for v in (position_m, beta, pump_speed_rpm, pressure_a_pa, pressure_b_pa,
                                               readings.charge_pressure_pa)):
-            self.reset()
+            self._gap_s += dt_s
             return self._residual_m
-        last, self._last = self._last, (position_m, pressure_a_pa, pressure_b_pa)
-        if last is None:
+        last, step_s, self._gap_s = self._last, self._gap_s + dt_s, 0.0
+        if last is not None and math.isfinite(readings.stamp_s) and math.isfinite(last.stamp_s):
+            if readings.stamp_s <= last.stamp_s:
+                return self._residual_m
+            step_s = readings.stamp_s - last.stamp_s
+        if last is None or step_s > p.horizon_s:
+            self._restart(readings)
             return self._residual_m
+        self._last = readings
         area = p.piston_area_m2
         # The high chamber's compression and relief flows, signed as they add to the piston's flow.
         high_is_b = pressure_b_pa >= pressure_a_pa
         sign = -1.0 if high_is_b else 1.0
         if high_is_b:
-            compression_m3_s = -(p.chamber_volume_m3 + area * position_m) * (pressure_b_pa - last[2])
+            compression_m3_s = -(p.chamber_volume_m3 + area * position_m) * (pressure_b_pa - last.pressure_b_pa)
         else:
-            compression_m3_s = (p.chamber_volume_m3 - area * position_m) * (pressure_a_pa - last[1])
-        compression_m3_s /= p.bulk_modulus_pa * dt_s
+            compression_m3_s = (p.chamber_volume_m3 - area * position_m) * (pressure_a_pa - last.pressure_a_pa)
+        compression_m3_s /= p.bulk_modulus_pa * step_s
         over_relief_pa = max(pressure_a_pa, pressure_b_pa) - readings.charge_pressure_pa - p.relief_above_charge_pa
         relief_m3_s = sign * p.relief_conductance_m3_s_pa * max(0.0, over_relief_pa)
         ideal_m3_s = p.pump_displacement_m3_rev * pump_speed_rpm / 60.0
         difference_pa = pressure_b_pa - pressure_a_pa
         velocity_m_s = (beta * ideal_m3_s - p.leakage_m3_s_pa * difference_pa + compression_m3_s
                         + relief_m3_s) / area
+        if not math.isfinite(velocity_m_s):
+            self._restart(readings)
+            return self._residual_m
         # The bound takes the compression flow smoothed: the pressures' noise, differentiated, is no flow.
-        forget, smooth = math.exp(-dt_s / p.horizon_s), 1.0 - math.exp(-p.cutoff_rad_s * dt_s)
+        forget, smooth = math.exp(-step_s / p.horizon_s), 1.0 - math.exp(-p.cutoff_rad_s * step_s)
         self._compression_m3_s += smooth * (compression_m3_s - self._compression_m3_s)
         bound_m_s = p.velocity_uncertainty_m_s + (p.leakage_uncertainty_m3_s_pa * abs(difference_pa)
                                                   + p.beta_uncertainty * abs(ideal_m3_s)
@@ -183,10 +210,13 @@ class FlowResidual:
         if math.isnan(self._predicted_m_s) or self._time_constant_s == 0.0:
             self._predicted_m_s = velocity_m_s
         else:
-            self._predicted_m_s += (1.0 - math.exp(-dt_s / self._time_constant_s)) * (
+            self._predicted_m_s += (1.0 - math.exp(-step_s / self._time_constant_s)) * (
                 velocity_m_s - self._predicted_m_s)
-        self._forgetting = self._forgetting * forget + (position_m - last[0]) - self._predicted_m_s * dt_s
+        if self._settling_s > 0.0:
+            self._settling_s -= step_s
+            return self._residual_m
+        self._forgetting = self._forgetting * forget + (position_m - last.position_m) - self._predicted_m_s * step_s
         self._residual_m += smooth * (self._forgetting - self._residual_m)
-        self._bound_forgetting = self._bound_forgetting * forget + bound_m_s * dt_s
+        self._bound_forgetting = self._bound_forgetting * forget + bound_m_s * step_s
         self._bound_m += smooth * (self._bound_forgetting - self._bound_m)
         return self._residual_m

@@ -55,9 +55,10 @@ Modes (dcsteer_msgs/FailSafeStatus), in order of severity:
   ``beta_confirm_s`` (a stuck plate or valve);
 - ``piston_not_following_flow``: the measured piston motion that the pump's
   measured flow does not explain (:mod:`dcsteer_failsafe.flow_residual`,
-  4.1-4.10) beyond what the model's uncertainty explains, ``flow_residual_confirm_s``: the
-  position sensor stuck, drifting or jumping, or oil lost between pump and
-  piston;
+  4.1-4.10) beyond what the model's uncertainty explains,
+  ``flow_residual_confirm_s``: the position sensor stuck, drifting or
+  jumping (not judged in ``CLUTCH``, whose bypass joins the chambers, nor on
+  a castered front);
 - ``charge_pressure_low``: below ``charge_pressure_min_pa``,
   ``charge_pressure_confirm_s`` (no swash-plate control, A.4);
 - ``controller_holding``: the steering controller held its output (inputs
@@ -195,6 +196,7 @@ class SupervisorInputs:
     piston_position_m: float  # /actuator/state
     pressure_a_pa: float  # /actuator/state
     pressure_b_pa: float  # /actuator/state
+    actuator_stamp_s: float = math.nan  # /actuator/state's header stamp (NaN: none)
 
     @property
     def chamber_pressure_max_pa(self) -> float:
@@ -229,7 +231,14 @@ class SupervisorInputs:
             piston_position_m=actuator.position_m if actuator else nan,
             pressure_a_pa=actuator.pressure_a_pa if actuator else nan,
             pressure_b_pa=actuator.pressure_b_pa if actuator else nan,
+            actuator_stamp_s=_stamp_s(actuator),
         )
+
+
+def _stamp_s(message: Any) -> float:
+    """A message's header stamp, s; NaN for none (the ROS-free loop's messages carry no header)."""
+    header = getattr(message, "header", None)
+    return header.stamp.sec + header.stamp.nanosec * 1e-9 if header is not None else math.nan
 
 
 @dataclass(frozen=True)
@@ -326,9 +335,13 @@ class FailSafeSupervisor:
         if math.isfinite(beta_difference):
             self._beta_residual += (1.0 - math.exp(-p.beta_residual_cutoff_rad_s * dt_s)) * (
                 beta_difference - self._beta_residual)
-        self._flow_residual.update(FlowReadings(inputs.piston_position_m, inputs.beta_measured, inputs.pump_speed_rpm,
-                                                inputs.pressure_a_pa, inputs.pressure_b_pa, inputs.charge_pressure_pa),
-                                   dt_s)
+        if self._mode is Mode.CLUTCH or self._front_castered:
+            # The clutch's bypass joins the chambers, burst hoses vent them: the piston is not the pump's.
+            self._flow_residual.reset()
+        else:
+            self._flow_residual.update(FlowReadings(inputs.piston_position_m, inputs.beta_measured,
+                                                    inputs.pump_speed_rpm, inputs.pressure_a_pa, inputs.pressure_b_pa,
+                                                    inputs.charge_pressure_pa, inputs.actuator_stamp_s), dt_s)
         present: dict[str, float] = {}
         if not (math.isfinite(inputs.tracking_error_m) and math.isfinite(inputs.valve_voltage_v)
                 and math.isfinite(inputs.pump_speed_rpm)):
