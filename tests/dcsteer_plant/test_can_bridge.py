@@ -222,7 +222,12 @@ def test_a_j1939_group_passes_the_bus_filter_from_any_address_and_pinned_address
                     10.0), [r for r in reports if r.startswith("/can_bridge")][-3:]
         count = len(speeds)
         assert spin(ros_node, lambda: len(speeds) > count + 10, 10.0)
-        assert all(abs(s) < 0.2 for s in speeds[count:])
+        # NaN only while a stalled truck let its 100 ms CCVS1 go stale, and then counted.
+        later = speeds[count:]
+        assert all(abs(s) < 0.2 for s in later if math.isfinite(s)) and any(map(math.isfinite, later)), later[:20]
+        if not all(map(math.isfinite, later)):
+            assert spin(ros_node, lambda: any("stale CCVS1 in /vehicle/state" in r for r in reports), 5.0), \
+                reports[-5:]
     finally:
         _end(bridge, truck)
 
