@@ -20,7 +20,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dcsteer_common.config import share_path
 from dcsteer_plant.driver import Gate, double_lane_change_gates
-from dcsteer_tools.bag import BagError, is_closed, mcap_file
+from dcsteer_tools.bag import BagError, mcap_file, summarize
 
 #: Time series by name: header stamps (s) and values.
 Series = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -60,16 +60,12 @@ def load_series(bag: Path) -> tuple[Series, dict[str, int], list[tuple[float, st
         wanted[topic].append((name, field))
     samples: dict[str, list[tuple[float, float]]] = defaultdict(list)
     faults: list[tuple[float, str]] = []
-    if not is_closed(bag):
+    closed, topics, _, _ = summarize(bag)
+    if not closed:
         raise BagError(f"{mcap_file(bag)} is not closed: its recorder did not finish it (dcsteer bag repair)")
+    counts = {t.topic: t.messages for t in topics if t.messages}
     with open(mcap_file(bag), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        if summary is None or summary.statistics is None:
-            raise BagError(f"{mcap_file(bag)} is closed but holds no statistics")
-        counts: dict[str, int] = defaultdict(int)
-        for channel_id, count in summary.statistics.channel_message_counts.items():
-            counts[summary.channels[channel_id].topic] += count
         # Only the topics plotted are decoded: a long bag is millions of messages.
         for _, channel, message, decoded in reader.iter_decoded_messages(topics=[*wanted, "/sim/fault"],
                                                                          log_time_order=False):
