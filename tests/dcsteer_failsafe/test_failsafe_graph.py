@@ -1,4 +1,5 @@
-"""The supervisor in the whole graph: a pump lost in the lane change hands the steering to the rear axle."""
+"""The supervisor in the whole graph: a pump lost in the lane change hands the steering to the rear axle and
+parks the front's valve."""
 
 from __future__ import annotations
 
@@ -95,6 +96,17 @@ def test_pump_loss_in_the_lane_change_hands_over_to_the_rear_axle_as_the_batch_l
     status_modes = np.array([int(mode) for _, mode in modes])
     kept = status_steps < batch.time_s.size
     np.testing.assert_array_equal(status_modes[kept], batch.failsafe_mode[status_steps[kept]])
+
+    # Once the supervisor has the front its valve is parked, at the same step in both: the plate is taken to
+    # neutral (the controllers' 0 V on a pump speed below their floor leaves it at 5e-4, unsupervised).
+    truth = _messages(bag, "/sim/ground_truth")
+    truth_steps = np.array([round(stamp * 1e-6) for stamp, _ in truth])
+    betas = np.array([msg.beta for _, msg in truth])  # type: ignore[attr-defined]
+    kept = truth_steps < batch.time_s.size
+    np.testing.assert_array_equal(betas[kept], batch.beta_true[truth_steps[kept]])
+    parked_s = batch.time_s[np.argmax(batch.front_silenced)]
+    assert handover_s < parked_s <= handover_s + 0.021 and batch.front_silenced[batch.time_s >= parked_s].all()
+    assert np.all(np.abs(betas[truth_steps * 1e-3 > parked_s + 0.5]) < 1e-4), betas[-5:]
 
 
 def _comparison(output: str) -> dict[str, tuple[int, int, int, str]]:

@@ -30,7 +30,7 @@ CONFIG = share_path("dcsteer_plant", "config")
 
 def _node(tmp_path: Path, executable: str, files: list[Path], parameters: dict[str, Any],
           mode: str = "realtime") -> subprocess.Popen[str]:
-    node_name = "plant" if executable == "truck_can_sim" else "can_bridge"
+    node_name = "can_bridge" if executable == "can_bridge" else "plant"
     run_file = tmp_path / f"{executable}-{len(list(tmp_path.glob(f'{executable}-*.yaml')))}.yaml"
     run_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": parameters}}))
     command = [str(package_prefix("dcsteer_plant") / f"lib/dcsteer_plant/{executable}"), "--ros-args"]
@@ -39,18 +39,21 @@ def _node(tmp_path: Path, executable: str, files: list[Path], parameters: dict[s
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+#: The simulated truck, standing still with the handwheel at rest.
+TRUCK_FILES = [CONFIG / "fl60_truck.yaml", CONFIG / "actuator_single_rack.yaml", CONFIG / "simulation.yaml"]
+STANDING = {"duration_s": 60.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": "", "scenario": "sinusoid",
+            "speed_m_s": 0.0, "amplitude_rad": 0.0}
+
+
 def _truck(tmp_path: Path, port: int, mode: str = "realtime", **sim: Any) -> subprocess.Popen[str]:
-    """The simulated truck on its bus, standing still with the handwheel at rest."""
-    files = [CONFIG / "fl60_truck.yaml", CONFIG / "actuator_single_rack.yaml", CONFIG / "simulation.yaml",
-             CONFIG / "can_truck.yaml"]
-    return _node(tmp_path, "truck_can_sim", files,
-                 {"sim": {"duration_s": 60.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": "",
-                          "scenario": "sinusoid", "speed_m_s": 0.0, "amplitude_rad": 0.0, **sim},
-                  "can_server": {"port": port}}, mode)
+    """The simulated truck on its bus."""
+    return _node(tmp_path, "truck_can_sim", [*TRUCK_FILES, CONFIG / "can_truck.yaml"],
+                 {"sim": {**STANDING, **sim}, "can_server": {"port": port}}, mode)
 
 
 def _bridge(tmp_path: Path, port: int, **can_parameters: Any) -> subprocess.Popen[str]:
-    return _node(tmp_path, "can_bridge", [limits_file("single_rack"), CONFIG / "can_bridge.yaml"],
+    return _node(tmp_path, "can_bridge", [limits_file("single_rack"), CONFIG / "can_bridge.yaml",
+                                          CONFIG / "front_silence.yaml"],
                  {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/", **can_parameters}})
 
 
@@ -129,8 +132,8 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     seen = len(reports)
     stopped = "command frames stopped (valve); safe value applied"
     stops_before = max(_values(reports, "/plant", stopped), default=0)
-    # The valve's frames stop, the charge pump's go on: the watchdog's 0 V stops the stroke short of the end,
-    # where the last 4 V held would have driven it.
+    # The valve's frames stop, the charge pump's go on: the watchdog parks the valve and the I/O module takes
+    # the plate back to neutral, where the last 4 V held would have driven it to its stop.
     # A loaded bridge's backlog of 4 V commands is stale by then, and dropped, so it cannot restart the stroke.
     ros_node.create_timer(0.001, lambda: charge_pump.publish(_now(ros_node, ChargePumpCommand(speed_rpm=4562.0))))
     assert spin(ros_node, lambda: max(_values(reports[seen:], "/plant", stopped), default=0) > stops_before,
@@ -141,7 +144,7 @@ def test_the_bridge_carries_the_truck_both_ways_and_counts_bad_frames(
     held = betas[-1]
     count = len(betas)
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)
-    assert held < 0.9 and max(betas[count:]) < held + 0.02, (held, max(betas[count:]))
+    assert abs(held) < 0.05 and max(map(abs, betas[count:])) < 0.05, (held, max(betas[count:]))
 
     # Out of range on the topic: the bridge refuses it by name and sends nothing. Sent until one is handled
     # while fresh: a loaded bridge counts a late one as stale before it looks at its value.
@@ -249,10 +252,23 @@ def test_a_bus_that_never_opens_ends_the_bridge_with_the_reason_and_its_node_run
     assert f"refused to start: parameters 'can.*': cannot open CAN bus remote:ws://127.0.0.1:{port}/" in output
 
 
-def test_a_front_the_supervisor_declared_lost_is_silenced_while_the_supervisor_is_heard(
-        truck_and_bridge: str, ros_node: Any, spin: Any) -> None:
-    """REAR_AXLE on /failsafe/status: no valve frame goes out and the plate stays parked; once the supervisor's
-    commands stop, the front drives again and the bridge says why."""
+@pytest.fixture
+def plant_on_topics(tmp_path: Path) -> Iterator[str]:
+    """The simulated plant on the graph's topics, which stands for the bridge and the truck in one."""
+    plant = _node(tmp_path, "truck_sim", [*TRUCK_FILES, CONFIG / "front_silence.yaml"], {"sim": STANDING})
+    try:
+        yield "topics"
+    finally:
+        _end(plant)
+
+
+@pytest.mark.parametrize(("plant", "silencer"), [("truck_and_bridge", "/can_bridge"), ("plant_on_topics", "/plant")])
+def test_a_front_the_supervisor_declared_lost_is_parked_while_the_supervisor_is_heard(
+        plant: str, silencer: str, request: Any, ros_node: Any, spin: Any) -> None:
+    """REAR_AXLE on /failsafe/status: the valve is parked and the plate held at neutral under 4 V commands
+    (behind the bridge: no valve frame goes out, the truck's watchdog parks it); once the supervisor's commands
+    stop, the front drives again and the silencer says why. The same on either plant."""
+    request.getfixturevalue(plant)
     from dcsteer_common.qos import STATUS_QOS
     from dcsteer_msgs.msg import FailSafeStatus, RearAxleCommand
 
@@ -275,9 +291,9 @@ def test_a_front_the_supervisor_declared_lost_is_silenced_while_the_supervisor_i
     ros_node.create_timer(0.001, command)
 
     def silenced() -> int:
-        return max(_values(reports, "/can_bridge", "front valve commands silenced"), default=0)
+        return max(_values(reports, silencer, "front valve commands silenced"), default=0)
 
-    assert spin(ros_node, lambda: silenced() > 500, 30.0), [r for r in reports if r.startswith("/can_bridge")][-3:]
+    assert spin(ros_node, lambda: silenced() > 500, 30.0), [r for r in reports if r.startswith(silencer)][-3:]
     assert any("front silenced: the supervisor has the truck" in r for r in reports)
     count = len(betas)
     assert spin(ros_node, lambda: len(betas) > count + 500, 10.0)

@@ -109,8 +109,9 @@ def test_bad_commands_are_refused_held_and_counted(bad: dict[str, float]) -> Non
     for _ in range(200):
         truck.step(replace(good, **bad), DT_S)
     (name, value), = bad.items()
-    # The refused command keeps its last valid value, but a refused valve voltage falls to 0 V.
-    assert truck.commands == (replace(good, valve_voltage_v=0.0) if name == "valve_voltage_v" else good)
+    # The refused command keeps its last valid value, but a refused valve voltage parks the valve.
+    parked = replace(good, valve_voltage_v=0.0, valve_parked=True)
+    assert truck.commands == (parked if name == "valve_voltage_v" else good)
     assert truck.last_refusal is not None and truck.last_refusal.name == name
     assert str(value) in str(truck.last_refusal) and "allowed" in str(truck.last_refusal)
     state = truck.true_state()
@@ -132,6 +133,30 @@ def test_the_brakes_slow_the_truck_at_the_requested_rate_to_a_stand_and_hold_it(
     assert truck.measure().vehicle_speed_m_s == pytest.approx(0.0, abs=0.05)
     truck.step(replace(braking, deceleration_request_m_s2=0.0), DT_S)
     assert not truck.stands_braked, "standing without a stop request is no braked stand"
+
+
+@pytest.mark.parametrize("fault", [None, faults.VALVE_STUCK])
+def test_a_parked_valve_takes_the_plate_back_to_neutral_where_0_v_leaves_it_to_the_springs(fault: str | None) -> None:
+    params = parameters("single_rack")
+    tau_s = params.swash_plate.neutral_return_time_s
+    ends = {}
+    for parked in (False, True):
+        truck = Truck(params, SINE, seed=1)
+        stroke = replace(IDLE_COMMANDS, valve_voltage_v=10.0, charge_pump_speed_rpm=4562.0)
+        while truck.true_state().beta < 0.5:
+            truck.step(stroke, DT_S)
+        if fault is not None:
+            truck.inject(faults.Fault(fault, "", 0.0, True, truck.time_s))
+        start = truck.true_state().beta
+        for _ in range(round(5 * tau_s / DT_S)):
+            truck.step(replace(stroke, valve_voltage_v=0.0, valve_parked=parked), DT_S)
+        ends[parked] = truck.true_state().beta
+    if fault is None:
+        # Five time constants: e^-5 of the start and the valve's lag, within the nominal valve's overlap inverse.
+        assert abs(ends[True]) < 0.02 * start, ends
+        assert ends[False] > 0.8 * start, ends  # the springs through C_QP take seconds
+    else:
+        assert ends[True] > 0.8 * start, ends  # a stuck spool defeats the I/O module as it does the controller
 
 
 def test_one_bad_command_does_not_freeze_the_others() -> None:

@@ -26,7 +26,8 @@ def _plant(tmp_path: Path, mode: str, **sim: Any) -> subprocess.Popen[str]:
         "duration_s": 30.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": "", **sim}}}}))
     plant_config = share_path("dcsteer_plant", "config")
     files = [share_path("dcsteer_common", f"config/graph_{mode}.yaml"), plant_config / "fl60_truck.yaml",
-             plant_config / "actuator_single_rack.yaml", plant_config / "simulation.yaml", run_file]
+             plant_config / "actuator_single_rack.yaml", plant_config / "simulation.yaml",
+             plant_config / "front_silence.yaml", run_file]
     command = [str(package_prefix("dcsteer_plant") / "lib/dcsteer_plant/truck_sim"), "--ros-args"]
     for path in files:
         command += ["--params-file", str(path)]

@@ -98,6 +98,7 @@ plant:
       control_stroke_m: 0.054
       # Assumption: the centering springs need 8 bar across the control piston at full stroke.
       spring_pressure_full_pa: 8.0e5
+      neutral_return_time_s: 0.1
     steering_geometry:
       # Assumption: 7 degrees kingpin inclination, typical of a US medium-duty I-beam axle.
       kingpin_inclination_rad: 0.122

@@ -18,8 +18,3 @@ can_bridge:
       accepted_sources: ""
       # No CAN log by default; a path (.log, .asc, .blf) keeps every frame, for `scripts/dcsteer replay-can`.
       log_file: ""
-    front_silence:
-      # Once /failsafe/status says the front is lost, no valve frame goes out while the supervisor is heard.
-      # Assumption (no source): 0.2 s, twenty vehicle periods, beyond the one-period lag of its commands in
-      # lockstep and a few lost frames.
-      supervisor_timeout_s: 0.2

@@ -100,6 +100,11 @@ plant:
       control_stroke_m: 0.054
       # Assumption: the centering springs need 8 bar across the control piston at full stroke.
       spring_pressure_full_pa: 8.0e5
+      # Assumption: a parked valve (a lost front, or its frames stopped) is driven by the I/O module
+      # to hold the plate at neutral on its angle sensor, an electronic displacement control's
+      # neutral return; 0 V alone would leave the plate to the springs through C_QP (about 6 s).
+      # 0.1 s: from full stroke 10 1/s, within the valve's 13 1/s.
+      neutral_return_time_s: 0.1
     steering_geometry:
       # Assumption: 7 degrees kingpin inclination, typical of a US medium-duty I-beam axle.
       kingpin_inclination_rad: 0.122

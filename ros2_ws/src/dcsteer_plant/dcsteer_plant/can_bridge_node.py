@@ -30,6 +30,7 @@ the reason.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import threading
 import time
@@ -74,7 +75,7 @@ from dcsteer_plant.can_codec import (
     default_dbc_path,
 )
 from dcsteer_plant.can_receive import ACCEPTED, CanReceiver
-from dcsteer_plant.front_silence import FrontSilence, FrontSilenceParameters
+from dcsteer_plant.front_silence import FrontSilenceParameters, graph_front_silence, report_silence
 
 #: The supervisor's mode, whose word silences a lost front.
 STATUS_TOPIC = "failsafe/status"
@@ -141,10 +142,10 @@ class CanBridgeNode(ComposableNode):
         self._stop_receiving = threading.Event()
         self._bus_up = threading.Event()  # clear until the bus is open, and while it is lost: commands not sent
         self.bus: can.BusABC | None = None
-        self.front_silence = FrontSilence(declare(self, FrontSilenceParameters, "front_silence."),
-                                          FailSafeStatus.REAR_AXLE)
-        self.create_subscription(FailSafeStatus, STATUS_TOPIC, lambda m: self.front_silence.on_status(m.mode),
-                                 STATUS_QOS)
+        self.front_silence = graph_front_silence(declare(self, FrontSilenceParameters, "front_silence."),
+                                                 self.timing)
+        self.create_subscription(FailSafeStatus, STATUS_TOPIC,
+                                 lambda m: self.front_silence.on_status(m.mode, stamp_ns(m)), STATUS_QOS)
         for group in STEERING_TO_TRUCK:
             self.create_subscription(STREAMS[group.topic].msg_type, group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
@@ -159,23 +160,22 @@ class CanBridgeNode(ComposableNode):
         (frame_name,) = group.frames
         fields = [s.name for s in self.codec.data_signals(frame_name)]
         from_supervisor = group.topic in NODE_STREAMS["failsafe_supervisor"].outputs
-        safe = self.codec.safe_values(frame_name)  # what the I/O module's watchdog applies when frames stop
 
         def send(msg: Any) -> None:
             stamp = stamp_ns(msg)
+            not_available = False
             if from_supervisor:
                 self.front_silence.on_supervisor_command(stamp)
             if frame_name == VALVE_FRAME:
                 allowed, event = self.front_silence.allows(stamp)
-                if event is not None:
-                    self.get_logger().warning(event)
-                    self.diagnostics.count(event, level=WARN)
+                report_silence(self.diagnostics, self.get_logger(), WARN, allowed, event)
                 if not allowed:
-                    self.diagnostics.count("front valve commands silenced", level=WARN)
                     if not self.lockstep:
                         return  # no frame: the truck's watchdog parks the valve
-                    # Lockstep: the truck waits for every step's command, so it gets what its watchdog would apply.
-                    msg = SimpleNamespace(header=msg.header, **safe)
+                    # Lockstep: the truck waits for every step's command, so it gets one without a value
+                    # ("not available"), on which its I/O module acts as its watchdog would.
+                    msg = SimpleNamespace(header=msg.header, **dict.fromkeys(fields, math.nan))
+                    not_available = True
             now = time.monotonic()
             # Real time: stamped with the receipt of the sensor frames it answers, on the same wall clock.
             age_ns = 0 if self.lockstep else time.time_ns() - stamp
@@ -195,7 +195,8 @@ class CanBridgeNode(ComposableNode):
                 return
             # Encoded only now: each frame encoded counts on its E2E counter, so none may be dropped after.
             try:
-                frames = [self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields})]
+                frames = [self.codec.encode(frame_name, {f: getattr(msg, f) for f in fields},
+                                            not_available=not_available)]
                 if self.lockstep:
                     # The step this command answers goes first, so the truck files it under that step.
                     try:

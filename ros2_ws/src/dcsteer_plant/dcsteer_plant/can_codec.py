@@ -324,8 +324,8 @@ class CanCodec:
     def encode(self, name: str, fields: Mapping[str, Value], *, not_available: bool = False) -> Frame:
         """Frame ``name`` carrying ``fields`` (the signals it has; extra fields are not sent).
 
-        With ``not_available`` (a sensor reading) NaN goes out as "not
-        available"; a command is never sent with it. Raises FrameError for a
+        With ``not_available`` (a sensor reading, or a command that stands for
+        none) NaN goes out as "not available". Raises FrameError for a
         missing value, a non-finite one and one out of the signal's range.
         """
         message = self.message(name)

@@ -1,10 +1,24 @@
-"""Whether the CAN bridge may still drive the front axle's valve, from the fail-safe supervisor's word.
+"""Whether the truck may still act on the front axle's valve command, from the fail-safe supervisor's word.
 
 Once the supervisor says the front is lost (/failsafe/status at REAR_AXLE or
-beyond, section 6.2), a half-dead front must not fight the fallback: the
-bridge sends no more valve commands, and the truck's I/O module parks the
-valve when its frames stop (its watchdog). The bridge lets the front drive
-again only when the supervisor re-arms (NORMAL or DEGRADED).
+beyond, section 6.2), a half-dead front must not fight the fallback: a
+controller steering on a stuck or drifting position sensor would stroke the
+front away from where the rear axle's filter (6.16) takes it to be locked.
+The valve is parked instead (:data:`dcsteer_plant.truck_io.PARKED_VALVE`):
+the truck's I/O module holds the swash plate at neutral, so the front stays
+where it was, as after a lost pump. Behind the CAN bridge the bridge sends
+no more valve frames and the I/O module parks the valve when they stop (its
+watchdog); the simulated plant on topics and the ROS-free loop park it
+themselves. The front drives again only when the supervisor re-arms
+(NORMAL or DEGRADED).
+
+A status acts as the supervisor's commands do, a vehicle period late
+(``Stream.applied_late_steps``): a status stamped in the vehicle period
+that ends at step :math:`V` (the first period boundary at or after its
+stamp) governs the valve commands from step :math:`V + N + 1` on. In
+lockstep the plant or the bridge receives the valve command of a step only
+after the supervisor's commands of the period before last, sent after the
+status, so each run parks its front at the same step.
 
 A dead monitor must not take the steering away: the silence holds only while
 the supervisor is heard. Its commands come every vehicle period; when the
@@ -17,14 +31,21 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
+from dcsteer_common.graph import GraphTiming
 from dcsteer_common.spec import quantity
+from dcsteer_common.streams import NODE_STREAMS, STREAMS
+from dcsteer_msgs.msg import FailSafeStatus
 
 #: What :meth:`FrontSilence.allows` reports when the front's state changes.
 SILENCED = "front silenced: the supervisor has the truck"
 SUPERVISOR_SILENT = "supervisor silent while the front is lost: the front drives"
 RESUMED = "front resumed: the supervisor re-armed"
+#: The count in /diagnostics of the valve commands replaced or withheld.
+SILENCED_COUNT = "front valve commands silenced"
 
 
 @dataclass(frozen=True)
@@ -44,18 +65,34 @@ class FrontSilence:
     params : FrontSilenceParameters
     lost_from_mode : int
         The first mode of /failsafe/status that means the front is lost (FailSafeStatus.REAR_AXLE).
+    vehicle_period_ns : int
+        The supervisor's command period, by which a status comes into force, ns (positive).
+    step_ns : int
+        The control step, ns (positive).
     """
 
-    def __init__(self, params: FrontSilenceParameters, lost_from_mode: int) -> None:
+    def __init__(self, params: FrontSilenceParameters, lost_from_mode: int, vehicle_period_ns: int,
+                 step_ns: int) -> None:
+        for name, value in (("vehicle_period_ns", vehicle_period_ns), ("step_ns", step_ns)):
+            if value <= 0:
+                raise ValueError(f"{name} is {value}; allowed: 1 or more")
         self._timeout_ns = round(params.supervisor_timeout_s * 1e9)
         self._lost_from_mode = lost_from_mode
-        self._front_lost = False
+        self._period_ns = vehicle_period_ns
+        self._step_ns = step_ns
+        self._front_lost = False  # by the newest status in force
+        self._pending: deque[tuple[int, int]] = deque()  # (in force from, mode) of statuses not yet in force
+        self._newest_status_ns: int | None = None
         self._supervisor_ns: int | None = None
         self._state: str | None = None  # the last event said
 
-    def on_status(self, mode: int) -> None:
-        """A /failsafe/status of mode ``mode`` came."""
-        self._front_lost = mode >= self._lost_from_mode
+    def on_status(self, mode: int, stamp_ns: int) -> None:
+        """A /failsafe/status of mode ``mode`` stamped ``stamp_ns`` came (one older than the newest is ignored)."""
+        if self._newest_status_ns is not None and stamp_ns < self._newest_status_ns:
+            return
+        self._newest_status_ns = stamp_ns
+        in_force_ns = -(-stamp_ns // self._period_ns) * self._period_ns + self._period_ns + self._step_ns
+        self._pending.append((in_force_ns, mode))
 
     def on_supervisor_command(self, stamp_ns: int) -> None:
         """One of the supervisor's commands stamped ``stamp_ns`` came."""
@@ -64,6 +101,8 @@ class FrontSilence:
 
     def allows(self, stamp_ns: int) -> tuple[bool, str | None]:
         """(whether a valve command stamped ``stamp_ns`` may go out, the change of state to report or None)."""
+        while self._pending and self._pending[0][0] <= stamp_ns:
+            self._front_lost = self._pending.popleft()[1] >= self._lost_from_mode
         heard = self._supervisor_ns is not None and stamp_ns - self._supervisor_ns <= self._timeout_ns
         state: str | None
         if self._front_lost and heard:
@@ -75,3 +114,21 @@ class FrontSilence:
         event = state if state != self._state else None
         self._state = state
         return state != SILENCED, event
+
+
+def graph_front_silence(params: FrontSilenceParameters, timing: GraphTiming) -> FrontSilence:
+    """The graph's silence: lost from REAR_AXLE on, a status in force as the supervisor's commands are."""
+    late_steps = {STREAMS[t].applied_late_steps(timing.vehicle_period_steps)
+                  for t in NODE_STREAMS["failsafe_supervisor"].outputs if t != "failsafe/status"}
+    (period_steps,) = late_steps
+    return FrontSilence(params, FailSafeStatus.REAR_AXLE, period_steps * timing.step_ns, timing.step_ns)
+
+
+def report_silence(diagnostics: Any, logger: Any, level: int, allowed: bool, event: str | None) -> None:
+    """Say a change of the front's state (logged, counted at ``level``) and count a silenced valve command:
+    ``diagnostics`` a :class:`dcsteer_common.diagnostics.Diagnostics`, ``logger`` the node's logger."""
+    if event is not None:
+        logger.warning(event)
+        diagnostics.count(event, level=level)
+    if not allowed:
+        diagnostics.count(SILENCED_COUNT, level=level)

@@ -87,6 +87,9 @@ class SwashPlateParameters:
     control_bore_m: float = quantity(0.005, 0.1, "m", "control cylinder bore (appendix A)")
     control_stroke_m: float = quantity(0.005, 0.2, "m", "H_c, control cylinder stroke for beta -1 to 1 (appendix A)")
     spring_pressure_full_pa: float = quantity(0.0, 5e6, "Pa", "P_L that holds the swash plate at beta = 1")
+    neutral_return_time_s: float = quantity(
+        0.005, 5.0, "s", "time constant with which the truck's I/O module returns a parked valve's plate to "
+        "neutral, through the valve, on its plate-angle sensor")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,9 @@ from scipy.linalg import expm
 
 from dcsteer_plant.parameters import SwashPlateParameters
 
+#: Table 7.4: the proportional valve takes -10..10 V.
+VALVE_VOLTAGE_MAX_V = 10.0
+
 
 class SwashPlate:
     """Valve spool and normalized swash-plate angle.
@@ -35,6 +38,12 @@ class SwashPlate:
     :math:`C_Q` stays the flow at full spool. :math:`s_p` scales the flow
     gain with the square root of the available charge pressure (no charge
     pressure, no control flow).
+
+    A parked valve is driven by the truck's I/O module to hold the plate at
+    neutral: the voltage that, past the overlap, gives
+    :math:`\\dot\\beta = -\\beta/\\tau_n` at full charge pressure
+    (``neutral_return_time_s``), limited to the valve's range. A stuck spool
+    or plate defeats it, as it defeats the controller.
     """
 
     def __init__(self, params: SwashPlateParameters) -> None:
@@ -47,6 +56,12 @@ class SwashPlate:
         self._spring_flow_m3_s = params.valve_pressure_gain_m3_s_pa * params.spring_pressure_full_pa
         self._spring_rate_1_s = self._spring_flow_m3_s / self._volume_per_beta_m3
         self._open_spool_scale = 1.0 / (1.0 - params.valve_overlap_fraction)
+        # Volts per unit beta, past the overlap, for beta' = -beta / tau_n at full supply (the plate's rate per
+        # volt is C_Q D_sv scale / V_beta).
+        rate_per_volt_1_s = (params.valve_flow_gain_m3_s * params.valve_gain_1_v * self._open_spool_scale
+                             / self._volume_per_beta_m3)
+        self._neutral_gain_v = 1.0 / (params.neutral_return_time_s * rate_per_volt_1_s)
+        self._overlap_v = params.valve_overlap_fraction / params.valve_gain_1_v
         self._discrete_step_s = -1.0
         self._phi = (1.0, 0.0, 0.0, 1.0)
         self._gamma = (0.0, 0.0)
@@ -73,6 +88,13 @@ class SwashPlate:
         self._phi = (transition[0][0], transition[0][1], transition[1][0], transition[1][1])
         self._gamma = (transition[0][2], transition[1][2])
         self._discrete_step_s = step_s
+
+    def neutral_voltage_v(self) -> float:
+        """What the I/O module puts on a parked valve now: the plate driven to neutral (0 V at neutral)."""
+        if self.beta == 0.0:
+            return 0.0
+        voltage_v = -math.copysign(self._overlap_v, self.beta) - self._neutral_gain_v * self.beta
+        return min(VALVE_VOLTAGE_MAX_V, max(-VALVE_VOLTAGE_MAX_V, voltage_v))
 
     def step(
         self, step_s: float, voltage_v: float, supply_fraction: float, valve_stuck: bool, plate_stuck: bool

@@ -27,7 +27,7 @@ from dcsteer_plant.load import KingpinLoad
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.pump import Pump, charge_flow_m3_s
 from dcsteer_plant.sensors import Channel, NoiseSource
-from dcsteer_plant.swash_plate import SwashPlate
+from dcsteer_plant.swash_plate import VALVE_VOLTAGE_MAX_V, SwashPlate
 from dcsteer_plant.vehicle import RearAxle, Vehicle
 
 
@@ -43,6 +43,7 @@ class TruckCommands:
     yaw_moment_request_nm: float
     handwheel_torque_command_nm: float
     deceleration_request_m_s2: float = 0.0  # the service brakes' (the supervisor's SAFE_STOP); 0: none
+    valve_parked: bool = False  # the I/O module holds the plate at neutral; valve_voltage_v is not applied
 
 
 IDLE_COMMANDS = TruckCommands(
@@ -56,8 +57,6 @@ IDLE_COMMANDS = TruckCommands(
 )
 
 
-#: Table 7.4: the proportional valve takes -10..10 V.
-VALVE_VOLTAGE_MAX_V = 10.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -309,11 +308,11 @@ class Truck:
             raise ValueError(f"step dt_s = {dt_s!r} must be a positive finite number")
         refused = self.refusals(commands)
         if refused:
-            # Each refused command keeps its last valid value, but the valve goes to 0 V: a held
-            # voltage would drive the swash plate to its stop, 0 V lets the springs centre it.
+            # Each refused command keeps its last valid value, but the valve is parked: a held voltage
+            # would drive the swash plate to its stop, the I/O module holds it at neutral.
             held = {r.name: getattr(self.commands, r.name) for r in refused}
             if "valve_voltage_v" in held:
-                held["valve_voltage_v"] = 0.0
+                held.update(valve_voltage_v=0.0, valve_parked=True)
             commands = replace(commands, **held)
             self.rejected_commands += 1
             self.last_refusal = refused[0]
@@ -379,7 +378,8 @@ class Truck:
         charge_above_tank = cyl.pressure_charge_pa - p.circuit.tank_pressure_pa
         supply = min(1.0, max(0.0, charge_above_tank / p.charge.relief_above_tank_pa))
         plate = self.swash_plate
-        plate.step(h, cmd.valve_voltage_v, supply, self._valve_stuck, self._plate_stuck)
+        voltage_v = plate.neutral_voltage_v() if cmd.valve_parked else cmd.valve_voltage_v
+        plate.step(h, voltage_v, supply, self._valve_stuck, self._plate_stuck)
         dp = cyl.pressure_b_pa - cyl.pressure_a_pa
         pump_flow, pump_conductance = self.pump.flow(plate.beta, self.pump_speed_rev_s, dp)
         charge_flow = charge_flow_m3_s(p.charge, cmd.charge_pump_speed_rpm)

@@ -10,8 +10,11 @@ truth, fault injection and diagnostics stay on ROS topics: they are the
 simulation's, not the truck's.
 
 In real time a command frame missing for ``can_server.command_timeout_cycles``
-cycle times falls back to its safe value (0 V at the valve), as an I/O
-module's watchdog does. In lockstep the truck sends a SimulationStep frame
+cycle times falls back to its safe value, as an I/O module's watchdog does:
+the valve is parked (the plate held at neutral,
+:data:`dcsteer_plant.truck_io.PARKED_VALVE`), the others take their
+signals' start values. A command whose values are "not available" is taken
+for none at all and gets the same safe value. In lockstep the truck sends a SimulationStep frame
 (simulation only) before each step's sensor frames and waits, as with
 topics, until the command frames of that step are in (the bridge names each
 command's step in a SimulationCommandStep frame before it); a lost one is
@@ -22,6 +25,7 @@ frame is counted under its reason and dropped.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import deque
@@ -51,6 +55,7 @@ from dcsteer_plant.can_codec import (
     default_dbc_path,
 )
 from dcsteer_plant.can_receive import ACCEPTED, CanReceiver
+from dcsteer_plant.truck_io import PARKED_VALVE
 from dcsteer_plant.truck_sim_node import COMMAND_STREAMS, TruckSimNode
 
 #: How long the receive thread blocks on the bus before it looks whether the node is stopping.
@@ -90,8 +95,9 @@ class CanTruckTransport:
         # The bridge's receive core, the other way: in lockstep each command is stamped with the step the
         # bridge named in the SimulationCommandStep frame before it.
         self.receiver = CanReceiver(self.codec, timing.step_ns, STEERING_TO_TRUCK, needs_step=timing.mode == "lockstep")
-        self.safe_commands = {by_topic[g.topic].name: SimpleNamespace(**self.codec.safe_values(g.frames[0]))
-                              for g in STEERING_TO_TRUCK}
+        self.safe_commands: dict[str, Any] = {
+            by_topic[g.topic].name: SimpleNamespace(**self.codec.safe_values(g.frames[0])) for g in STEERING_TO_TRUCK}
+        self.safe_commands["valve"] = PARKED_VALVE
         self.command_timeout_s = {
             by_topic[g.topic].name: self.bus_params.command_timeout_cycles * self.codec.cycle_time_s(g.frames[0])
             for g in STEERING_TO_TRUCK
@@ -169,7 +175,9 @@ class CanTruckTransport:
             return
         stream = self.command_streams[received.topic]
         self._received_s[stream.name] = sent_s
-        node.offer_command(stream, received.stamp_ns or 0, SimpleNamespace(**received.fields))
+        command = (self.safe_commands[stream.name] if any(math.isnan(v) for v in received.fields.values())
+                   else SimpleNamespace(**received.fields))
+        node.offer_command(stream, received.stamp_ns or 0, command)
 
     def close(self) -> None:
         """Stop receiving, close the bus and stop serving it."""

@@ -10,7 +10,7 @@ is one edit here. Topics and command names are those of
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from dcsteer_common.streams import STREAMS, TRUCK_SENSORS
@@ -25,9 +25,21 @@ READINGS: dict[str, Callable[[Measurements, float], dict[str, Any]]] = {
     "rear_axle/state": lambda m, lever: {"angle_rad": m.rear_wheel_angle_rad, "available": m.rear_axle_available},
 }
 
+
+
+@dataclass(frozen=True)
+class ParkedValve:
+    """The valve command of a front silenced by the supervisor's word, or whose frames stopped: the truck's
+    I/O module holds the plate at neutral itself (``TruckCommands.valve_parked``, ``SwashPlate``)."""
+
+    voltage_v: float = 0.0
+
+
+PARKED_VALVE = ParkedValve()
+
 #: What each command the truck takes (by its name in TRUCK_COMMANDS) sets of its commands.
 APPLY: dict[str, Callable[[Any], dict[str, Any]]] = {
-    "valve": lambda m: {"valve_voltage_v": m.voltage_v},
+    "valve": lambda m: {"valve_voltage_v": m.voltage_v, "valve_parked": isinstance(m, ParkedValve)},
     "charge_pump": lambda m: {"charge_pump_speed_rpm": m.speed_rpm},
     "handwheel_torque": lambda m: {"handwheel_torque_command_nm": m.torque_nm},
     "rear_axle": lambda m: {"rear_wheel_angle_command_rad": m.angle_rad, "rear_axle_active": m.active},

@@ -29,20 +29,22 @@ from dcsteer_common.lockstep import LockstepProducer, StepInput
 from dcsteer_common.lockstep_node import STARTUP_RESEND_S, LockstepProducerNode
 from dcsteer_common.node_main import end_node, run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
-from dcsteer_common.streams import STREAMS, TRUCK_COMMANDS, TRUCK_SENSORS
+from dcsteer_common.streams import NODE_STREAMS, STREAMS, TRUCK_COMMANDS, TRUCK_SENSORS
 from dcsteer_msgs.msg import (
+    FailSafeStatus,
     FaultInjection,
     GroundTruth,
 )
 from dcsteer_plant import driver
 from dcsteer_plant.fault_schedule import parse_schedule
 from dcsteer_plant.faults import Fault
+from dcsteer_plant.front_silence import FrontSilenceParameters, graph_front_silence, report_silence
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Measurements, Truck, TruckCommands
-from dcsteer_plant.truck_io import apply_commands, readings, sensor_topics_at
+from dcsteer_plant.truck_io import PARKED_VALVE, apply_commands, readings, sensor_topics_at
 
 #: Real time: steps a late tick makes up at most; a longer stall is dropped (counted as real time lost).
 MAX_CATCH_UP_STEPS = 10
@@ -128,19 +130,35 @@ class TruckTransport(Protocol):
 
 
 class TopicTransport:
-    """The truck on the graph's topics: a publisher per sensor topic, a subscription per command stream."""
+    """The truck on the graph's topics: a publisher per sensor topic, a subscription per command stream.
+
+    It stands for the CAN bridge and the truck's I/O module in one, so it parks a lost front's valve as
+    they do (:mod:`dcsteer_plant.front_silence`).
+    """
 
     def __init__(self, node: TruckSimNode) -> None:
         self.sensor_pubs = {
             topic: node.create_publisher(msg_type, topic, SENSOR_QOS) for topic, msg_type in SENSOR_TOPICS.items()
         }
+        self.front_silence = graph_front_silence(declare(node, FrontSilenceParameters, "front_silence."), node.timing)
+        node.create_subscription(FailSafeStatus, "failsafe/status",
+                                 lambda m: self.front_silence.on_status(m.mode, stamp_ns(m)), STATUS_QOS)
         for stream in COMMAND_STREAMS:
             node.create_subscription(stream.msg_type, stream.topic, self._receiver(node, stream), COMMAND_QOS)
 
-    @staticmethod
-    def _receiver(node: TruckSimNode, stream: CommandStream) -> Callable[[Any], None]:
+    def _receiver(self, node: TruckSimNode, stream: CommandStream) -> Callable[[Any], None]:
+        from_supervisor = stream.topic in NODE_STREAMS["failsafe_supervisor"].outputs
+
         def receive(msg: Any) -> None:
-            node.offer_command(stream, stamp_ns(msg), msg)
+            stamp = stamp_ns(msg)
+            if from_supervisor:
+                self.front_silence.on_supervisor_command(stamp)
+            if stream.name == "valve":
+                allowed, event = self.front_silence.allows(stamp)
+                report_silence(node.diagnostics, node.get_logger(), WARN, allowed, event)
+                if not allowed:
+                    msg = PARKED_VALVE
+            node.offer_command(stream, stamp, msg)
 
         return receive
 
@@ -286,8 +304,9 @@ class TruckSimNode(LockstepProducerNode):
         on the fail-safe's stop request (SAFE_STOP and standstill: nothing is left to simulate)."""
         self.truck.step(commands, self.timing.control_period_s)
         if self.truck.rejected_commands != self._rejected_seen:
-            self.diagnostics.count("refused command", level=ERROR,
-                                   message=f"refused command: {self.truck.last_refusal}; last valid held (valve: 0 V)")
+            self.diagnostics.count(
+                "refused command", level=ERROR,
+                message=f"refused command: {self.truck.last_refusal}; last valid held (valve: parked)")
             self._rejected_seen = self.truck.rejected_commands
         self.step += 1
         if self.truck.stands_braked and self.step < self.end_step:

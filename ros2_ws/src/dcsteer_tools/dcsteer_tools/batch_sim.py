@@ -20,7 +20,9 @@ lockstep mode (``graph_lockstep.yaml``), from the graph's own description
 3. ``truck.step`` with the commands the truck applies at :math:`k` (those
    stamped :math:`k`, the supervisor's stamped a vehicle period earlier:
    ``Stream.applied_late_steps``), as the plant node applies them
-   (:data:`dcsteer_plant.truck_io.APPLY`); the others are held.
+   (:data:`dcsteer_plant.truck_io.APPLY`); the others are held. A front the
+   supervisor has declared lost gets the parked valve, as the plant node and
+   the CAN bridge give it (:mod:`dcsteer_plant.front_silence`).
 
 A new field of a message, or a new node in ``NODE_STREAMS`` with its core
 here, is one edit. The robustness runs perturb the plant, never the
@@ -51,9 +53,10 @@ from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, 
 from dcsteer_failsafe.supervisor import FailSafeSupervisor, SupervisorInputs, SupervisorParameters
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.faults import Fault
+from dcsteer_plant.front_silence import FrontSilence, FrontSilenceParameters, graph_front_silence
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Truck
-from dcsteer_plant.truck_io import apply_commands, readings, sensor_topics_at
+from dcsteer_plant.truck_io import PARKED_VALVE, apply_commands, readings, sensor_topics_at
 
 T = TypeVar("T")
 
@@ -115,6 +118,13 @@ def controller_parameters(actuator: str, controller: str = "arc2") -> Controller
         limits=load_yaml(SteeringLimits, _common_config() / f"limits_{actuator}.yaml", "/**", prefix=LIMITS_PREFIX),
     )
     return parameters.with_law(controller)
+
+
+def front_silence(timing: GraphTiming) -> FrontSilence:
+    """How the graph's plant silences a lost front (``front_silence.yaml``), at ``timing``."""
+    params = load_yaml(FrontSilenceParameters, share_path("dcsteer_plant", "config") / "front_silence.yaml", "/**",
+                       prefix="front_silence.")
+    return graph_front_silence(params, timing)
 
 
 def lockstep_timing() -> GraphTiming:
@@ -201,6 +211,7 @@ class ClosedLoopRun:
     inputs_valid: np.ndarray  # every core used its inputs (nothing held)
     failsafe_mode: np.ndarray  # the supervisor's Mode, every step
     front_castered: np.ndarray  # the supervisor takes the lost front for castered (its rear filter is 6.24)
+    front_silenced: np.ndarray  # the truck got the parked valve in place of the front's command
     flow_residual_m: np.ndarray  # the supervisor's piston motion that the pump's flow does not explain
     flow_threshold_m: np.ndarray  # what the model's uncertainty explains of it
     rear_angle_command_rad: np.ndarray  # the supervisor's /rear_axle/command
@@ -280,7 +291,8 @@ def run_closed_loop(
         Injected into the truck before the run, each at its ``time_s`` (``--fault`` of ``dcsteer sim``).
     supervise : bool, optional
         False: the supervisor decides (its figures are in the run) but its commands do not reach the
-        truck, which holds its start commands (rear axle straight, clutch open): a graph without it.
+        truck, which holds its start commands (rear axle straight, clutch open) and never silences the
+        front: a graph without it.
     plant_change : (float, TruckParameters), optional
         At that simulated time, s, the truck goes on with these parameters' pump and bulk modulus
         (``Truck.change_hydraulics``): the step change of the plant that an adaptive law must follow.
@@ -290,10 +302,11 @@ def run_closed_loop(
     ClosedLoopRun
     """
     timing = timing if timing is not None else lockstep_timing()
-    dt_s = timing.control_period_s
+    dt_s, step_ns = timing.control_period_s, timing.step_ns
     period = timing.vehicle_period_steps
     truck = Truck(truck_params, scenario, seed)
     cores = node_cores(controllers)
+    silence = front_silence(timing)
     for fault in faults:
         truck.inject(fault)
     lever_m_rad = truck_params.actuator.piston_per_wheel_m_rad
@@ -325,7 +338,15 @@ def run_closed_loop(
                     latest[topic] = SimpleNamespace(**fields)
                     if topic in late:
                         issued[(topic, k)] = latest[topic]
-        applied = {name: (topic, issued.pop((topic, k - late[topic]), None)) for name, topic in TRUCK_COMMANDS}
+                    if topic == "failsafe/status":
+                        silence.on_status(fields["mode"], k * step_ns)
+                    elif topic in _SUPERVISOR_OUTPUTS:
+                        silence.on_supervisor_command(k * step_ns)
+        applied: dict[str, tuple[str, Any]] = {
+            name: (topic, issued.pop((topic, k - late[topic]), None)) for name, topic in TRUCK_COMMANDS}
+        silenced = supervise and not silence.allows(k * step_ns)[0]
+        if silenced:
+            applied["valve"] = (applied["valve"][0], PARKED_VALVE)
         commands = apply_commands(truck.commands, {
             name: msg for name, (topic, msg) in applied.items()
             if msg is not None and (supervise or topic not in _SUPERVISOR_OUTPUTS)
@@ -353,6 +374,7 @@ def run_closed_loop(
             ("inputs_valid", setpoint.inputs_valid and steer.inputs_valid and valve.inputs_valid),
             ("failsafe_mode", int(failsafe.mode)),
             ("front_castered", failsafe.front_castered),
+            ("front_silenced", silenced),
             ("flow_residual_m", failsafe.flow_residual_m),
             ("flow_threshold_m", failsafe.flow_threshold_m),
             ("rear_angle_command_rad", failsafe.rear_angle_rad),

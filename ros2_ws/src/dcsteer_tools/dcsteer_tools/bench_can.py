@@ -144,6 +144,7 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
     from dcsteer_tools.launcher import Graph
     from dcsteer_tools.profile import load_profile
     from dcsteer_tools.run_profile import write_run_profile
+    from dcsteer_tools.sim import FRONT_SILENCE_FILE
 
     port = free_port()
     common = ["package://dcsteer_common/config/graph_realtime.yaml",
@@ -154,7 +155,7 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
             "package://dcsteer_plant/config/actuator_single_rack.yaml",
             "package://dcsteer_plant/config/simulation.yaml", "package://dcsteer_plant/config/can_truck.yaml"]},
         {"name": "can_bridge", "package": "dcsteer_plant", "executable": "can_bridge", "parameters": [
-            *common, "package://dcsteer_plant/config/can_bridge.yaml"]},
+            *common, "package://dcsteer_plant/config/can_bridge.yaml", FRONT_SILENCE_FILE]},
     ], {"plant": {"sim": {"duration_s": duration_s + 10.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": ""},
                   "can_server": {"port": port}},
         "can_bridge": {"can": {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}}},

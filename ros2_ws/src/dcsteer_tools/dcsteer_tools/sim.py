@@ -149,10 +149,14 @@ def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
     ]
 
 
+#: Who silences a lost front reads this: the CAN bridge, or the simulated plant on topics in its place.
+FRONT_SILENCE_FILE = "package://dcsteer_plant/config/front_silence.yaml"
+
+
 def can_bridge_node(mode: str, actuator: str) -> dict[str, Any]:
     """The CAN bridge in place of the simulated plant (its bus is set by the run's parameters)."""
     return graph_node("can_bridge", "dcsteer_plant", "can_bridge", mode, actuator,
-                      "package://dcsteer_plant/config/can_bridge.yaml", on_exit="continue")
+                      "package://dcsteer_plant/config/can_bridge.yaml", FRONT_SILENCE_FILE, on_exit="continue")
 
 
 def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
@@ -160,7 +164,7 @@ def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
     truck = ("package://dcsteer_plant/config/fl60_truck.yaml",
              f"package://dcsteer_plant/config/actuator_{args.actuator}.yaml",
              "package://dcsteer_plant/config/simulation.yaml")
-    plant = [graph_node("plant", "dcsteer_plant", "truck_sim", args.mode, args.actuator, *truck)]
+    plant = [graph_node("plant", "dcsteer_plant", "truck_sim", args.mode, args.actuator, *truck, FRONT_SILENCE_FILE)]
     if args.plant == "can":
         # The truck behind its CAN bus, and the bridge that puts the bus on the plant's topics.
         plant = [graph_node("plant", "dcsteer_plant", "truck_can_sim", args.mode, args.actuator, *truck,
