@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -62,7 +63,7 @@ def test_scheduled_faults_and_lanes_come_from_the_run_directory(tmp_path: Path) 
     (tmp_path / "run_parameters.yaml").write_text(yaml.safe_dump({"plant": {"ros__parameters": {"sim": {
         "scenario": "double_lane_change", "path_size_m": 3.5,
         "faults": "pump_loss@2;sensor_stuck:beta@1.5;-sensor_stuck:beta@3"}}}}))
-    assert scheduled_faults(bag) == [(2.0, "pump_loss:"), (1.5, "sensor_stuck:beta"), (3.0, "-sensor_stuck:beta")]
+    assert scheduled_faults(bag) == [(2.0, "pump_loss"), (1.5, "sensor_stuck:beta"), (3.0, "-sensor_stuck:beta")]
     entry, side, exit_lane = lane_change_gates(bag)
     assert side.y_m == 3.5 and entry.y_m == exit_lane.y_m == 0.0
     assert entry.width_m < side.width_m < exit_lane.width_m  # ISO 3888-1 widens the lanes in turn
@@ -130,7 +131,7 @@ def test_the_report_draws_the_fail_safe_timeline_with_the_faults_marked(tmp_path
     write_report(tmp_path / "bag", tmp_path / "report")
     figures = json.loads((tmp_path / "report/metrics.json").read_text())
     assert figures["failsafe_modes_seen"] == [FailSafeStatus.NORMAL, FailSafeStatus.REAR_AXLE]
-    assert figures["faults_injected"] == ["pump_loss:@1.500"]
+    assert figures["faults_injected"] == ["pump_loss@1.500"]
     assert (tmp_path / "report/failsafe.png").stat().st_size > 1000
 
 
@@ -242,3 +243,73 @@ def test_a_bag_its_recorder_did_not_close_is_refused_by_name(tmp_path: Path) -> 
     with pytest.raises(BagError, match="is not closed") as refused:
         load_series(bag)
     assert str(mcap_file(bag)) in str(refused.value)
+
+
+def _chromium() -> str:
+    """Debian's headless Chromium, installed by this set-up when it is missing (apt-get, as root or by sudo)."""
+    import shutil
+    import subprocess
+
+    found = shutil.which("chromium")
+    if found:
+        return found
+    apt = ["apt-get", "install", "-y", "-q", "chromium"]
+    commands = [apt] if os.geteuid() == 0 else [["sudo", "-n", *apt]]
+    for command in ([["apt-get", "update", "-q"], *commands] if os.geteuid() == 0 else commands):
+        result = subprocess.run(command, capture_output=True, text=True, timeout=900, check=False)
+        if result.returncode and command[-1] == "chromium":
+            pytest.fail(f"could not install Chromium ({' '.join(command)}): {result.stderr[-2000:]}")
+    found = shutil.which("chromium")
+    assert found, "apt-get installed chromium, but there is no chromium on PATH"
+    return found
+
+
+def _rendered_text(chromium: str, page: Path) -> str:
+    """The page's text as headless Chromium lays it out (its DOM after loading, tags stripped)."""
+    import html
+    import re
+    import subprocess
+
+    result = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", page.as_uri()],
+                            capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode == 0 and "<body" in result.stdout, result.stderr[-2000:]
+    assert result.stdout.count("<img") >= 5 and "data:image/png;base64," in result.stdout
+    return html.unescape(re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", result.stdout)))
+
+
+@pytest.mark.graph
+def test_the_report_opens_with_the_run_then_its_figures_in_display_units_beside_the_dissertation(
+        tmp_path: Path) -> None:
+    import re
+    import subprocess
+    import sys
+
+    chromium = _chromium()
+    run = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "dcsteer_tools.cli", "sim", "--scenario", "dry_park", "--actuator",
+                             "linear", "--duration", "1.5", "--seed", "4", "--out", str(run)],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    text = _rendered_text(chromium, run / "report/report.html")
+    figures = json.loads((run / "report/metrics.json").read_text())
+    version = (run / "version.txt").read_text().strip()
+    assert version and version != "unknown"
+    assert text.index("The run") < text.index("Figures") < text.index("Plots")
+    for shown in ("dcsteer run: dry_park", "scenario dry_park", "speed 0 m/s", "duration 1.5 s", "seed 4",
+                  "faults none", "actuator linear", "controller arc2", "plant simulated truck on topics",
+                  "timing lockstep", f"version {version}",
+                  f"true tracking error, largest {figures['true_tracking_error_max_m'] * 1e3:.4g} mm",
+                  f"chamber pressure, peak {figures['pressure_peak_pa'] * 1e-5:.4g} bar",
+                  "fig. 5.18", "below 1 mm transient, below 0.2 mm steady state",
+                  "fail-safe modes seen"):
+        assert shown in text, (shown, text[:3000])
+    assert not re.search(r"\d\.\d{7,}", text), re.findall(r"\S*\d\.\d{7,}\S*", text)[:5]  # no raw 16-digit SI
+
+
+def test_a_bag_outside_a_run_directory_says_that_nothing_else_is_known_of_the_run(tmp_path: Path) -> None:
+    from dcsteer_tools.report_page import render
+
+    page = render({}, {"true_tracking_error_max_m": 0.00123456789, "message_counts": {"/a": 3}}, [],
+                  tmp_path / "bag", {})
+    assert "not a run directory: nothing is known of the run but its bag" in page
+    assert "1.235 mm" in page and "0.00123456789" not in page

@@ -42,7 +42,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -52,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from dcsteer_common.config import share_path
+from dcsteer_common.config import code_version, share_path
 from dcsteer_common.spec import ParameterError, build, choice, flag, flatten, integer, parse_yaml, quantity, text
 from dcsteer_control.steering import CONTROLLERS
 from dcsteer_failsafe.supervisor import FRONT_LOST_MODES, Mode, SupervisorParameters
@@ -371,13 +370,7 @@ def adaptation_table(rows: list[dict[str, Any]], tests: dict[str, TrackingTest])
 
 def machine() -> dict[str, str]:
     """Where and on what the benchmark ran."""
-    try:
-        commit = subprocess.run(
-            ["git", "describe", "--always", "--dirty"], capture_output=True, text=True, check=False,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
-    except OSError:
-        commit = ""
+    commit = code_version()
     cpu = next(
         (line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
          if line.startswith("model name")),

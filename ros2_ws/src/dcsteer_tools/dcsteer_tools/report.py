@@ -6,7 +6,6 @@ an old bag needs no installed message package of that version.
 
 from __future__ import annotations
 
-import base64
 import json
 import math
 from collections import defaultdict
@@ -20,6 +19,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dcsteer_common.config import share_path
 from dcsteer_plant.driver import Gate, double_lane_change_gates
+from dcsteer_tools import report_page
 from dcsteer_tools.bag import BagError, mcap_file, summarize
 
 #: Time series by name: header stamps (s) and values.
@@ -70,7 +70,7 @@ def load_series(bag: Path) -> tuple[Series, dict[str, int], list[tuple[float, st
         for _, channel, message, decoded in reader.iter_decoded_messages(topics=[*wanted, "/sim/fault"],
                                                                          log_time_order=False):
             if channel.topic == "/sim/fault":
-                faults.append((_stamp_s(decoded, message.log_time), f"{decoded.kind}:{decoded.target}"))
+                faults.append((_stamp_s(decoded, message.log_time), fault_label(decoded.kind, decoded.target)))
             for name, field in wanted.get(channel.topic, []):
                 samples[name].append((_stamp_s(decoded, message.log_time), float(getattr(decoded, field))))
     series = {}
@@ -247,16 +247,6 @@ def _plots(series: Series, faults: list[tuple[float, str]], out: Path, gates: tu
     return written
 
 
-def _html(plots: list[Path], figures: dict[str, Any], bag: Path) -> str:
-    rows = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in figures.items() if k != "message_counts")
-    images = "".join(
-        f'<img alt="{p.stem}" src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}"><br>'
-        for p in plots
-    )
-    return (f"<!doctype html><html><head><meta charset='utf-8'><title>dcsteer report: {bag.name}</title></head>"
-            f"<body><h1>dcsteer report</h1><p>bag: {bag}</p><table border='1'>{rows}</table>{images}</body></html>")
-
-
 def summary_table(figures: dict[str, Any]) -> str:
     """The headline figures as a printable table."""
     lines = ["figure                                   value"]
@@ -281,11 +271,16 @@ def _run_sim_parameters(bag: Path) -> dict[str, Any]:
     return dict(yaml.safe_load(run_file.read_text()).get("plant", {}).get("ros__parameters", {}).get("sim", {}))
 
 
+def fault_label(kind: str, target: str) -> str:
+    """A fault as the report names it: KIND, or KIND:TARGET."""
+    return f"{kind}:{target}" if target else kind
+
+
 def scheduled_faults(bag: Path) -> list[tuple[float, str]]:
     """The faults the run scheduled in the plant (``sim --fault``), as (time, what)."""
     from dcsteer_plant.fault_schedule import parse_schedule
 
-    return [(f.time_s, f"{'' if f.active else '-'}{f.kind}:{f.target}")
+    return [(f.time_s, f"{'' if f.active else '-'}{fault_label(f.kind, f.target)}")
             for f in parse_schedule(_run_sim_parameters(bag).get("faults", ""))]
 
 
@@ -307,5 +302,6 @@ def write_report(bag: Path, out: Path) -> str:
     figures["faults_injected"] = [f"{what}@{when:.3f}" for when, what in faults]
     plots = _plots(series, faults, out, lane_change_gates(bag))
     (out / "metrics.json").write_text(json.dumps(figures, indent=2, sort_keys=True))
-    (out / "report.html").write_text(_html(plots, figures, bag))
+    page = report_page.render(report_page.run_description(bag.parent), figures, plots, bag, _mode_names())
+    (out / "report.html").write_text(page)
     return summary_table(figures)

@@ -9,9 +9,11 @@ from typing import Any
 
 import yaml
 
+from dcsteer_common.config import code_version
 from dcsteer_common.dds import LOOPBACK, check_interface
 from dcsteer_tools.launcher import launch
 from dcsteer_tools.profile import ProfileError, load_profile
+from dcsteer_tools.report_page import VERSION_FILE
 
 
 def apply_settings(run_parameters: dict[str, dict[str, Any]], settings: list[str], nodes: list[str]) -> None:
@@ -36,13 +38,15 @@ def apply_settings(run_parameters: dict[str, dict[str, Any]], settings: list[str
 def write_run_profile(run_dir: Path, nodes: list[dict[str, Any]], run_parameters: dict[str, dict[str, Any]],
                       description: str, *, on_node_exit: str = "stop",
                       processes: dict[str, dict[str, Any]] | None = None) -> Path:
-    """Write ``run_dir/run_parameters.yaml`` and ``run_dir/profile.yaml``; return the profile's path.
+    """Write ``run_dir/run_parameters.yaml``, ``run_dir/profile.yaml`` and the code's version (``version.txt``,
+    which the report shows); return the profile's path.
 
     ``run_parameters`` maps node names to parameters that this run sets
     (bag paths, scenario, seed); each node's parameter list gets the file
     last, so it overrides the installed defaults. ``processes`` is the profile's ``processes:`` section.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / VERSION_FILE).write_text((code_version() or "unknown") + "\n")
     parameters_file = run_dir / "run_parameters.yaml"
     parameters_file.write_text(yaml.safe_dump(
         {name: {"ros__parameters": values} for name, values in run_parameters.items()}, sort_keys=False
