@@ -109,7 +109,7 @@ class SteeringCylinder:
         volume_b = (half + x) * self.area_b_m2 + a.dead_volume_m3 + a.line_volume_b_m3
         return volume_a / self.circuit.bulk_modulus_pa, volume_b / self.circuit.bulk_modulus_pa
 
-    def step(
+    def step(  # noqa: C901  (one compiled pass over the valves' and end stops' branches: the plant's hot loop)
         self,
         step_s: float,
         *,

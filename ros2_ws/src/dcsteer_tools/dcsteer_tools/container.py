@@ -203,6 +203,81 @@ def _close_tap(tap: Any) -> None:
     tap.node.destroy_node()
 
 
+def _build_nodes(nodes: list[HostedNode], resolve: Callable[[str, str], type], status: _Status,
+                 hosted: dict[Any, HostedNode]) -> int:
+    """Build each node into ``hosted``; a node that refuses its parameters is named and left out. The worst
+    exit code of the refusals (0: none)."""
+    from dcsteer_common.graph import GRAPH_PREFIX
+    from dcsteer_common.limits import LIMITS_PREFIX
+    from dcsteer_common.node_main import REFUSALS
+    from dcsteer_common.parameters import refuse_undeclared
+    from dcsteer_common.spec import REFUSED_EXIT_CODE
+
+    worst = 0
+    for entry in nodes:
+        try:
+            node = resolve(entry.package, entry.executable)(cli_args=list(entry.ros_args), use_global_arguments=False)
+            refuse_undeclared(node, (GRAPH_PREFIX, LIMITS_PREFIX))
+        except REFUSALS as exc:
+            print(f"[{entry.name}] refused to start: {exc}", file=sys.stderr, flush=True)
+            status.write(entry.name, "refused", REFUSED_EXIT_CODE)
+            worst = max(worst, REFUSED_EXIT_CODE)
+            continue
+        hosted[node] = entry
+    return worst
+
+
+def _spin_once(executor: Any, bus: Any, hosted: dict[Any, HostedNode]) -> list[tuple[Any, str, int]]:
+    """One turn of the executor (and of in-process delivery); the nodes that ended in it, each with its event
+    and exit code. A callback that raised ends its node (every node, when it cannot be told which), with the
+    traceback; a stop (KeyboardInterrupt, shutdown) is raised on."""
+    from rclpy.executors import ExternalShutdownException
+
+    from dcsteer_common.node_main import exit_code
+
+    ended: list[tuple[Any, str, int]] = []
+    try:
+        if bus is not None:
+            bus.deliver()
+        executor.spin_once(timeout_sec=0.0 if bus is not None and bus.queue else 0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        raise
+    except Exception as exc:
+        culprit = _culprit(exc.__traceback__, hosted)
+        name = hosted[culprit].name if culprit is not None else "an unknown node"
+        print(f"[{name}] raised in a callback:\n{traceback.format_exc()}", file=sys.stderr, flush=True)
+        ended = [(n, "failed", 1) for n in ([culprit] if culprit is not None else list(hosted))]
+    ended += [(n, "failed" if exit_code(n) else "finished", exit_code(n) or 0)
+              for n in hosted if exit_code(n) is not None and all(n is not e[0] for e in ended)]
+    return ended
+
+
+def _start(hosted: dict[Any, HostedNode], options: dict[str, Any], bus: Any, process: str) -> Any:
+    """The executor of the hosted nodes (None without any), and in-process delivery linked with its tap."""
+    import rclpy
+
+    from dcsteer_common.composition import TAP_TOPIC_PREFIX, ProcessTap
+    from dcsteer_common.node_main import make_executor
+
+    executor = None
+    if hosted:
+        # A node that needs what only the single-threaded executor has (guard conditions) picks it.
+        wants = {getattr(node, "executor_kind", None) for node in hosted} - {None}
+        first, *rest = hosted
+        executor = make_executor(first, options.get("executor") or ("single" if "single" in wants else None))
+        for node in rest:
+            executor.add_node(node)
+        if bus is not None:
+            wake = executor.create_task  # thread-safe, and wakes a spin_once of either executor
+            bus.wake = lambda: wake(_nothing)
+    if bus is not None:
+        served = bus.link()
+        print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
+        if options.get("process_tap", True):
+            bus.tap = ProcessTap(rclpy.create_node(f"_process_tap_{process}"), TAP_TOPIC_PREFIX + process)
+    return executor
+
+
 def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
          resolve: Callable[[str, str], type] = node_class, process: str = "container") -> int:
     """Build every node, spin them on one executor until they end or a signal comes; the exit code.
@@ -217,26 +292,18 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from dcsteer_common.composition import TAP_TOPIC_PREFIX, ProcessTap, enable_intra_process
-    from dcsteer_common.graph import GRAPH_PREFIX
-    from dcsteer_common.limits import LIMITS_PREFIX
+    from dcsteer_common.composition import enable_intra_process
     from dcsteer_common.node_main import (
-        REFUSALS,
         acknowledgement_deadline_s,
-        exit_code,
         install_stop_signal,
-        make_executor,
         stop_signalled,
         wait_for_acknowledgements,
     )
-    from dcsteer_common.parameters import refuse_undeclared
-    from dcsteer_common.spec import REFUSED_EXIT_CODE
 
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     install_stop_signal()
     hosted: dict[Any, HostedNode] = {}
     pauses = CollectorPauses()
-    worst = 0
     executor = None
     bus = enable_intra_process() if options.get("intra_process", True) else None
 
@@ -256,37 +323,13 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         status.write(entry.name, event, code)
 
     try:
-        for entry in nodes:
-            try:
-                node = resolve(entry.package, entry.executable)(cli_args=list(entry.ros_args),
-                                                                use_global_arguments=False)
-                refuse_undeclared(node, (GRAPH_PREFIX, LIMITS_PREFIX))
-            except REFUSALS as exc:
-                print(f"[{entry.name}] refused to start: {exc}", file=sys.stderr, flush=True)
-                status.write(entry.name, "refused", REFUSED_EXIT_CODE)
-                worst = max(worst, REFUSED_EXIT_CODE)
-                continue
-            hosted[node] = entry
+        worst = _build_nodes(nodes, resolve, status, hosted)
         if worst:
             # A graph with a node missing is not the graph asked for: every refusal is named, then it ends.
             for node in list(hosted):
                 retire(node, "stopped", 0)
             return worst
-        if hosted:
-            # A node that needs what only the single-threaded executor has (guard conditions) picks it.
-            wants = {getattr(node, "executor_kind", None) for node in hosted} - {None}
-            first, *rest = hosted
-            executor = make_executor(first, options.get("executor") or ("single" if "single" in wants else None))
-            for node in rest:
-                executor.add_node(node)
-            if bus is not None:
-                wake = executor.create_task  # thread-safe, and wakes a spin_once of either executor
-                bus.wake = lambda: wake(_nothing)
-        if bus is not None:
-            served = bus.link()
-            print(f"[container] in-process delivery on {', '.join(served) or 'no topic'}", flush=True)
-            if options.get("process_tap", True):
-                bus.tap = ProcessTap(rclpy.create_node(f"_process_tap_{process}"), TAP_TOPIC_PREFIX + process)
+        executor = _start(hosted, options, bus, process)
         if options.get("gc_freeze"):
             gc.collect()
             gc.freeze()
@@ -295,20 +338,10 @@ def host(nodes: list[HostedNode], options: dict[str, Any], status: _Status,
         gc.callbacks.append(pauses)
         stopping = False
         while hosted and not stopping and not stop_signalled() and executor is not None:
-            ended: list[tuple[Any, str, int]] = []
             try:
-                if bus is not None:
-                    bus.deliver()
-                executor.spin_once(timeout_sec=0.0 if bus is not None and bus.queue else 0.1)
+                ended = _spin_once(executor, bus, hosted)
             except (KeyboardInterrupt, ExternalShutdownException):
                 break
-            except Exception as exc:
-                culprit = _culprit(exc.__traceback__, hosted)
-                name = hosted[culprit].name if culprit is not None else "an unknown node"
-                print(f"[{name}] raised in a callback:\n{traceback.format_exc()}", file=sys.stderr, flush=True)
-                ended = [(n, "failed", 1) for n in ([culprit] if culprit is not None else list(hosted))]
-            ended += [(n, "failed" if exit_code(n) else "finished", exit_code(n) or 0)
-                      for n in hosted if exit_code(n) is not None and all(n is not e[0] for e in ended)]
             for node, event, code in ended:
                 stopping = stopping or hosted[node].on_exit == "stop"
                 worst = max(worst, 1 if code else 0)

@@ -163,6 +163,63 @@ def _environment(value: Any, where: str) -> dict[str, str]:
     return environment
 
 
+def _executable_path(where: str, package: str, executable: str, prefix_of: Callable[[str], Path]) -> Path:
+    """The installed executable of ``package``; ProfileError names the entry and what the package has."""
+    try:
+        prefix = prefix_of(package)
+    except ProfileError as exc:
+        raise ProfileError(f"{where}: {exc}") from None
+    path = prefix / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        available = sorted(p.name for p in (prefix / "lib" / package).glob("*") if os.access(p, os.X_OK))
+        raise ProfileError(
+            f"{where}: package {package!r} has no executable {executable!r} "
+            f"(it has: {', '.join(available) or 'none'})"
+        )
+    return path
+
+
+def _parameter_files(where: str, parameters: Any, base: Path, prefix_of: Callable[[str], Path]) -> list[Path]:
+    """The entry's parameter files, each found and valid YAML; ProfileError names the first that is not."""
+    if not isinstance(parameters, list) or not all(isinstance(p, str) for p in parameters):
+        raise ProfileError(f"{where}: 'parameters' must be a list of file references")
+    files = []
+    for reference in parameters:
+        try:
+            path = resolve_path(reference, base, prefix_of)
+        except ProfileError as exc:
+            raise ProfileError(f"{where}: parameter file {reference!r}: {exc}") from None
+        if not path.is_file():
+            raise ProfileError(f"{where}: parameter file {reference!r} not found (looked at {path})")
+        try:
+            yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ProfileError(f"{where}: parameter file {path} is not valid YAML: {exc}") from None
+        files.append(path)
+    return files
+
+
+def _process(where: str, entry: Mapping[str, Any]) -> str | None:
+    """The process the entry's node shares, if any: one name, no process-only keys, a composable kind."""
+    process = entry.get("process")
+    if process is None:
+        return None
+    if not isinstance(process, str) or not _NAME.match(process):
+        raise ProfileError(f"{where}: process {process!r} must be one name ([A-Za-z_][A-Za-z0-9_]*): "
+                           "a node runs in one process")
+    own = [k for k in _PROCESS_ONLY_KEYS if entry.get(k)]
+    if own:
+        raise ProfileError(f"{where}: {', '.join(own)} belong(s) to a process; a node in process "
+                           f"{process!r} cannot have them")
+    from dcsteer_tools.container import CompositionError, node_class
+
+    try:
+        node_class(entry["package"], entry["executable"])
+    except CompositionError as exc:
+        raise ProfileError(f"{where}: {exc}") from None
+    return process
+
+
 def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Callable[[str], Path]) -> NodeSpec:
     where = f"nodes[{index}]"
     if not isinstance(entry, Mapping):
@@ -181,33 +238,8 @@ def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Call
     namespace = entry.get("namespace", "/")
     if not isinstance(namespace, str) or not namespace.startswith("/") or not _NAMESPACE.match(namespace):
         raise ProfileError(f"{where}: namespace {namespace!r} must be absolute, like /truck")
-    try:
-        prefix = prefix_of(package)
-    except ProfileError as exc:
-        raise ProfileError(f"{where}: {exc}") from None
-    executable_path = prefix / "lib" / package / executable
-    if not (executable_path.is_file() and os.access(executable_path, os.X_OK)):
-        available = sorted(p.name for p in (prefix / "lib" / package).glob("*") if os.access(p, os.X_OK))
-        raise ProfileError(
-            f"{where}: package {package!r} has no executable {executable!r} "
-            f"(it has: {', '.join(available) or 'none'})"
-        )
-    parameters = entry.get("parameters") or []
-    if not isinstance(parameters, list) or not all(isinstance(p, str) for p in parameters):
-        raise ProfileError(f"{where}: 'parameters' must be a list of file references")
-    parameter_files = []
-    for reference in parameters:
-        try:
-            path = resolve_path(reference, base, prefix_of)
-        except ProfileError as exc:
-            raise ProfileError(f"{where}: parameter file {reference!r}: {exc}") from None
-        if not path.is_file():
-            raise ProfileError(f"{where}: parameter file {reference!r} not found (looked at {path})")
-        try:
-            yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise ProfileError(f"{where}: parameter file {path} is not valid YAML: {exc}") from None
-        parameter_files.append(path)
+    executable_path = _executable_path(where, package, executable, prefix_of)
+    parameter_files = _parameter_files(where, entry.get("parameters") or [], base, prefix_of)
     remappings = _string_map(entry.get("remappings"), f"{where}: 'remappings'")
     arguments = entry.get("arguments") or []
     if not isinstance(arguments, list):
@@ -218,23 +250,8 @@ def _node(entry: Any, index: int, base: Path, default_exit: str, prefix_of: Call
     stop_last = entry.get("stop_last", False)
     if not isinstance(stop_last, bool):
         raise ProfileError(f"{where}: stop_last {stop_last!r} must be true or false")
-    process = entry.get("process")
-    if process is not None:
-        if not isinstance(process, str) or not _NAME.match(process):
-            raise ProfileError(f"{where}: process {process!r} must be one name ([A-Za-z_][A-Za-z0-9_]*): "
-                               "a node runs in one process")
-        own = [k for k in _PROCESS_ONLY_KEYS if entry.get(k)]
-        if own:
-            raise ProfileError(f"{where}: {', '.join(own)} belong(s) to a process; a node in process "
-                               f"{process!r} cannot have them")
-        from dcsteer_tools.container import CompositionError, node_class
-
-        try:
-            node_class(package, executable)
-        except CompositionError as exc:
-            raise ProfileError(f"{where}: {exc}") from None
     return NodeSpec(
-        process=process,
+        process=_process(where, entry),
         stop_last=stop_last,
         name=name,
         package=package,
