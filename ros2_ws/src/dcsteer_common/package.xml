@@ -15,6 +15,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rosidl_parser</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -21,7 +21,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- From PyPI only (no rosdep key): mcap, mcap-ros2-support, rosbags - pinned in requirements/lock.txt, which scripts/dcsteer installs. -->
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <!-- From PyPI only (no rosdep key): mcap, mcap-ros2-support, rosbags, dask[distributed] - pinned in requirements/lock.txt, which scripts/dcsteer installs. -->
 
   <export>
     <build_type>ament_python</build_type>
