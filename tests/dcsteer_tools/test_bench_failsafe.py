@@ -78,3 +78,15 @@ def test_a_position_reading_that_contradicts_the_pumps_flow_loses_the_front_by_n
     assert row["named"] == ["piston_not_following_flow"] and row["named_right"] is True
     assert (row["worst_mode"], row["expected_mode"]) == ("REAR_AXLE", "REAR_AXLE")
     assert row["detected_after_s"] is not None and row["detected_after_s"] < 1.0
+
+
+def test_pulling_over_after_a_lost_pump_the_rear_axle_stands_on_the_shoulder_and_braking_alone_does_not() -> None:
+    from dcsteer_tools.bench_failsafe import pull_over_row, road
+    from dcsteer_tools.sim import scenarios
+
+    assert scenarios()["pull_over"]["path_size_m"] == pytest.approx(road().shoulder_centre_m)  # one road
+    rear = pull_over_row(15.0, "rear_axle")
+    assert rear["on_shoulder"] and not rear["crossed_left_line"] and rear["stood_at_s"] is not None
+    assert rear["final_mode"] == "CLUTCH"  # slowing, below the rear axle's speed the clutch has it
+    braking = pull_over_row(15.0, "braking")
+    assert not braking["on_shoulder"] and braking["final_mode"] == "SAFE_STOP"

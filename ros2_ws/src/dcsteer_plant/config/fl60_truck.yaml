@@ -210,6 +210,13 @@ plant:
       # 0.7 s, +0.55 / +0.89 at 1.2 s (batch runs, single rack); without the understeer
       # +1.1 / +1.9 m at 1.2 s. Pure pursuit lags a truck at 20 m/s: it clips the cones.
       lookahead_time_s: 0.6
+      # Assumption: pulling over, the driver steers for the shoulder 4 s after the start (2 s after
+      # the fault of bench failsafe's lane keeping: a reaction, then a look in the mirror), moves onto
+      # it over 5 s of travel (0.7 m/s^2 at most for 3.6 m: a calm lane change), then brakes at
+      # 2 m/s^2, a firm stop short of an emergency (the FL60's service brakes give 6, limits.yaml).
+      pull_over_start_s: 4.0
+      pull_over_shift_s: 5.0
+      pull_over_deceleration_m_s2: 2.0
     integrator:
       # The pressure, piston, valve and vehicle equations are solved implicitly (BDF2) at
       # the control period (1 ms), one internal step; tests compare against 0.1 ms.

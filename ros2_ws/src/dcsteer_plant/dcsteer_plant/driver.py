@@ -1,7 +1,8 @@
 """The simulated driver: paths, pure pursuit on the handwheel, open-loop handwheel profiles.
 
 Closed loop (double lane change after ISO 3888-1's layout, figure 8, lane
-keeping on a straight road or into a curve), the driver looks ahead along
+keeping on a straight road or into a curve, pulling over onto the right
+shoulder and braking to a stand there), the driver looks ahead along
 the path from the middle of the tandem and asks for the wheel angle that puts the truck on pure pursuit's arc to the
 lookahead point at steady state,
 
@@ -28,7 +29,7 @@ import numpy as np
 from dcsteer_plant.parameters import DriverParameters, VehicleParameters
 from dcsteer_plant.vehicle import steer_per_curvature_m
 
-CLOSED_LOOP = ("double_lane_change", "figure_eight", "lane_keep")
+CLOSED_LOOP = ("double_lane_change", "figure_eight", "lane_keep", "pull_over")
 OPEN_LOOP = ("sinusoid", "square", "dry_park")
 KINDS = CLOSED_LOOP + OPEN_LOOP
 
@@ -44,8 +45,9 @@ class Scenario:
     """What the driver does and how fast the truck goes.
 
     ``path_size_m`` is the lane offset of the double lane change, the loop
-    radius of the figure 8, or the radius of lane keeping's curve (0: a
-    straight road); ``amplitude_rad`` and ``frequency_hz`` shape the
+    radius of the figure 8, the radius of lane keeping's curve (0: a
+    straight road), or how far right of the lane's centre pulling over
+    ends (the shoulder's centre line); ``amplitude_rad`` and ``frequency_hz`` shape the
     open-loop handwheel profiles. The engine runs at ``engine_speed_rpm``;
     with ``engine_sweep_s`` > 0 it ramps linearly from there to
     ``engine_speed_end_rpm`` over that time and stays there (the pump speed
@@ -147,6 +149,14 @@ def lane_keep_path(curve_radius_m: float, length_m: float) -> np.ndarray:
     return np.column_stack((x, y))
 
 
+def pull_over_path(shoulder_offset_m: float, start_m: float, shift_m: float, length_m: float) -> np.ndarray:
+    """A straight lane's centre line, then half a cosine over ``shift_m`` from ``start_m`` to
+    ``shoulder_offset_m`` to the right, then the shoulder's centre line, ``length_m`` long in all, (N, 2)."""
+    s = np.arange(-20.0, length_m, _PATH_SPACING_M)
+    fraction = np.clip((s - start_m) / shift_m, 0.0, 1.0)
+    return np.column_stack((s, -shoulder_offset_m * 0.5 * (1.0 - np.cos(np.pi * fraction))))
+
+
 def distance_to_path_m(path: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
     """Each point's distance to the polyline ``path`` (N, 2), m: to its nearest segment."""
     start, end = path[:-1], path[1:]
@@ -171,6 +181,13 @@ def figure_eight_path(radius_m: float, laps: int) -> np.ndarray:
     return np.vstack([np.vstack((left, right))] * laps)
 
 
+def pull_over_geometry_m(scenario: Scenario, driver: DriverParameters) -> tuple[float, float]:
+    """Where pulling over starts along the road and how long its move onto the shoulder is, m (from the
+    driver's times at the scenario's start speed)."""
+    speed_m_s = max(scenario.speed_m_s, 1.0)
+    return speed_m_s * driver.pull_over_start_s, speed_m_s * driver.pull_over_shift_s
+
+
 class Driver:
     """Handwheel target of the scenario's driver."""
 
@@ -181,6 +198,7 @@ class Driver:
         self.tandem_x_m = 0.5 * (vehicle.drive_axle_x_m + vehicle.rear_axle_x_m)
         # The driver knows how the truck understeers at the scenario's (constant) speed.
         self.steer_per_curvature_m = steer_per_curvature_m(vehicle, scenario.speed_m_s)
+        self._brake_from_x_m = math.inf  # the driver brakes only to pull over
         if scenario.kind == "double_lane_change":
             length = 40.0 * max(scenario.speed_m_s, 1.0) + 200.0
             points = double_lane_change_path(scenario.path_size_m, length)
@@ -188,6 +206,10 @@ class Driver:
             points = figure_eight_path(scenario.path_size_m, laps=5)
         elif scenario.kind == "lane_keep":
             points = lane_keep_path(scenario.path_size_m, 40.0 * max(scenario.speed_m_s, 1.0) + 200.0)
+        elif scenario.kind == "pull_over":
+            start_m, shift_m = pull_over_geometry_m(scenario, driver)
+            self._brake_from_x_m = start_m + shift_m
+            points = pull_over_path(scenario.path_size_m, start_m, shift_m, 40.0 * max(scenario.speed_m_s, 1.0) + 200.0)
         else:
             points = np.zeros((0, 2))
         # Python floats: the search below runs point by point, compiled (dcsteer_plant/setup.py).
@@ -198,6 +220,10 @@ class Driver:
     def reset(self) -> None:
         """Back to the start of the path."""
         self._index = 0
+
+    def deceleration_m_s2(self, x_m: float) -> float:
+        """The driver's own braking at ``x_m`` along the road: pulling over, once on the shoulder; else none."""
+        return self.params.pull_over_deceleration_m_s2 if x_m >= self._brake_from_x_m else 0.0
 
     def handwheel_target_rad(
         self, time_s: float, x_m: float, y_m: float, heading_rad: float, speed_m_s: float

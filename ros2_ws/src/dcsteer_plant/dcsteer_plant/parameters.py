@@ -214,6 +214,11 @@ class DriverParameters:
     steering_ratio: float = quantity(1.0, 50.0, "1", "handwheel per road wheel angle the driver expects")
     lookahead_min_m: float = quantity(0.5, 50.0, "m", "preview distance at standstill")
     lookahead_time_s: float = quantity(0.0, 5.0, "s", "preview time, added as speed x time")
+    pull_over_start_s: float = quantity(0.0, 600.0, "s", "pull_over: travel at the start speed before the driver "
+                                        "steers to the shoulder")
+    pull_over_shift_s: float = quantity(0.5, 60.0, "s", "pull_over: travel at the start speed over which he moves "
+                                        "onto the shoulder's centre line")
+    pull_over_deceleration_m_s2: float = quantity(0.1, 10.0, "m/s^2", "pull_over: his braking once on it, to a stand")
 
 
 @dataclass(frozen=True)

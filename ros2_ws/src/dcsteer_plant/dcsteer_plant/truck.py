@@ -434,8 +434,10 @@ class Truck:
         )
         yaw_moment = cmd.yaw_moment_request_nm
         veh.step(h, new_wheel_angle, self.rear_axle.angle_rad, yaw_moment, self.speed_m_s)
-        # The service brakes slow the truck at the requested rate, down to a stand (no rolling back).
-        self.speed_m_s = max(0.0, self.speed_m_s - cmd.deceleration_request_m_s2 * h)
+        # The service brakes slow the truck at the rate asked by the supervisor or the driver's foot, whichever
+        # is more, down to a stand (no rolling back).
+        deceleration = max(cmd.deceleration_request_m_s2, self.driver.deceleration_m_s2(veh.x_m))
+        self.speed_m_s = max(0.0, self.speed_m_s - deceleration * h)
 
         # Energy bookkeeping for the power balance check.
         dp_new = cyl.pressure_b_pa - cyl.pressure_a_pa

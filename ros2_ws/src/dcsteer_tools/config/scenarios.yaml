@@ -2,6 +2,10 @@
 # speed and duration can be changed with --speed and --duration.
 # Assumption: FL60 body width 96 in (2.44 m); sets the ISO 3888-1 lane widths in the report.
 vehicle_width_m: 2.44
+# Assumption: a US interstate's 12 ft lanes and 10 ft shoulder; pull_over ends on the shoulder's
+# centre line (its path_size_m: half of each) and bench failsafe judges where it stands by them.
+lane_width_m: 3.66
+shoulder_width_m: 3.05
 scenarios:
   double_lane_change:
     description: ISO 3888-1 double lane change, closed loop (pure pursuit driver)
@@ -39,6 +43,16 @@ scenarios:
     duration_s: 20.0
     # Assumption: 250 m, a highway curve the FL60 takes at 25 m/s (0.26 g).
     path_size_m: 250.0
+    engine_speed_rpm: 1400.0
+    amplitude_rad: 0.0
+    frequency_hz: 0.0
+  pull_over:
+    description: pulling over from lane keeping onto the right shoulder and braking to a stand there, closed loop
+    kind: pull_over
+    speed_m_s: 25.0
+    duration_s: 25.0
+    # The shoulder's centre line, half a lane and half a shoulder (above) right of the lane's.
+    path_size_m: 3.355
     engine_speed_rpm: 1400.0
     amplitude_rad: 0.0
     frequency_hz: 0.0

@@ -222,6 +222,7 @@ class ClosedLoopRun:
     clutch_engaged: np.ndarray  # true
     yaw_moment_request_nm: np.ndarray
     x_m: np.ndarray  # true x of the centre of gravity
+    speed_m_s: np.ndarray  # true forward speed
     heading_rad: np.ndarray  # true
     estimates: dict[str, np.ndarray]  # the law's parameter estimates by name (eta_1_m_s for ARC II)
     #: (time, mode name, active faults) of the supervisor at its first step and whenever either changed.
@@ -385,6 +386,7 @@ def run_closed_loop(
             ("clutch_engaged", truth.clutch_engaged),
             ("yaw_moment_request_nm", failsafe.yaw_moment_nm),
             ("x_m", truth.x_m),
+            ("speed_m_s", truth.speed_m_s),
             ("heading_rad", truth.heading_rad),
         ):
             rows[name].append(value)

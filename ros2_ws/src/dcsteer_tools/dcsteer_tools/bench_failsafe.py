@@ -47,6 +47,7 @@ import dataclasses
 import json
 import time
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -153,6 +154,63 @@ def lane_keep_table(rows: list[dict[str, Any]]) -> str:
     return _text_table(header, (
         f"{r['road']:<13}{r['speed_m_s']:>6.1f} {r['case']:<11}{r['front_axle_offset_max_m']:>17.3f}"
         f"{_fmt(r['target_m'], 1):>9}  {r['final_mode']:<21}" for r in rows))
+
+
+#: Pulling over after a loss: speeds and fallbacks (the lane-keeping ones, the loss at the same time).
+PULL_OVER_SPEEDS_M_S = (15.0, 25.0)
+PULL_OVER_DURATION_S = 30.0
+
+
+@dataclass(frozen=True)
+class Road:
+    """The road pull_over drives (scenarios.yaml): lane and shoulder widths and the truck's, m."""
+
+    lane_width_m: float
+    shoulder_width_m: float
+    vehicle_width_m: float
+
+    @property
+    def shoulder_centre_m(self) -> float:
+        """How far right of the lane's centre the shoulder's centre line is."""
+        return 0.5 * (self.lane_width_m + self.shoulder_width_m)
+
+
+def road() -> Road:
+    """The road of scenarios.yaml."""
+    document = yaml.safe_load(share_path("dcsteer_tools", "config/scenarios.yaml").read_text())
+    return Road(document["lane_width_m"], document["shoulder_width_m"], document["vehicle_width_m"])
+
+
+def pull_over_row(speed_m_s: float, case: str, seed: int = 1) -> dict[str, Any]:
+    """Pulling over at ``speed_m_s`` with ``case``'s loss at LANE_KEEP_FAULT_AT_S: whether the truck stands on the
+    shoulder, body within its lines, and never crossed its own lane's left line (the body's edges from the centre
+    of gravity and its half width; the heading is small)."""
+    controllers, faults, supervise = case_setup(case, LANE_KEEP_FAULT_AT_S)
+    lines = road()
+    half_m = 0.5 * lines.vehicle_width_m
+    scenario = Scenario("pull_over", speed_m_s, ENGINE_SPEED_RPM, lines.shoulder_centre_m, 0.0, 0.0)
+    run = run_closed_loop(fl60_parameters("single_rack"), scenario, controllers, PULL_OVER_DURATION_S, seed,
+                          faults=faults, supervise=supervise)
+    y = run.lateral_position_m
+    standing = run.speed_m_s == 0.0
+    final_y = float(y[-1])
+    on_shoulder = bool(standing[-1]) and (-0.5 * lines.lane_width_m - lines.shoulder_width_m + half_m <= final_y
+                                          <= -0.5 * lines.lane_width_m - half_m)
+    left_margin = 0.5 * lines.lane_width_m - float(np.max(y + half_m))
+    return {"speed_m_s": speed_m_s, "case": case, "stood_at_s": float(run.time_s[np.argmax(standing)])
+            if standing.any() else None, "final_lateral_m": final_y, "on_shoulder": on_shoulder,
+            "left_line_margin_m": left_margin, "crossed_left_line": left_margin < 0.0,
+            "final_mode": Mode(int(run.failsafe_mode[-1])).name}
+
+
+def pull_over_table(rows: list[dict[str, Any]]) -> str:
+    """The pull-over table as text."""
+    header = (f"{'speed':>6} {'case':<11}{'stood at s':>11}{'final y m':>10}{'on shoulder':>12}"
+              f"{'left line margin m':>19}  {'final mode':<21}")
+    return _text_table(header, (
+        f"{r['speed_m_s']:>6.1f} {r['case']:<11}{_fmt(r['stood_at_s'], 1):>11}{r['final_lateral_m']:>10.2f}"
+        f"{'yes' if r['on_shoulder'] else 'no':>12}{r['left_line_margin_m']:>19.2f}  {r['final_mode']:<21}"
+        for r in rows))
 
 
 #: The gentle steering of the yaw-tracking table: speeds, desired lateral accelerations, the handwheel frequency.
@@ -458,6 +516,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     large_rows = yaw_large_rows()
     lane_rows = [lane_keep_row(road, speed, case) for road in LANE_KEEP_ROADS_M for speed in LANE_KEEP_SPEEDS_M_S
                  for case in LANE_KEEP_CASES]
+    pull_rows = [pull_over_row(speed, case) for speed in PULL_OVER_SPEEDS_M_S for case in LANE_KEEP_CASES]
     alarm_rows = [false_alarm_row(name, seed) for name in FALSE_ALARM_SCENARIOS
                   for seed in range(1, FALSE_ALARM_SEEDS + 1)]
     matrix_rows = [fault_matrix_row(name, fault, seed) for name in MATRIX_SCENARIOS for fault in MATRIX_FAULTS
@@ -482,6 +541,10 @@ def main(argv: Sequence[str] | None = None) -> int:
           " clutch and braking: the rear actuator too); front axle off: its largest distance from the lane "
           "centre after the loss")
     print(lane_keep_table(lane_rows))
+    print(f"\npulling over: from lane keeping onto the right shoulder, then braking to a stand, the front lost at "
+          f"{LANE_KEEP_FAULT_AT_S:g} s as above; on shoulder: standing with the body between the shoulder's lines; "
+          "left line margin: from the lane's left line to the body's left side at its closest (< 0 crossed)")
+    print(pull_over_table(pull_rows))
     alarms = sum(r["alarm_at_s"] is not None for r in alarm_rows)
     print(f"\nfalse alarms: healthy runs, every sensor's noise x{FALSE_ALARM_NOISE_FACTOR:g}, "
           f"{FALSE_ALARM_DURATION_S:g} s; the supervisor leaving NORMAL once armed: {alarms} of {len(alarm_rows)} "
@@ -495,7 +558,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json is not None:
         document = {"machine": host, "fault_at_s": args.fault_at, "vehicle_width_m": width, "wall_s": wall_s,
                     "rows": rows, "yaw_tracking_rows": yaw_rows, "yaw_large_rows": large_rows,
-                    "lane_keep_rows": lane_rows, "false_alarm_rows": alarm_rows, "fault_matrix_rows": matrix_rows,
+                    "lane_keep_rows": lane_rows, "pull_over_rows": pull_rows, "false_alarm_rows": alarm_rows,
+                    "fault_matrix_rows": matrix_rows,
                     "fault_matrix_detection_target_s": MATRIX_DETECTION_TARGET_S,
                     "false_alarm_noise_factor": FALSE_ALARM_NOISE_FACTOR}
         args.json.write_text(json.dumps(document, indent=2) + "\n")

@@ -160,6 +160,17 @@ def failsafe_lane_keep(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def failsafe_pull_over(doc: dict[str, Any]) -> str:
+    """Pulling over after a lost front: where the truck stood, by speed and fallback, against the acceptance (on
+    the shoulder, the lane's left line never crossed)."""
+    lines = ["| speed | fallback | stood at | final lateral position | on the shoulder | left line margin |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['speed_m_s']:g} m/s | {r['case']} | {_figure(r['stood_at_s'], 1)} s | "
+              f"{r['final_lateral_m']:.2f} m | {'yes' if r['on_shoulder'] else 'no'} | "
+              f"{r['left_line_margin_m']:.2f} m |" for r in doc["pull_over_rows"]]
+    return "\n".join(lines)
+
+
 #: Each generated table: the JSON it comes from (in docs/benchmarks/) and its renderer.
 def failsafe_false_alarms(doc: dict[str, Any]) -> str:
     """Healthy runs with the sensors' noise raised: per scenario, the runs and those with an alarm once armed."""
@@ -204,6 +215,7 @@ TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "failsafe_yaw_tracking": ("failsafe.json", failsafe_yaw_tracking),
     "failsafe_yaw_large": ("failsafe.json", failsafe_yaw_large),
     "failsafe_lane_keep": ("failsafe.json", failsafe_lane_keep),
+    "failsafe_pull_over": ("failsafe.json", failsafe_pull_over),
     "failsafe_false_alarms": ("failsafe.json", failsafe_false_alarms),
     "failsafe_fault_matrix": ("failsafe.json", failsafe_fault_matrix),
 }
