@@ -265,12 +265,11 @@ def plant_on_topics(tmp_path: Path) -> Iterator[str]:
 @pytest.mark.parametrize(("plant", "silencer"), [("truck_and_bridge", "/can_bridge"), ("plant_on_topics", "/plant")])
 def test_a_front_the_supervisor_declared_lost_is_parked_while_the_supervisor_is_heard(
         plant: str, silencer: str, request: Any, ros_node: Any, spin: Any) -> None:
-    """REAR_AXLE on /failsafe/status: the valve is parked and the plate held at neutral under 4 V commands
-    (behind the bridge: no valve frame goes out, the truck's watchdog parks it); once the supervisor's commands
-    stop, the front drives again and the silencer says why. The same on either plant."""
+    """The supervisor steering by the rear axle (REAR_AXLE): the valve is parked and the plate held at neutral
+    under 4 V commands (behind the bridge: no valve frame goes out, the truck's watchdog parks it); once the
+    supervisor's commands stop, the front drives again and the silencer says why. The same on either plant."""
     request.getfixturevalue(plant)
-    from dcsteer_common.qos import STATUS_QOS
-    from dcsteer_msgs.msg import FailSafeStatus, RearAxleCommand
+    from dcsteer_msgs.msg import RearAxleCommand
 
     reports = _diagnostics(ros_node)
     betas: list[float] = []
@@ -278,11 +277,9 @@ def test_a_front_the_supervisor_declared_lost_is_parked_while_the_supervisor_is_
     valve = ros_node.create_publisher(ValveCommand, "/pump/valve_command", COMMAND_QOS)
     charge_pump = ros_node.create_publisher(ChargePumpCommand, "/pump/charge_pump_command", COMMAND_QOS)
     rear_axle = ros_node.create_publisher(RearAxleCommand, "/rear_axle/command", COMMAND_QOS)
-    status = ros_node.create_publisher(FailSafeStatus, "/failsafe/status", STATUS_QOS)
     assert spin(ros_node, lambda: len(betas) > 100 and valve.get_subscription_count() > 0
-                and status.get_subscription_count() > 0, 30.0), reports[-5:]
-    status.publish(_now(ros_node, FailSafeStatus(mode=FailSafeStatus.REAR_AXLE, mode_name="REAR_AXLE")))
-    heartbeat = ros_node.create_timer(0.01, lambda: rear_axle.publish(_now(ros_node, RearAxleCommand())))
+                and rear_axle.get_subscription_count() > 0, 30.0), reports[-5:]
+    heartbeat = ros_node.create_timer(0.01, lambda: rear_axle.publish(_now(ros_node, RearAxleCommand(active=True))))
 
     def command() -> None:
         valve.publish(_now(ros_node, ValveCommand(voltage_v=4.0)))

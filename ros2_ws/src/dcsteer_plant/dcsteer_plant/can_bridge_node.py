@@ -49,11 +49,10 @@ from dcsteer_common.lockstep import step_of
 from dcsteer_common.lockstep_node import SUBSCRIPTION_SETTLE_S
 from dcsteer_common.node_main import end_node, run, running
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from dcsteer_common.qos import COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import REFUSED_EXIT_CODE, ParameterError
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
 from dcsteer_common.streams import NODE_STREAMS, STREAMS
-from dcsteer_msgs.msg import FailSafeStatus
 from dcsteer_plant.can_bus import (
     OPEN_RETRY_S,
     CanBusParameters,
@@ -77,8 +76,6 @@ from dcsteer_plant.can_codec import (
 from dcsteer_plant.can_receive import ACCEPTED, CanReceiver
 from dcsteer_plant.front_silence import FrontSilenceParameters, graph_front_silence, report_silence
 
-#: The supervisor's mode, whose word silences a lost front.
-STATUS_TOPIC = "failsafe/status"
 #: The valve's frame: the end of the 1 kHz chain, whose latency from the sensors the bridge measures; silenced
 #: once the supervisor has declared the front lost.
 VALVE_FRAME = "ValveCommand"
@@ -144,8 +141,6 @@ class CanBridgeNode(ComposableNode):
         self.bus: can.BusABC | None = None
         self.front_silence = graph_front_silence(declare(self, FrontSilenceParameters, "front_silence."),
                                                  self.timing)
-        self.create_subscription(FailSafeStatus, STATUS_TOPIC,
-                                 lambda m: self.front_silence.on_status(m.mode, stamp_ns(m)), STATUS_QOS)
         for group in STEERING_TO_TRUCK:
             self.create_subscription(STREAMS[group.topic].msg_type, group.topic, self._sender(group), COMMAND_QOS)
         self._counts_lock = threading.Lock()
@@ -165,7 +160,7 @@ class CanBridgeNode(ComposableNode):
             stamp = stamp_ns(msg)
             not_available = False
             if from_supervisor:
-                self.front_silence.on_supervisor_command(stamp)
+                self.front_silence.on_supervisor_command(group.topic, stamp, msg)
             if frame_name == VALVE_FRAME:
                 allowed, event = self.front_silence.allows(stamp)
                 report_silence(self.diagnostics, self.get_logger(), WARN, allowed, event)

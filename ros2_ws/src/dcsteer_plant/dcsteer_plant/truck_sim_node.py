@@ -29,12 +29,11 @@ from dcsteer_common.lockstep import LockstepProducer, StepInput
 from dcsteer_common.lockstep_node import STARTUP_RESEND_S, LockstepProducerNode
 from dcsteer_common.node_main import end_node, run
 from dcsteer_common.parameters import declare
-from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from dcsteer_common.spec import ParameterError, choice, integer, quantity, text
 from dcsteer_common.step_inputs import stamp_ns, to_time_msg
 from dcsteer_common.streams import NODE_STREAMS, STREAMS, TRUCK_COMMANDS, TRUCK_SENSORS
 from dcsteer_msgs.msg import (
-    FailSafeStatus,
     FaultInjection,
     GroundTruth,
 )
@@ -141,8 +140,6 @@ class TopicTransport:
             topic: node.create_publisher(msg_type, topic, SENSOR_QOS) for topic, msg_type in SENSOR_TOPICS.items()
         }
         self.front_silence = graph_front_silence(declare(node, FrontSilenceParameters, "front_silence."), node.timing)
-        node.create_subscription(FailSafeStatus, "failsafe/status",
-                                 lambda m: self.front_silence.on_status(m.mode, stamp_ns(m)), STATUS_QOS)
         for stream in COMMAND_STREAMS:
             node.create_subscription(stream.msg_type, stream.topic, self._receiver(node, stream), COMMAND_QOS)
 
@@ -152,7 +149,7 @@ class TopicTransport:
         def receive(msg: Any) -> None:
             stamp = stamp_ns(msg)
             if from_supervisor:
-                self.front_silence.on_supervisor_command(stamp)
+                self.front_silence.on_supervisor_command(stream.topic, stamp, msg)
             if stream.name == "valve":
                 allowed, event = self.front_silence.allows(stamp)
                 report_silence(node.diagnostics, node.get_logger(), WARN, allowed, event)

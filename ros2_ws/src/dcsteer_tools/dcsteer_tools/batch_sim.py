@@ -53,7 +53,7 @@ from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, 
 from dcsteer_failsafe.supervisor import FailSafeSupervisor, SupervisorInputs, SupervisorParameters
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.faults import Fault
-from dcsteer_plant.front_silence import FrontSilence, FrontSilenceParameters, graph_front_silence
+from dcsteer_plant.front_silence import ENGAGES_FALLBACK, FrontSilence, FrontSilenceParameters, graph_front_silence
 from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Truck
 from dcsteer_plant.truck_io import PARKED_VALVE, apply_commands, readings, sensor_topics_at
@@ -339,10 +339,8 @@ def run_closed_loop(
                     latest[topic] = SimpleNamespace(**fields)
                     if topic in late:
                         issued[(topic, k)] = latest[topic]
-                    if topic == "failsafe/status":
-                        silence.on_status(fields["mode"], k * step_ns)
-                    elif topic in _SUPERVISOR_OUTPUTS:
-                        silence.on_supervisor_command(k * step_ns)
+                    if topic in ENGAGES_FALLBACK:
+                        silence.on_supervisor_command(topic, k * step_ns, latest[topic])
         applied: dict[str, tuple[str, Any]] = {
             name: (topic, issued.pop((topic, k - late[topic]), None)) for name, topic in TRUCK_COMMANDS}
         silenced = supervise and not silence.allows(k * step_ns)[0]
