@@ -253,11 +253,10 @@ def _chromium() -> str:
     found = shutil.which("chromium")
     if found:
         return found
-    apt = ["apt-get", "install", "-y", "-q", "chromium"]
-    commands = [apt] if os.geteuid() == 0 else [["sudo", "-n", *apt]]
-    for command in ([["apt-get", "update", "-q"], *commands] if os.geteuid() == 0 else commands):
-        result = subprocess.run(command, capture_output=True, text=True, timeout=900, check=False)
-        if result.returncode and command[-1] == "chromium":
+    sudo = [] if os.geteuid() == 0 else ["sudo", "-n"]
+    for command in (["apt-get", "update", "-q"], ["apt-get", "install", "-y", "-q", "chromium"]):
+        result = subprocess.run([*sudo, *command], capture_output=True, text=True, timeout=900, check=False)
+        if result.returncode and command[1] == "install":
             pytest.fail(f"could not install Chromium ({' '.join(command)}): {result.stderr[-2000:]}")
     found = shutil.which("chromium")
     assert found, "apt-get installed chromium, but there is no chromium on PATH"

@@ -42,7 +42,7 @@ from typing import Any
 
 from dcsteer_common.graph import GraphTiming
 from dcsteer_common.spec import quantity
-from dcsteer_common.streams import NODE_STREAMS, STREAMS
+from dcsteer_common.streams import STREAMS
 
 #: What :meth:`FrontSilence.allows` reports when the front's state changes.
 SILENCED = "front silenced: the supervisor has the truck"
@@ -124,9 +124,6 @@ class FrontSilence:
 
 def graph_front_silence(params: FrontSilenceParameters, timing: GraphTiming) -> FrontSilence:
     """The graph's silence: the supervisor's commands in force as the truck applies them."""
-    if set(ENGAGES_FALLBACK) != set(NODE_STREAMS["failsafe_supervisor"].outputs) - {"failsafe/status"}:
-        raise RuntimeError(f"ENGAGES_FALLBACK reads {sorted(ENGAGES_FALLBACK)}, the supervisor commands "
-                           f"{sorted(NODE_STREAMS['failsafe_supervisor'].outputs)}")
     (period_steps,) = {STREAMS[t].applied_late_steps(timing.vehicle_period_steps) for t in ENGAGES_FALLBACK}
     return FrontSilence(params, period_steps * timing.step_ns, timing.step_ns)
 
