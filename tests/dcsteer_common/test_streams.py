@@ -7,6 +7,7 @@ from collections import Counter
 
 import pytest
 
+from dcsteer_bag.contract import EVERY_STEP, EVERY_TENTH_STEP, replay_topics
 from dcsteer_common.streams import (
     NODE_STREAMS,
     ON_CHANGE,
@@ -20,7 +21,6 @@ from dcsteer_common.streams import (
     streams_at,
 )
 from dcsteer_plant.can_codec import STEERING_TO_TRUCK, TRUCK_TO_STEERING
-from dcsteer_tools.contract import CONTROL_NODES, EVERY_STEP, EVERY_TENTH_STEP, replay_topics
 
 
 def test_every_stream_has_one_writer_and_every_input_a_stream() -> None:
@@ -56,7 +56,9 @@ def test_a_replay_feeds_what_the_nodes_read_and_awaits_what_they_write() -> None
     assert feeds == ["/actuator/state", "/pump/state", "/steering/setpoint"]
     assert outputs == ["/pump/swash_plate_command", "/steering/controller_state", "/pump/valve_command",
                        "/pump/charge_pump_command"]
-    assert CONTROL_NODES["failsafe_supervisor"].inputs[1] == "/pump/valve_command"
+    assert "/pump/valve_command" in replay_topics(["failsafe_supervisor"])[0]
+    with pytest.raises(ValueError, match="cannot replay through plant; known: handwheel_feedback, "):
+        replay_topics(["plant"])
 
 
 def test_the_architecture_page_shows_the_streams_as_they_are() -> None:

@@ -10,7 +10,7 @@ from dcsteer_common.limits import SteeringLimits
 from dcsteer_common.spec import load_yaml
 from dcsteer_control.handwheel_feedback import HandwheelFeedbackParameters
 from dcsteer_control.steering import SteeringControllerParameters
-from dcsteer_control.swash_plate import SwashPlateParameters
+from dcsteer_control.swash_plate_control import SwashPlateParameters
 
 SRC = Path(__file__).resolve().parents[2] / "ros2_ws/src"
 CONFIG = SRC / "dcsteer_control/config"

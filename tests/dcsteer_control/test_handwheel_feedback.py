@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dcsteer_bench.ros_free_loop import controller_parameters
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_control.guard import InputFault, all_finite
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
-from dcsteer_plant.parameters import fl60_parameters
-from dcsteer_tools.batch_sim import controller_parameters
+from dcsteer_plant.truck_parameters import fl60_parameters
 
 DT_S = 0.001
 angles = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False)

@@ -10,10 +10,10 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
+from dcsteer_bringup.profile import package_prefix
 from dcsteer_common.config import share_path
 from dcsteer_common.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from dcsteer_msgs.msg import ActuatorState, PumpState, SteeringSetpoint, SwashPlateCommand, ValveCommand
-from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
 

@@ -8,7 +8,7 @@ import pytest
 
 from dcsteer_common.limits import SteeringLimits
 from dcsteer_control.guard import InputFault
-from dcsteer_control.swash_plate import (
+from dcsteer_control.swash_plate_control import (
     SwashPlateController,
     SwashPlateInputs,
     SwashPlateParameters,

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from dcsteer_bag.contract import missing_steps
+from dcsteer_bench.ros_free_loop import controller_parameters, run_closed_loop
 from dcsteer_failsafe.supervisor import Mode
 from dcsteer_plant.driver import Scenario
 from dcsteer_plant.faults import PUMP_LOSS, REAR_ACTUATOR_UNAVAILABLE, Fault
-from dcsteer_plant.parameters import fl60_parameters
-from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
-from dcsteer_tools.contract import missing_steps
+from dcsteer_plant.truck_parameters import fl60_parameters
 
 pytestmark = pytest.mark.graph
 
@@ -35,7 +35,7 @@ def _messages(bag: Path, topic: str) -> list[tuple[int, object]]:
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "dcsteer_tools.cli", *args],
+    return subprocess.run([sys.executable, "-m", "dcsteer_bringup.cli", *args],
                           capture_output=True, text=True, timeout=300, check=False)
 
 

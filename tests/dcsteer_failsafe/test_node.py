@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
+from dcsteer_bringup.profile import package_prefix
 from dcsteer_common.config import share_path
 from dcsteer_common.graph_node import FIRST_ANSWER_HOLD_MAX_S
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS, STATUS_QOS
@@ -30,7 +31,6 @@ from dcsteer_msgs.msg import (
     VehicleState,
     YawMomentRequest,
 )
-from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
 

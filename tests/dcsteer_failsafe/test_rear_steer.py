@@ -21,7 +21,7 @@ from dcsteer_failsafe.rear_steer import (
     trapezoidal_step,
 )
 from dcsteer_failsafe.supervisor import SupervisorParameters
-from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_plant.truck_parameters import fl60_parameters
 from dcsteer_plant.vehicle import yaw_rate_transfer
 
 FREQUENCIES_RAD_S = np.geomspace(0.1, 30.0, 25)

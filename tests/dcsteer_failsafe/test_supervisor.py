@@ -414,7 +414,7 @@ def test_the_swash_plate_model_is_the_swash_plate_loop_as_its_controller_is_tune
         supervisor_parameters: SupervisorParameters) -> None:
     """The supervisor's healthy plate follows the controller's bandwidth and the charge pump's full swing
     (-1 to +1 in full_swing_time_s): a retuned loop without the supervisor's model would raise false alarms."""
-    from dcsteer_control.swash_plate import SwashPlateParameters
+    from dcsteer_control.swash_plate_control import SwashPlateParameters
 
     controller = load_yaml(SwashPlateParameters, Path(__file__).resolve().parents[2]
                            / "ros2_ws/src/dcsteer_control/config/swash_plate_controller.yaml", "swash_plate_controller")

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[2] / "ros2_ws/src"
-PYTHON_PACKAGES = ("dcsteer_common", "dcsteer_control", "dcsteer_failsafe", "dcsteer_plant", "dcsteer_tools")
+PYTHON_PACKAGES = ("dcsteer_common", "dcsteer_control", "dcsteer_failsafe", "dcsteer_plant", "dcsteer_bag",
+                   "dcsteer_bench", "dcsteer_bringup")
 #: An imported module's name in package.xml: its rosdep key, or its PyPI name where rosdep has none.
 DECLARED_AS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "can": "python3-can",

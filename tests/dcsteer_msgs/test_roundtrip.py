@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 import yaml
 
-from dcsteer_tools.launcher import Graph
-from dcsteer_tools.profile import load_profile
+from dcsteer_bringup.launcher import Graph
+from dcsteer_bringup.profile import load_profile
 
 pytestmark = pytest.mark.graph
 
@@ -56,7 +56,7 @@ def test_every_contract_message_crosses_processes_unchanged(tmp_path: Path, ros_
     routes = [f"dcsteer_msgs/msg/{name} /rt/in/{name} /rt/out/{name}" for name in TYPE_NAMES]
     (tmp_path / "relay.yaml").write_text(yaml.safe_dump({"echo": {"ros__parameters": {"routes": routes}}}))
     (tmp_path / "profile.yaml").write_text(yaml.safe_dump({
-        "nodes": [{"name": "echo", "package": "dcsteer_tools", "executable": "topic_relay",
+        "nodes": [{"name": "echo", "package": "dcsteer_bag", "executable": "topic_relay",
                    "parameters": ["relay.yaml"]}],
     }))
     graph = Graph(load_profile(str(tmp_path / "profile.yaml")))

@@ -14,13 +14,13 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
+from dcsteer_bringup.profile import package_prefix
 from dcsteer_common.config import share_path
 from dcsteer_common.limits import limits_file
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from dcsteer_msgs.msg import ChargePumpCommand, PumpState, ValveCommand, VehicleState
 from dcsteer_plant.can_bus import free_port
 from dcsteer_plant.can_codec import CanCodec, default_dbc_path
-from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from dcsteer_bench.ros_free_loop import controller_parameters, run_closed_loop
 from dcsteer_plant.driver import (
     LANE_KEEP_STRAIGHT_M,
     Driver,
@@ -16,8 +17,7 @@ from dcsteer_plant.driver import (
     pull_over_geometry_m,
     pull_over_path,
 )
-from dcsteer_plant.parameters import fl60_parameters
-from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
+from dcsteer_plant.truck_parameters import fl60_parameters
 
 
 def test_the_lane_keeping_road_is_straight_then_an_arc_of_its_radius_tangent_to_it() -> None:

@@ -34,8 +34,8 @@ def test_a_fault_that_cannot_do_what_it_says_is_refused_by_name(spec: str, said:
 def test_every_sensor_channel_of_the_truck_is_a_target_with_a_unit() -> None:
     from dcsteer_common.config import share_path
     from dcsteer_plant.driver import Scenario
-    from dcsteer_plant.parameters import load_truck_parameters
     from dcsteer_plant.truck import Truck
+    from dcsteer_plant.truck_parameters import load_truck_parameters
 
     config = share_path("dcsteer_plant", "config")
     scenario = Scenario("sinusoid", speed_m_s=5.0, engine_speed_rpm=2500.0, path_size_m=0.0, amplitude_rad=1.0,

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from dcsteer_plant.cylinder import SteeringCylinder
-from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.pump import charge_flow_m3_s
 from dcsteer_plant.swash_plate import SwashPlate
+from dcsteer_plant.truck_parameters import TruckParameters, load_truck_parameters
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 DT_S = 1e-3

@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from dcsteer_plant.load import KingpinLoad, patch_rings
-from dcsteer_plant.parameters import fl60_parameters
+from dcsteer_plant.truck_parameters import fl60_parameters
 
 STIFFNESS_NM_RAD = 2.0e5
 LIMIT_NM = 4.1e3

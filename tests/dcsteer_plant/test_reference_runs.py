@@ -22,8 +22,8 @@ import pytest
 
 from dcsteer_plant import faults
 from dcsteer_plant.driver import Scenario
-from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckCommands
+from dcsteer_plant.truck_parameters import TruckParameters, load_truck_parameters
 
 # The parameter files as they were when the reference was recorded: tuning the shipped ones must not
 # look like a change of the code's results.

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from dcsteer_plant import sizing
-from dcsteer_plant.parameters import load_truck_parameters
+from dcsteer_plant.truck_parameters import load_truck_parameters
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 L_MIN = 1e-3 / 60.0

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dcsteer_bench.ros_free_loop import controller_parameters, run_closed_loop
 from dcsteer_common.spec import ParameterError
 from dcsteer_plant import faults
 from dcsteer_plant.driver import Scenario
-from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckCommands, TruckState
-from dcsteer_tools.batch_sim import controller_parameters, run_closed_loop
+from dcsteer_plant.truck_parameters import TruckParameters, load_truck_parameters
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"
 DT_S = 1e-3
@@ -56,7 +56,7 @@ def drive(truck: Truck, steps: int) -> None:
 
 @pytest.mark.parametrize("actuator", ["single_rack", "linear"])
 def test_both_configurations_drive_the_double_lane_change(actuator: str) -> None:
-    """Closed loop with the real controllers (dcsteer_tools.batch_sim): the truck changes lane and back."""
+    """Closed loop with the real controllers (dcsteer_bench.ros_free_loop): the truck changes lane and back."""
     run = run_closed_loop(parameters(actuator), DLC, controller_parameters(actuator, "arc2"), 12.0, seed=3)
     assert 3.0 < np.max(run.lateral_position_m) < 5.0
     assert abs(run.lateral_position_m[-1]) < 0.5

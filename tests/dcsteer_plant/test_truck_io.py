@@ -6,9 +6,9 @@ from dataclasses import fields, replace
 
 from dcsteer_common.streams import STREAMS, TRUCK_COMMANDS, TRUCK_SENSORS
 from dcsteer_plant.driver import Scenario
-from dcsteer_plant.parameters import fl60_parameters
 from dcsteer_plant.truck import IDLE_COMMANDS, Truck, TruckCommands
 from dcsteer_plant.truck_io import APPLY, READINGS, apply_commands, readings, sensor_topics_at
+from dcsteer_plant.truck_parameters import fl60_parameters
 
 SINE = Scenario("sinusoid", speed_m_s=10.0, engine_speed_rpm=1500.0, path_size_m=0.0, amplitude_rad=1.0,
                 frequency_hz=0.5)

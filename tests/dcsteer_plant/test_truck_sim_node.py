@@ -12,10 +12,10 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
+from dcsteer_bringup.profile import package_prefix
 from dcsteer_common.config import share_path
 from dcsteer_common.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from dcsteer_msgs.msg import ActuatorState, ValveCommand
-from dcsteer_tools.profile import package_prefix
 
 pytestmark = pytest.mark.graph
 

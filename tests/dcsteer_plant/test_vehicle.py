@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcsteer_plant.parameters import TruckParameters, load_truck_parameters
+from dcsteer_plant.truck_parameters import TruckParameters, load_truck_parameters
 from dcsteer_plant.vehicle import RearAxle, Vehicle, steer_per_curvature_m, yaw_rate_transfer
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws/src/dcsteer_plant/config"

@@ -13,7 +13,7 @@ package_name = "dcsteer_plant"
 COMPILED_MODULES = [
     f"{package_name}/{module}.py"
     for module in (
-        "cylinder", "driver", "faults", "load", "parameters", "pump", "sensors", "swash_plate", "tire", "truck",
+        "cylinder", "driver", "faults", "load", "pump", "sensors", "swash_plate", "tire", "truck", "truck_parameters",
         "vehicle",
     )
 ]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dcsteer_common.spec import choice, integer, quantity
+from dcsteer_common.config import share_path
+from dcsteer_common.spec import choice, integer, load_yaml, quantity
 from dcsteer_common.step_inputs import MODES
 
 #: Where GraphTiming's parameters live: graph_<mode>.yaml gives them to every node under ``/**``.
@@ -24,3 +25,9 @@ class GraphTiming:
     def step_ns(self) -> int:
         """The control step in nanoseconds."""
         return round(self.control_period_s * 1e9)
+
+
+def lockstep_timing() -> GraphTiming:
+    """The graph's lockstep timing (control period, vehicle-state period) from ``graph_lockstep.yaml``."""
+    return load_yaml(GraphTiming, share_path("dcsteer_common", "config") / "graph_lockstep.yaml", "/**",
+                     prefix=GRAPH_PREFIX)

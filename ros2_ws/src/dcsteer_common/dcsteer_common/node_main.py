@@ -4,7 +4,7 @@ A composable node (every node of the steering graph) is a class whose
 ``__init__(**node_options)`` passes the options to rclpy's Node and that
 does all its work in callbacks: it never blocks the executor, so it runs
 alone (:func:`run`) or beside others on one executor
-(:mod:`dcsteer_tools.container`). A node that ends on its own (the plant at
+(:mod:`dcsteer_bringup.container`). A node that ends on its own (the plant at
 the end of its run) says so with :func:`end_node`; its host then stops
 spinning it.
 """
@@ -43,7 +43,7 @@ EXECUTORS = ("events", "single")
 #: readers to acknowledge what it published: longer than Fast DDS's 3 s heartbeat, which asks for repairs.
 ACKNOWLEDGE_WAIT_S = 5.0
 #: The same after SIGINT or SIGTERM, counted from the signal: well inside the 5 s the launcher gives a
-#: stopped node before SIGKILL (dcsteer_tools.launcher.STOP_GRACE_S).
+#: stopped node before SIGKILL (dcsteer_bringup.launcher.STOP_GRACE_S).
 STOPPED_ACKNOWLEDGE_WAIT_S = 2.0
 
 #: What a node raises when its parameters are wrong: ours (the range and unit in the message), and rclpy's

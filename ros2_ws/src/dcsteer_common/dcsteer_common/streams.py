@@ -12,7 +12,7 @@ Each node's inputs, by the names its core reads them under, and its outputs
 are named here once too. The nodes subscribe and publish from it
 (:meth:`dcsteer_common.graph_node.GraphNode.subscribe_steps`), the plant and
 the CAN bridge take their topics and types from it, a replay feeds a node's
-inputs from a bag and awaits its outputs by it (``dcsteer_tools.contract``),
+inputs from a bag and awaits its outputs by it (``dcsteer_bag.contract``),
 and a bag is checked against the rates (``contract.missing_steps``).
 Topics are relative, as a node names them.
 """

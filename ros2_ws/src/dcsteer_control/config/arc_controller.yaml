@@ -17,7 +17,7 @@ steering_controller:
       # stalling and gamma is too small to steer with.
       pump_speed_min_rpm: 300.0
     arc2:
-      # Tuned on the batch loop (dcsteer_tools.bench_tracking): the single rack's
+      # Tuned on the batch loop (dcsteer_bench.bench_tracking): the single rack's
       # position comes from the Pitman-arm tilt sensor, whose output filter settles
       # in 0.1 s (table 7.2), a lag of 43 ms; at the linear cylinder's 39.6 1/s the
       # loop keeps 13 deg of phase and limit-cycles (7.9 deg on the sinusoid).
@@ -55,7 +55,7 @@ steering_controller:
       leakage_adaptation_rate_1_s2: 10.0
       # Assumption: leakage is never negative (it always costs flow).
       eta_2_min_m_s: 0.0
-      # Assumption: wear triples the leakage (issue 4's perturbed plant is a design
+      # Assumption: wear triples the leakage (bench tracking's perturbed plant is a design
       # case); 4x nominal leaves margin: 7.2 mm/s.
       eta_2_max_m_s: 0.0072
       # Assumption: a new axial-piston pump leaks 2.5 % of rated flow at rated
@@ -63,7 +63,7 @@ steering_controller:
       # x 0.025 x 10/28 MPa = 9.64e-6 m^3/s over A_A = 5.3587e-3 m^2: 1.8 mm/s.
       eta_2_initial_m_s: 0.0018
     arc1:
-      # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
+      # Tuned by dcsteer_bench.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
       # and omega_f below, on the four single-rack tests, nominal and perturbed: saturated at most
       # 3.8 % of the time, no lost front. k_1 = 2 1/s
       # saturated the perturbed square 9.9 % of the time; 1 1/s is a slow position loop (true

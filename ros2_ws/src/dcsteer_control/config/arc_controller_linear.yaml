@@ -10,7 +10,7 @@ steering_controller:
       # The through rod gives equal areas on both sides: alpha = 1.
       area_ratio: 1.0
     arc2:
-      # Tuned on the batch loop (dcsteer_tools.bench_tracking): the linear transducer
+      # Tuned on the batch loop (dcsteer_bench.bench_tracking): the linear transducer
       # has no output filter (table 7.1), but at standstill the tires' twist (2e5 N m/rad)
       # and the oil make a stiff, lightly damped load; a z_1 loop gain of 39.6 1/s
       # limit-cycled at 10 Hz in the perturbed dry park (1 mm at steady state) against the
@@ -39,7 +39,7 @@ steering_controller:
       # 362 1/s^2 in all: damping 0.51 at a reversal.
       leakage_adaptation_rate_1_s2: 50.0
     arc1:
-      # Tuned by dcsteer_tools.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
+      # Tuned by dcsteer_bench.tune_arc1 (the procedure in its docstring), as are k_2, k_3, eps_3
       # and omega_f below, on the five linear tests, nominal and perturbed: saturated at most
       # 2.8 % of the time, no lost front (with the single rack's gains: 41-88 %, and the front lost
       # in 2 of 10 runs). 8 1/s: the nominal step's setpoint never held; 3 1/s lost the front in

@@ -1,5 +1,5 @@
 # Swash-plate controller: beta command to proportional-valve voltage, and the
-# charge pump speed (dcsteer_control.swash_plate). Limits (beta_max, the
+# charge pump speed (dcsteer_control.swash_plate_control). Limits (beta_max, the
 # valve's -10..10 V, input timeout) come from dcsteer_common's limits file.
 swash_plate_controller:
   ros__parameters:

@@ -46,7 +46,7 @@ class Arc1Parameters:
     gain_k1_1_s: float = quantity(0.0, 200.0, "1/s", "position loop x_2d = xdot_1d - k_1 z_1 (0: rate tracking only)")
     gain_k2_1_s: float = quantity(0.1, 1000.0, "1/s", "k_2 of the sliding line z_3 = zdot_2 + k_2 z_2, eq. 5.29")
     gain_k3_1_s: float = quantity(0.1, 5000.0, "1/s", "k_3 of k_s3 = k_3 / ((1+alpha) A_A V_sp n_e eta_2min), eq. 5.39")
-    # Up to 1e9: dcsteer_tools.tune_arc1 found the robust term best nearly off (eps_3 2e6-2e7).
+    # Up to 1e9: dcsteer_bench.tune_arc1 found the robust term best nearly off (eps_3 2e6-2e7).
     epsilon_3_m2_s5: float = quantity(1e-12, 1e9, "m^2/s^5", "epsilon_3 of condition 5.40")
     disturbance_bound_m_s3: float = quantity(0.0, 1e4, "m/s^3", "delta_d, a bound on |d~| of eq. 5.28")
     eta_1_min_1_s: float = quantity(0.0, 1e4, "1/s", "lower bound of eta_1 = b / m_eq")

@@ -38,7 +38,7 @@ class SteeringControllerNode(GraphNode):
         self.publish_messages(stamp, self.core.output_messages(inputs, out))
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = SteeringControllerNode
 
 

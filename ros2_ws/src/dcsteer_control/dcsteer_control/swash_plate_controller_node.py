@@ -12,7 +12,7 @@ from typing import Any
 from dcsteer_common.graph_node import GraphNode
 from dcsteer_common.node_main import run
 from dcsteer_common.parameters import declare
-from dcsteer_control.swash_plate import SwashPlateController, SwashPlateInputs, SwashPlateParameters
+from dcsteer_control.swash_plate_control import SwashPlateController, SwashPlateInputs, SwashPlateParameters
 
 
 class SwashPlateControllerNode(GraphNode):
@@ -33,7 +33,7 @@ class SwashPlateControllerNode(GraphNode):
         self.publish_messages(stamp, self.core.output_messages(inputs, out))
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = SwashPlateControllerNode
 
 

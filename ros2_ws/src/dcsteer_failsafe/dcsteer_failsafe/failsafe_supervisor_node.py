@@ -136,7 +136,7 @@ class FailSafeSupervisorNode(GraphNode):
         self._sends += 1
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = FailSafeSupervisorNode
 
 

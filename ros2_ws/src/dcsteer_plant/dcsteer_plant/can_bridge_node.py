@@ -346,7 +346,7 @@ class CanBridgeNode(ComposableNode):
         super().destroy_node()
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = CanBridgeNode
 
 

@@ -188,7 +188,7 @@ def close_bus(bus: can.BusABC, timeout_s: float = CLOSE_TIMEOUT_S) -> None:
 
     python-can-remote's ``shutdown`` reads until the server closes the connection, which a server whose
     process is still ending (the simulated truck waits for its readers) may not do for seconds; the
-    node that closes must still end inside the launcher's grace (dcsteer_tools.launcher.STOP_GRACE_S).
+    node that closes must still end inside the launcher's grace (dcsteer_bringup.launcher.STOP_GRACE_S).
     """
 
     def shut_down() -> None:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from dcsteer_plant.parameters import ActuatorParameters, ChargeParameters, CircuitParameters
+from dcsteer_plant.truck_parameters import ActuatorParameters, ChargeParameters, CircuitParameters
 
 _MAX_BRANCH_ITERATIONS = 6
 

@@ -16,7 +16,7 @@ truck has learnt at speed), times the steering ratio he expects, at the
 handwheel. Open loop, the
 handwheel target is a sinusoid, a square wave or (dry park, at standstill)
 a triangle wave. The hands pull the rim toward the target through an
-impedance (:class:`dcsteer_plant.parameters.HandwheelParameters`).
+impedance (:class:`dcsteer_plant.truck_parameters.HandwheelParameters`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsteer_plant.parameters import DriverParameters, VehicleParameters
+from dcsteer_plant.truck_parameters import DriverParameters, VehicleParameters
 from dcsteer_plant.vehicle import steer_per_curvature_m
 
 CLOSED_LOOP = ("double_lane_change", "figure_eight", "lane_keep", "pull_over")

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from dcsteer_plant.parameters import SteeringGeometryParameters
+from dcsteer_plant.truck_parameters import SteeringGeometryParameters
 from dcsteer_plant.vehicle import GRAVITY_M_S2
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from dcsteer_plant.parameters import ChargeParameters, PumpParameters
+from dcsteer_plant.truck_parameters import ChargeParameters, PumpParameters
 
 
 class Pump:

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from dcsteer_plant.parameters import ChannelParameters
+from dcsteer_plant.truck_parameters import ChannelParameters
 
 _NOISE_BLOCK = 4096
 

@@ -1,7 +1,7 @@
 """Appendix A: the sizing of the steering pump (A.1-A.3), recomputed from the plant's parameters.
 
 The swash-plate control flow and the charge pump speed (A.4, A.5) are the
-swash-plate controller's to compute (dcsteer_control.swash_plate), which
+swash-plate controller's to compute (dcsteer_control.swash_plate_control), which
 commands the charge pump.
 
 The dissertation states eta_vol = 0.98 for the DC pump but divides by 0.9
@@ -11,7 +11,7 @@ an argument so both readings can be reproduced.
 
 from __future__ import annotations
 
-from dcsteer_plant.parameters import TruckParameters
+from dcsteer_plant.truck_parameters import TruckParameters
 
 PRINTED_PUMP_EFFICIENCY = 0.9
 STATED_PUMP_EFFICIENCY = 0.98

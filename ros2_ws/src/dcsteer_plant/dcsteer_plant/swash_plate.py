@@ -7,7 +7,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from dcsteer_plant.parameters import SwashPlateParameters
+from dcsteer_plant.truck_parameters import SwashPlateParameters
 
 #: Table 7.4: the proportional valve takes -10..10 V.
 VALVE_VOLTAGE_MAX_V = 10.0

@@ -24,10 +24,10 @@ from dcsteer_plant import faults
 from dcsteer_plant.cylinder import SteeringCylinder
 from dcsteer_plant.driver import Driver, Scenario
 from dcsteer_plant.load import KingpinLoad
-from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.pump import Pump, charge_flow_m3_s
 from dcsteer_plant.sensors import Channel, NoiseSource
 from dcsteer_plant.swash_plate import VALVE_VOLTAGE_MAX_V, SwashPlate
+from dcsteer_plant.truck_parameters import TruckParameters
 from dcsteer_plant.vehicle import RearAxle, Vehicle
 
 
@@ -181,7 +181,7 @@ class Truck:
     Parameters
     ----------
     params : TruckParameters
-        From :func:`dcsteer_plant.parameters.load_truck_parameters`.
+        From :func:`dcsteer_plant.truck_parameters.load_truck_parameters`.
     scenario : Scenario
         The driver's task, the speed and the engine speed.
     seed : int

@@ -195,7 +195,7 @@ class TruckCanSimNode(TruckSimNode):
     executor_kind = "single"
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = TruckCanSimNode
 
 

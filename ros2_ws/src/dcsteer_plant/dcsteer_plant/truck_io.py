@@ -1,7 +1,7 @@
 """The truck's side of the graph (no rclpy): what it says on each sensor topic, and what each command sets.
 
 The simulated plant publishes these fields, the CAN-wired truck encodes
-them into its frames, and the ROS-free loop (``dcsteer_tools.batch_sim``)
+them into its frames, and the ROS-free loop (``dcsteer_bench.ros_free_loop``)
 hands them to the controllers' cores: a new field of a reading or a command
 is one edit here. Topics and command names are those of
 :data:`dcsteer_common.streams.TRUCK_SENSORS` and ``TRUCK_COMMANDS``.

@@ -41,9 +41,9 @@ from dcsteer_plant import driver
 from dcsteer_plant.fault_schedule import parse_schedule
 from dcsteer_plant.faults import Fault
 from dcsteer_plant.front_silence import FrontSilenceParameters, graph_front_silence, report_silence
-from dcsteer_plant.parameters import TruckParameters
 from dcsteer_plant.truck import Measurements, Truck, TruckCommands
 from dcsteer_plant.truck_io import PARKED_VALVE, apply_commands, readings, sensor_topics_at
+from dcsteer_plant.truck_parameters import TruckParameters
 
 #: Real time: steps a late tick makes up at most; a longer stall is dropped (counted as real time lost).
 MAX_CATCH_UP_STEPS = 10
@@ -414,7 +414,7 @@ class TruckSimNode(LockstepProducerNode):
         super().destroy_node()
 
 
-#: The class a process that hosts several nodes builds (dcsteer_tools.container).
+#: The class a process that hosts several nodes builds (dcsteer_bringup.container).
 NODE_CLASS = TruckSimNode
 
 

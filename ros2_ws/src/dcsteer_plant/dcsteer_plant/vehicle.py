@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from dcsteer_plant.parameters import RearAxleParameters, VehicleParameters
 from dcsteer_plant.tire import lateral_force_n
+from dcsteer_plant.truck_parameters import RearAxleParameters, VehicleParameters
 
 GRAVITY_M_S2 = 9.80665
 #: Speed at which the steady-state steering per curvature is taken when the truck stands (the limit of v -> 0).

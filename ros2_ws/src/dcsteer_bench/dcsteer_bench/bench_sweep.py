@@ -1,0 +1,70 @@
+"""``scripts/dcsteer bench sweep``: what Dask costs a robustness sweep, and how long the full one takes here.
+
+The same runs of ``sweep_robustness.yaml`` (its first ``--plants`` plants,
+every test and law) twice, in turn: one after the other in this process
+(:func:`dcsteer_bench.sweep.run_row`, the loop's own rate), then as a sweep
+on a LocalCluster of one worker a core (:func:`dcsteer_bench.sweep.run_sweep`,
+rows written and the report drawn as a user's sweep does). Figures: runs per
+second per core of each, Dask's overhead (one less the ratio of the two),
+and a sweep of 1,000 plants (the spec's tests and laws) extrapolated at
+the cluster's rate, against the targets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+#: Targets: Dask's overhead per core, and a sweep of FULL_SWEEP_PLANTS plants (the spec's tests and laws) here, s.
+TARGETS = {"dask_overhead": 0.10, "full_sweep_s": 1800.0}
+FULL_SWEEP_PLANTS = 1000
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``bench sweep [--plants N] [--json FILE]``."""
+    from dcsteer_bench.figure_table import emit_figures, machine
+    from dcsteer_bench.sweep import load_spec, run_row, run_sweep
+    from dcsteer_common.config import share_path
+
+    parser = argparse.ArgumentParser(prog="scripts/dcsteer bench sweep")
+    parser.add_argument("--plants", type=int, default=4, help="plants of the spec to time (default 4)")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args(argv)
+    if args.plants < 1:
+        parser.error(f"--plants {args.plants}: at least 1")
+    spec_path = share_path("dcsteer_bench", "config/sweep_robustness.yaml")
+    spec = load_spec(spec_path, args.plants)
+    runs = spec.run_ids()
+    cores = os.cpu_count() or 1
+    host = machine()
+    start = time.perf_counter()
+    serial = [run_row(spec, name, host["commit"] or "unknown") for name in runs]
+    serial_s = time.perf_counter() - start
+    with tempfile.TemporaryDirectory(prefix="dcsteer-bench-sweep-") as tmp:
+        start = time.perf_counter()
+        done = run_sweep(spec, Path(tmp) / "sweep", resume=False, workers=cores)
+        dask_s = time.perf_counter() - start
+    failed = sum(r["error"] is not None for r in serial)
+    serial_rate = len(runs) / serial_s
+    dask_rate_per_core = len(runs) / dask_s / cores
+    full_runs = FULL_SWEEP_PLANTS * len(spec.tests) * len(spec.laws)
+    results: dict[str, Any] = {
+        "benchmark": "sweep", **host, "spec": spec_path.name, "plants_timed": args.plants,
+        "runs": len(runs), "failed_serial": failed, "failed_dask": sum(g["failed"] for g in done["groups"].values()),
+        "serial_s": serial_s, "dask_s": dask_s, "serial_runs_per_s": serial_rate,
+        "dask_runs_per_s_per_core": dask_rate_per_core, "dask_overhead": 1.0 - dask_rate_per_core / serial_rate,
+        "full_sweep_runs": full_runs, "full_sweep_s": full_runs / (dask_rate_per_core * cores), "targets": TARGETS,
+    }
+    rows = [
+        (f"runs ({args.plants} plants x tests x laws), failed", f"{len(runs)}, {failed}", ""),
+        ("one process: runs per second", f"{serial_rate:.3f}", ""),
+        (f"LocalCluster, {cores} workers: runs per second per core", f"{dask_rate_per_core:.3f}", ""),
+        ("Dask's overhead per core", f"{results['dask_overhead']:.3f}", f"<= {TARGETS['dask_overhead']:g}"),
+        (f"{FULL_SWEEP_PLANTS} plants ({full_runs} runs) at that rate, min", f"{results['full_sweep_s'] / 60:.1f}",
+         f"<= {TARGETS['full_sweep_s'] / 60:g}"),
+    ]
+    return emit_figures(rows, results, args.json)

@@ -1,0 +1,403 @@
+"""Robustness sweeps: randomly perturbed trucks through the ROS-free loop, one dask.distributed task a run.
+
+``scripts/dcsteer sweep SPEC.yaml [--plants N] [--scheduler ADDRESS] [--out DIR] [--resume]``. A spec::
+
+    seed: 7                      # the plants' draws and the sensor noise
+    plants: 100                  # --plants overrides it
+    tests: [dlc_low_speed, sine_linear]   # tests of bench_tracking.yaml
+    laws: [arc2, pid]
+    duration_s: 0                # optional: cut every test to this simulated time (0: the test's own)
+    parameters:                  # fields of ros_free_loop.PlantPerturbation; the rest stay nominal
+      bulk_modulus_factor: {uniform: [0.6, 1.4]}
+      pump_leakage_factor: {loguniform: [0.5, 3.0]}
+
+Plant ``i`` draws its parameters from its own generator, seeded by (seed,
+i), so it is the same plant whatever ``--plants`` says; its runs use sensor
+noise seed ``seed + i``. Each run (a plant, a test, a law) is a task of
+``dask.distributed``: a LocalCluster on 127.0.0.1 with one worker a core by
+default, or the cluster of ``--scheduler``. The workers run the same loop
+and parameter files as ``bench tracking``. A finished run is written at once
+as ``DIR/runs/RUN.parquet``, so ``--resume`` redoes only what is missing; a
+run that raises or gives a NaN is a row with its error; a worker that dies
+is retried once. At the end ``DIR/sweep.parquet`` holds every row (its
+drawn parameters, its seed, the version, its figures) and
+``DIR/summary.json`` the distributions per law and test, and ``DIR/report``
+the plots and ``report.html`` (:mod:`dcsteer_bench.sweep_report`).
+``--rerun RUN`` computes one row again in this process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from dcsteer_common.spec import field_specs, parse_yaml
+
+if TYPE_CHECKING:  # the loop's modules load in the workers and when a sweep runs, not with the command line
+    import numpy as np
+
+    from dcsteer_bench.ros_free_loop import PlantPerturbation
+
+#: How a parameter may be drawn: uniform, or uniform in its logarithm (a factor from 0.5 to 2 alike both ways).
+DISTRIBUTIONS = ("uniform", "loguniform")
+_SPEC_KEYS = ("seed", "plants", "tests", "laws", "duration_s", "parameters")
+#: How long an unreachable scheduler may take to say so, s.
+CONNECT_TIMEOUT_S = 10.0
+
+
+class SweepError(ValueError):
+    """A spec or a command that cannot run; the text names the entry, the value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One perturbed parameter: its distribution over [low, high]."""
+
+    parameter: str
+    distribution: str
+    low: float
+    high: float
+
+    def sample(self, rng: np.random.Generator) -> float:
+        """One value."""
+        if self.distribution == "loguniform":
+            return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
+        return float(rng.uniform(self.low, self.high))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A checked sweep spec (see the module's text)."""
+
+    seed: int
+    plants: int
+    tests: tuple[str, ...]
+    laws: tuple[str, ...]
+    duration_s: float
+    draws: tuple[Draw, ...]
+
+    def perturbation(self, plant: int, nominal_engine_speed_rpm: float) -> PlantPerturbation:
+        """Plant ``plant``'s parameters: the drawn ones, the rest nominal (factors 1, the nominal pump speed)."""
+        import numpy as np
+
+        from dcsteer_bench.ros_free_loop import PlantPerturbation
+
+        rng = np.random.default_rng([self.seed, plant])
+        values: dict[str, float] = {f.name: 1.0 for f in fields(PlantPerturbation)}
+        values["engine_speed_start_rpm"] = values["engine_speed_end_rpm"] = nominal_engine_speed_rpm
+        values.update({d.parameter: d.sample(rng) for d in self.draws})
+        return PlantPerturbation(**values)
+
+    def run_ids(self) -> list[str]:
+        """Every run of the sweep, plant by plant."""
+        return [run_id(p, t, law) for p in range(self.plants) for t in self.tests for law in self.laws]
+
+
+def run_id(plant: int, test: str, law: str) -> str:
+    """The name of one run (its row, and its file under runs/)."""
+    return f"p{plant:05d}-{test}-{law}"
+
+
+def parse_run_id(name: str) -> tuple[int, str, str]:
+    """(plant, test, law) of a run's name; SweepError if it is none."""
+    head, _, law = name.rpartition("-")
+    plant, _, test = head.partition("-")
+    if not (plant.startswith("p") and plant[1:].isdigit() and test and law):
+        raise SweepError(f"run {name!r}: a run is named pPLANT-TEST-LAW (p00003-dlc_low_speed-arc2)")
+    return int(plant[1:]), test, law
+
+
+def parse_spec(document: Any, where: str, known_tests: Iterable[str], plants: int | None = None) -> SweepSpec:
+    """Check a loaded spec; SweepError names the first fault."""
+    if not isinstance(document, Mapping):
+        raise SweepError(f"{where}: a sweep spec is a mapping with {', '.join(_SPEC_KEYS)}")
+    unknown = sorted(set(document) - set(_SPEC_KEYS))
+    if unknown:
+        raise SweepError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(_SPEC_KEYS)}")
+    seed, count, duration = document.get("seed", 1), document.get("plants", 10), document.get("duration_s", 0.0)
+    count = plants if plants is not None else count
+    for name, value, low, high in (("seed", seed, 0, 2**31 - 1), ("plants", count, 1, 1_000_000)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise SweepError(f"{where}: {name} = {value!r} must be a whole number in [{low}, {high}]")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not 0.0 <= duration <= 600.0:
+        raise SweepError(f"{where}: duration_s = {duration!r} must be a number of seconds in [0, 600] (0: the "
+                         "test's own)")
+    from dcsteer_control.steering import CONTROLLERS
+
+    known = list(known_tests)
+    tests = _names(document.get("tests"), "tests", known, where)
+    laws = _names(document.get("laws"), "laws", list(CONTROLLERS), where)
+    return SweepSpec(seed, count, tests, laws, float(duration), _draws(document.get("parameters"), where))
+
+
+def _names(value: Any, key: str, allowed: list[str], where: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise SweepError(f"{where}: {key} must be a non-empty list of names; allowed: {', '.join(allowed)}")
+    wrong = [v for v in value if v not in allowed]
+    if wrong:
+        raise SweepError(f"{where}: {key} {', '.join(wrong)} unknown; allowed: {', '.join(allowed)}")
+    return tuple(dict.fromkeys(value))
+
+
+def _draws(section: Any, where: str) -> tuple[Draw, ...]:
+    from dcsteer_bench.ros_free_loop import PlantPerturbation
+
+    ranges = dict(field_specs(PlantPerturbation))
+    if not isinstance(section, Mapping) or not section:
+        raise SweepError(f"{where}: parameters must map each perturbed parameter to its distribution; allowed: "
+                         f"{', '.join(ranges)}")
+    draws = []
+    for name, entry in section.items():
+        if name not in ranges:
+            raise SweepError(f"{where}: parameters.{name} is no parameter of the plant; allowed: {', '.join(ranges)}")
+        if not isinstance(entry, Mapping) or len(entry) != 1 or next(iter(entry)) not in DISTRIBUTIONS:
+            raise SweepError(f"{where}: parameters.{name} = {entry!r}: write {{DISTRIBUTION: [LOW, HIGH]}} with "
+                             f"DISTRIBUTION one of {', '.join(DISTRIBUTIONS)}")
+        ((distribution, bounds),) = entry.items()
+        spec = ranges[name]
+        if (not isinstance(bounds, list) or len(bounds) != 2
+                or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in bounds)):
+            raise SweepError(f"{where}: parameters.{name}.{distribution} = {bounds!r} must be [LOW, HIGH]")
+        low, high = float(bounds[0]), float(bounds[1])
+        if not low < high:
+            raise SweepError(f"{where}: parameters.{name}.{distribution} = [{low:g}, {high:g}] is empty or "
+                             "inverted; LOW must be below HIGH")
+        if (spec.low is not None and low < spec.low) or (spec.high is not None and high > spec.high):
+            raise SweepError(f"{where}: parameters.{name}.{distribution} = [{low:g}, {high:g}] leaves the "
+                             f"parameter's range {spec.describe_range()}")
+        if distribution == "loguniform" and low <= 0.0:
+            raise SweepError(f"{where}: parameters.{name}.loguniform = [{low:g}, {high:g}] needs LOW > 0")
+        draws.append(Draw(name, distribution, low, high))
+    return tuple(draws)
+
+
+def load_spec(path: Path, plants: int | None = None) -> SweepSpec:
+    """The spec in ``path``, checked against the installed tracking tests."""
+    from dcsteer_bench.bench_tracking import load_bench
+
+    try:
+        document = parse_yaml(path.read_text())
+    except OSError as exc:
+        raise SweepError(f"sweep spec {path}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise SweepError(f"sweep spec {path}: not valid YAML: {exc}") from None
+    _, tests = load_bench()
+    return parse_spec(document, str(path), tests, plants)
+
+
+def run_row(spec: SweepSpec, name: str, version: str) -> dict[str, Any]:
+    """Run ``name`` of ``spec`` in the batch loop: its row (an error is a row with ``error`` set)."""
+    from dcsteer_bench.bench_tracking import figures, load_bench, simulate_plant
+
+    plant, test_name, law = parse_run_id(name)
+    settings, tests = load_bench()
+    test = tests[test_name]
+    perturbation = spec.perturbation(plant, settings.nominal_engine_speed_rpm)
+    row: dict[str, Any] = {"run": name, "plant": plant, "test": test_name, "law": law, "seed": spec.seed + plant,
+                           "version": version, **{f"drawn_{d.parameter}": getattr(perturbation, d.parameter)
+                                                  for d in spec.draws}}
+    start = time.perf_counter()
+    try:
+        run = simulate_plant(settings, test, law, perturbation, seed=spec.seed + plant,
+                             duration_s=spec.duration_s or test.duration_s)
+        found = figures(settings, test, run)
+        flat = {k: v for k, v in found.items() if k != "true"}
+        flat.update({f"true_{k}": v for k, v in found["true"].items()})
+        nan = sorted(k for k, v in flat.items() if isinstance(v, float) and math.isnan(v))
+        row.update(flat)
+        row["error"] = f"NaN in {', '.join(nan)}" if nan else None
+    except Exception as exc:  # a run that fails is a row with its error, never a lost task
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def write_row(runs_dir: Path, row: Mapping[str, Any]) -> None:
+    """``row`` as ``runs_dir/RUN.parquet``, whole or not at all (written aside, then renamed)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    final = runs_dir / f"{row['run']}.parquet"
+    partial = final.with_suffix(".partial")
+    pq.write_table(pa.Table.from_pylist([dict(row)]), partial)
+    os.replace(partial, final)
+
+
+def finished_runs(runs_dir: Path) -> set[str]:
+    """The runs with a row on disk."""
+    return {p.stem for p in runs_dir.glob("*.parquet")}
+
+
+def _client(scheduler: str | None, workers: int) -> Any:
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+        return Client(cluster)
+    try:
+        return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError) as exc:
+        raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler within "
+                         f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc})") from None
+
+
+class _Progress:
+    """Runs done, failed and left, and the time left, on one line (a line every 5 % when not a terminal)."""
+
+    def __init__(self, total: int, skipped: int) -> None:
+        self.total, self.done, self.failed, self.started = total, skipped, 0, time.monotonic()
+        self._computed = 0
+        self._tty = sys.stderr.isatty()
+        self._every = max(1, total // 20)
+
+    def update(self, failed: bool) -> None:
+        self.done += 1
+        self._computed += 1
+        self.failed += failed
+        left = self.total - self.done
+        eta_s = (time.monotonic() - self.started) / self._computed * left
+        line = f"sweep: {self.done}/{self.total} done, {self.failed} failed, {left} left, ~{eta_s / 60:.1f} min left"
+        if self._tty:
+            print(f"\r{line}", end="" if left else "\n", file=sys.stderr, flush=True)
+        elif left == 0 or self._computed % self._every == 0:
+            print(line, file=sys.stderr, flush=True)
+
+
+def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None = None,
+              workers: int | None = None, spec_path: Path | None = None) -> dict[str, Any]:
+    """Every run of ``spec`` not yet in ``out`` (``resume``), then the table, the summary and the report
+    (``out/report``, its reproducing commands naming ``spec_path``); what was done."""
+    from dcsteer_bench.bench_tracking import load_bench, machine
+    from dcsteer_bench.sweep_report import write_sweep_report
+
+    runs_dir = out / "runs"
+    done = finished_runs(runs_dir)
+    if done and not resume:
+        raise SweepError(f"{out} holds a sweep already; give --resume to finish it, or another --out")
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    (out / "spec.json").write_text(json.dumps(_spec_json(spec), indent=2))
+    version = machine()["commit"] or "unknown"
+    wanted = spec.run_ids()
+    todo = [r for r in wanted if r not in done]
+    progress = _Progress(len(wanted), len(wanted) - len(todo))
+    if todo:
+        from dask.distributed import as_completed
+
+        client = _client(scheduler, workers or os.cpu_count() or 1)
+        try:
+            futures = [client.submit(run_row, spec, name, version, key=f"dcsteer-{name}", retries=1, pure=False)
+                       for name in todo]
+            for future in as_completed(futures):
+                try:
+                    row = future.result()
+                except Exception as exc:  # the worker died twice: said, and a row of its own
+                    name = str(future.key).removeprefix("dcsteer-")
+                    row = {"run": name, "error": f"worker lost twice: {type(exc).__name__}: {exc}"}
+                write_row(runs_dir, row)
+                progress.update(row.get("error") is not None)
+        finally:
+            client.close()
+            if scheduler is None and client.cluster is not None:
+                client.cluster.close()
+    summary, rows = _summarize(out, runs_dir, spec)
+    _, tests = load_bench()
+    write_sweep_report(rows, _spec_json(spec), summary, {name: test.unit for name, test in tests.items()},
+                       out / "report", spec_path=spec_path)
+    return {"computed": len(todo), "skipped": len(wanted) - len(todo), **summary}
+
+
+def _spec_json(spec: SweepSpec) -> dict[str, Any]:
+    return {"seed": spec.seed, "plants": spec.plants, "tests": list(spec.tests), "laws": list(spec.laws),
+            "duration_s": spec.duration_s,
+            "parameters": {d.parameter: {d.distribution: [d.low, d.high]} for d in spec.draws}}
+
+
+def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``sweep.parquet`` of the spec's rows; the true RMS error's distribution per law and test, and the rows."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from dcsteer_bench.sweep_report import finished_rows, worst_runs
+
+    wanted = set(spec.run_ids())
+    tables = [pq.read_table(p) for p in sorted(runs_dir.glob("*.parquet")) if p.stem in wanted]
+    table = pa.concat_tables(tables, promote_options="default")
+    pq.write_table(table, out / "sweep.parquet")
+    rows = table.to_pylist()
+    groups: dict[str, Any] = {}
+    for law in spec.laws:
+        for test in spec.tests:
+            mine = [r for r in rows if r.get("law") == law and r.get("test") == test]
+            errors = np.array([r["true_rms"] for r in finished_rows(rows, law, test)])
+            groups[f"{law}/{test}"] = {
+                "runs": len(mine), "failed": sum(r.get("error") is not None for r in mine),
+                "true_rms_p50": float(np.percentile(errors, 50)) if errors.size else None,
+                "true_rms_p95": float(np.percentile(errors, 95)) if errors.size else None,
+                "true_rms_max": float(errors.max()) if errors.size else None,
+                "worst_runs": [r["run"] for r in worst_runs(rows, law, test)],
+            }
+    summary = {"rows": len(rows), "groups": groups}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary, rows
+
+
+def table_text(summary: Mapping[str, Any], unit_of: Mapping[str, str]) -> str:
+    """The summary as a table: runs, failures and the true RMS error's p50, p95 and max per law and test."""
+    lines = [f"{'law/test':36} {'runs':>5} {'failed':>6} {'p50':>9} {'p95':>9} {'max':>9}  unit"]
+    for key, group in summary["groups"].items():
+        values = [group[k] for k in ("true_rms_p50", "true_rms_p95", "true_rms_max")]
+        cells = " ".join(f"{v:9.3f}" if v is not None else f"{'-':>9}" for v in values)
+        lines.append(f"{key:36} {group['runs']:5d} {group['failed']:6d} {cells}  {unit_of[key.split('/')[1]]}")
+    return "\n".join(lines)
+
+
+def add_parser(sub: Any) -> None:
+    """The ``sweep`` subcommand of ``scripts/dcsteer``."""
+    parser = sub.add_parser("sweep", help="robustness sweep: random perturbed trucks through the ROS-free loop "
+                                          "on Dask, results as Parquet")
+    parser.add_argument("spec", type=Path, help="the sweep spec (YAML)")
+    parser.add_argument("--plants", type=int, help="how many plants (default: the spec's)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://HOST:8786); "
+                                                                  "default: a LocalCluster on 127.0.0.1")
+    parser.add_argument("--workers", type=int, help="workers of the LocalCluster (default: one a core)")
+    parser.add_argument("--out", type=Path, help="the sweep's directory (default: runs/sweep-<spec name>)")
+    parser.add_argument("--resume", action="store_true", help="finish a sweep that was stopped: redo nothing done")
+    parser.add_argument("--rerun", metavar="RUN", help="compute one run again here and print its row")
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``scripts/dcsteer sweep``: exit code 0, or 2 and the reason for a refused spec or command."""
+    from dcsteer_bench.bench_tracking import load_bench, machine
+
+    try:
+        spec = load_spec(args.spec, args.plants)
+        if args.rerun:
+            plant, test, law = parse_run_id(args.rerun)
+            if test not in spec.tests or law not in spec.laws or plant >= spec.plants:
+                raise SweepError(f"--rerun {args.rerun}: not a run of {args.spec}")
+            print(json.dumps(run_row(spec, args.rerun, machine()["commit"] or "unknown"), indent=2, default=str))
+            return 0
+        if args.workers is not None and args.workers < 1:
+            raise SweepError(f"--workers {args.workers}: at least 1")
+        out = (args.out or Path.cwd() / "runs" / f"sweep-{args.spec.stem}").resolve()
+        done = run_sweep(spec, out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
+                         spec_path=args.spec)
+    except SweepError as exc:
+        print(f"dcsteer sweep: refused: {exc}", file=sys.stderr)
+        return 2
+    _, tests = load_bench()
+    print(table_text(done, {name: test.unit for name, test in tests.items()}))
+    print(f"dcsteer sweep: {done['computed']} run(s) computed, {done['skipped']} already done; "
+          f"table {out / 'sweep.parquet'}, summary {out / 'summary.json'}, report {out / 'report/report.html'}")
+    return 0

@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "dcsteer_bringup"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.json")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="dcsteer developers",
+    maintainer_email="dcsteer@example.com",
+    description="Bringing up the dcsteer graph: launcher, container, sim and truck, graph benchmarks, CLI.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "container = dcsteer_bringup.container:main",
+        ],
+    },
+)

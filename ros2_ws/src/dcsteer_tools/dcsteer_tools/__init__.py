@@ -1,1 +1,0 @@
-"""Tooling of the graph: the process launcher, the recorder, the player, the report."""

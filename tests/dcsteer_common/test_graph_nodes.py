@@ -1,0 +1,81 @@
+"""The graph's one description of how each node starts: it names real executables and files, each file is the
+node's own, and the launch profiles, the replay and the ROS-free loop read their files from it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dcsteer_common.graph_nodes import ACTUATORS, GRAPH_FILES, GRAPH_NODES, ParameterFile
+from dcsteer_common.streams import NODE_STREAMS
+
+SRC = Path(__file__).resolve().parents[2] / "ros2_ws/src"
+
+
+@pytest.mark.parametrize("executable", GRAPH_NODES)
+def test_each_node_is_an_installed_executable_whose_files_exist_and_are_its_own(executable: str) -> None:
+    node = GRAPH_NODES[executable]
+    assert f'"{executable} = {node.package}.' in (SRC / node.package / "setup.py").read_text()
+    for mode in ("lockstep", "realtime"):
+        for actuator in ACTUATORS:
+            uris = node.parameter_uris(mode, actuator)
+            assert uris[:2] == [f"package://dcsteer_common/config/graph_{mode}.yaml",
+                                f"package://dcsteer_common/config/limits_{actuator}.yaml"]
+            for uri in uris:
+                package, _, name = uri.removeprefix("package://").partition("/config/")
+                document = yaml.safe_load((SRC / package / "config" / name).read_text())
+                # A file of the graph goes to every node (/**); the node's own file is under its name.
+                assert "/**" in document or node.name in document, (executable, uri)
+
+
+def test_every_stepped_node_is_described() -> None:
+    names = {node.name for node in GRAPH_NODES.values()}
+    assert set(NODE_STREAMS) <= names
+
+
+def test_an_override_of_the_linear_cylinder_comes_after_its_base_and_only_with_it() -> None:
+    single = GRAPH_NODES["steering_controller"].parameter_uris("lockstep", "single_rack")
+    linear = GRAPH_NODES["steering_controller"].parameter_uris("lockstep", "linear")
+    assert single[-1] == "package://dcsteer_control/config/arc_controller.yaml"
+    assert linear[-2:] == ["package://dcsteer_control/config/arc_controller.yaml",
+                           "package://dcsteer_control/config/arc_controller_linear.yaml"]
+    assert GRAPH_NODES["truck_sim"].parameter_uris("realtime", "linear")[3] == \
+        "package://dcsteer_plant/config/actuator_linear.yaml"
+
+
+def test_an_unknown_actuator_is_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="actuator 'hydrostatic' is not one of single_rack, linear"):
+        ParameterFile("dcsteer_plant", "actuator_{actuator}.yaml").resolve("lockstep", "hydrostatic")
+    assert len(GRAPH_FILES) == 2
+
+
+@pytest.mark.parametrize("plant", ["sim", "can"])
+def test_a_sim_profile_lists_each_node_as_the_description_says(plant: str) -> None:
+    from dcsteer_bringup.sim import sim_nodes
+
+    args = argparse.Namespace(mode="realtime", actuator="linear", plant=plant, layout="isolated")
+    nodes = sim_nodes(args)
+    by_executable = {n["executable"]: n for n in nodes}
+    expected = {"recorder", "handwheel_feedback", "steering_controller", "swash_plate_controller",
+                "failsafe_supervisor", *(("truck_sim",) if plant == "sim" else ("truck_can_sim", "can_bridge"))}
+    assert set(by_executable) == expected
+    for executable, entry in by_executable.items():
+        node = GRAPH_NODES[executable]
+        assert (entry["name"], entry["package"]) == (node.name, node.package)
+        assert entry["parameters"] == node.parameter_uris("realtime", "linear")
+
+
+def test_the_ros_free_loop_reads_the_files_the_graph_gives_its_nodes() -> None:
+    from dcsteer_bench.ros_free_loop import controller_parameters
+    from dcsteer_common.spec import read_parameter_file
+
+    linear = controller_parameters("linear")
+    override = read_parameter_file(GRAPH_NODES["steering_controller"].own_paths("linear")[-1], "steering_controller")
+    assert override, "the linear override of the steering controller sets nothing"
+    name, value = next(iter(override.items()))
+    section, _, field = name.partition(".")
+    held = getattr(getattr(linear.steering, section), field) if field else getattr(linear.steering, section)
+    assert held == pytest.approx(value)
