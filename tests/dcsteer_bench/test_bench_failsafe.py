@@ -81,10 +81,10 @@ def test_a_position_reading_that_contradicts_the_pumps_flow_loses_the_front_by_n
 
 
 def test_pulling_over_after_a_lost_pump_the_rear_axle_stands_on_the_shoulder_and_braking_alone_does_not() -> None:
-    from dcsteer_bench.bench_failsafe import pull_over_row, road
-    from dcsteer_bringup.sim import scenarios
+    from dcsteer_bench.bench_failsafe import pull_over_row
+    from dcsteer_plant.scenario_presets import road, scenario_presets
 
-    assert scenarios()["pull_over"]["path_size_m"] == pytest.approx(road().shoulder_centre_m)  # one road
+    assert scenario_presets()["pull_over"]["path_size_m"] == pytest.approx(road().shoulder_centre_m)  # one road
     rear = pull_over_row(15.0, "rear_axle")
     assert rear["on_shoulder"] and not rear["crossed_left_line"] and rear["stood_at_s"] is not None
     assert rear["final_mode"] == "CLUTCH"  # slowing, below the rear axle's speed the clutch has it

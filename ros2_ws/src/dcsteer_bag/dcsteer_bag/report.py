@@ -19,8 +19,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dcsteer_bag import report_page
 from dcsteer_bag.bag import BagError, mcap_file, summarize
-from dcsteer_common.config import share_path
 from dcsteer_plant.driver import Gate, double_lane_change_gates
+from dcsteer_plant.scenario_presets import road
 
 #: Time series by name: header stamps (s) and values.
 Series = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -289,7 +289,7 @@ def lane_change_gates(bag: Path) -> tuple[Gate, ...]:
     sim = _run_sim_parameters(bag)
     if sim.get("scenario") != "double_lane_change":
         return ()
-    width = yaml.safe_load(share_path("dcsteer_plant", "config/scenarios.yaml").read_text())["vehicle_width_m"]
+    width = road().vehicle_width_m
     return double_lane_change_gates(float(sim["path_size_m"]), float(width))
 
 

@@ -47,16 +47,13 @@ import dataclasses
 import json
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from dcsteer_bench.bench_tracking import flow_residual_ratio_max, machine
-from dcsteer_bench.ros_free_loop import ClosedLoopRun, controller_parameters, run_closed_loop
-from dcsteer_common.config import share_path
+from dcsteer_bench.ros_free_loop import ClosedLoopRun, ControllerParameters, controller_parameters, run_closed_loop
 from dcsteer_failsafe.supervisor import FRONT_FAULT_NAMES, REPORTED_CONDITION_NAMES, Mode
 from dcsteer_plant.driver import (
     Gate,
@@ -78,6 +75,7 @@ from dcsteer_plant.faults import (
     VALVE_STUCK,
     Fault,
 )
+from dcsteer_plant.scenario_presets import road
 from dcsteer_plant.truck_parameters import TruckParameters, fl60_parameters
 
 CASES = ("front", "none", "rear_axle", "rear_axle_ff", "clutch", "braking", "castered", "castered_6_24")
@@ -87,26 +85,43 @@ DURATION_S = 10.0
 ENGINE_SPEED_RPM = 1400.0
 
 
-def case_setup(case: str, fault_at_s: float) -> tuple[Any, list[Fault], bool]:
+#: The fallbacks :func:`fallback_setup` forces (rear_axle_ff: the rear axle without its yaw-rate feedback).
+FALLBACK_CASES = ("rear_axle", "rear_axle_ff", "clutch", "braking")
+
+
+def fallback_setup(fallback: str, lost: Fault) -> tuple[ControllerParameters, list[Fault]]:
+    """The controllers and faults under which the supervisor answers the lost front ``lost`` with ``fallback``:
+    the rear axle is its own choice; the clutch, with the rear actuator lost at the same time; differential
+    braking, with no clutch fitted either."""
+    if fallback not in FALLBACK_CASES:
+        raise ValueError(f"fallback {fallback!r} is not one of {', '.join(FALLBACK_CASES)}")
+    controllers = controller_parameters("single_rack")
+    failsafe = controllers.failsafe
+    if fallback == "rear_axle_ff":
+        failsafe = dataclasses.replace(failsafe, yaw_rate_gain_s=0.0)
+    if fallback == "braking":
+        failsafe = dataclasses.replace(failsafe, clutch_installed=False)
+    faults = [lost]
+    if fallback in ("clutch", "braking"):
+        faults.append(Fault(REAR_ACTUATOR_UNAVAILABLE, "", 0.0, True, lost.time_s))
+    return dataclasses.replace(controllers, failsafe=failsafe), faults
+
+
+def case_setup(case: str, fault_at_s: float) -> tuple[ControllerParameters, list[Fault], bool]:
     """The controllers, the faults and whether the supervisor runs, for ``case`` with its fault at
     ``fault_at_s`` (the pump lost; the castered cases: both hoses burst; none for ``front``)."""
     if case not in CASES:
         raise ValueError(f"case {case!r} is not one of {', '.join(CASES)}")
-    controllers = controller_parameters("single_rack")
-    failsafe = controllers.failsafe
-    if case == "rear_axle_ff":
-        failsafe = dataclasses.replace(failsafe, yaw_rate_gain_s=0.0)
-    if case == "braking":
-        failsafe = dataclasses.replace(failsafe, clutch_installed=False)
+    pump_lost = Fault(PUMP_LOSS, "", 0.0, True, fault_at_s)
+    if case in ("front", "none"):
+        return controller_parameters("single_rack"), [] if case == "front" else [pump_lost], case == "front"
+    if not case.startswith("castered"):
+        return (*fallback_setup(case, pump_lost), True)
+    controllers, faults = fallback_setup("rear_axle", Fault(HOSE_BURST, "ab", 0.0, True, fault_at_s))
     if case == "castered_6_24":
-        failsafe = dataclasses.replace(failsafe, castered_front_filter="castered")
-    controllers = dataclasses.replace(controllers, failsafe=failsafe)
-    lost = Fault(HOSE_BURST, "ab", 0.0, True, fault_at_s) if case.startswith("castered") else Fault(
-        PUMP_LOSS, "", 0.0, True, fault_at_s)
-    faults = [] if case == "front" else [lost]
-    if case in ("clutch", "braking"):
-        faults.append(Fault(REAR_ACTUATOR_UNAVAILABLE, "", 0.0, True, fault_at_s))
-    return controllers, faults, case != "none"
+        controllers = dataclasses.replace(
+            controllers, failsafe=dataclasses.replace(controllers.failsafe, castered_front_filter="castered"))
+    return controllers, faults, True
 
 
 def run_case(case: str, speed_m_s: float, fault_at_s: float, seed: int = 1) -> ClosedLoopRun:
@@ -138,12 +153,8 @@ def lane_keep_row(road: str, speed_m_s: float, case: str, seed: int = 1) -> dict
     truck = fl60_parameters("single_rack")
     run = run_closed_loop(truck, scenario, controllers, LANE_KEEP_DURATION_S, seed, faults=faults,
                           supervise=supervise)
-    front_x = run.x_m + truck.vehicle.front_axle_x_m * np.cos(run.heading_rad)
-    front_y = run.lateral_position_m + truck.vehicle.front_axle_x_m * np.sin(run.heading_rad)
-    after = run.time_s >= LANE_KEEP_FAULT_AT_S
-    path = lane_keep_path(radius_m, float(np.max(run.x_m)) + radius_m + 50.0)
-    offset = distance_to_path_m(path, front_x[after], front_y[after])
-    return {"road": road, "speed_m_s": speed_m_s, "case": case, "front_axle_offset_max_m": float(np.max(offset)),
+    offset = front_axle_path_offset_m(truck, scenario, run, run.time_s >= LANE_KEEP_FAULT_AT_S)
+    return {"road": road, "speed_m_s": speed_m_s, "case": case, "front_axle_offset_max_m": offset,
             "target_m": LANE_KEEP_TARGETS_M.get(case), "final_mode": Mode(int(run.failsafe_mode[-1])).name,
             "rear_wheel_angle_peak_rad": float(np.max(np.abs(run.rear_wheel_angle_rad)))}
 
@@ -159,26 +170,6 @@ def lane_keep_table(rows: list[dict[str, Any]]) -> str:
 #: Pulling over after a loss: speeds and fallbacks (the lane-keeping ones, the loss at the same time).
 PULL_OVER_SPEEDS_M_S = (15.0, 25.0)
 PULL_OVER_DURATION_S = 30.0
-
-
-@dataclass(frozen=True)
-class Road:
-    """The road pull_over drives (scenarios.yaml): lane and shoulder widths and the truck's, m."""
-
-    lane_width_m: float
-    shoulder_width_m: float
-    vehicle_width_m: float
-
-    @property
-    def shoulder_centre_m(self) -> float:
-        """How far right of the lane's centre the shoulder's centre line is."""
-        return 0.5 * (self.lane_width_m + self.shoulder_width_m)
-
-
-def road() -> Road:
-    """The road of scenarios.yaml."""
-    document = yaml.safe_load(share_path("dcsteer_plant", "config/scenarios.yaml").read_text())
-    return Road(document["lane_width_m"], document["shoulder_width_m"], document["vehicle_width_m"])
 
 
 def pull_over_row(speed_m_s: float, case: str, seed: int = 1) -> dict[str, Any]:
@@ -386,16 +377,34 @@ MATRIX_DURATION_S = 6.0
 MATRIX_DETECTION_TARGET_S = 0.05
 
 
-def _path_offset_m(scenario: Scenario, run: ClosedLoopRun, after: np.ndarray) -> float | None:
-    """The centre of gravity's largest distance from the scenario's path after the fault (None: no path)."""
+def scenario_path(scenario: Scenario, run: ClosedLoopRun) -> np.ndarray | None:
+    """The path ``scenario``'s driver follows, long enough for ``run`` (None: the driver follows none)."""
     length_m = float(np.max(run.x_m)) + 50.0
     if scenario.kind == "lane_keep":
-        path = lane_keep_path(scenario.path_size_m, length_m)
-    elif scenario.kind == "double_lane_change":
-        path = double_lane_change_path(scenario.path_size_m, length_m)
-    else:
+        return lane_keep_path(scenario.path_size_m, length_m + scenario.path_size_m)
+    if scenario.kind == "double_lane_change":
+        return double_lane_change_path(scenario.path_size_m, length_m)
+    return None
+
+
+def _path_offset_m(scenario: Scenario, run: ClosedLoopRun, after: np.ndarray) -> float | None:
+    """The centre of gravity's largest distance from the scenario's path after the fault (None: no path)."""
+    path = scenario_path(scenario, run)
+    if path is None:
         return None
     return float(np.max(distance_to_path_m(path, run.x_m[after], run.lateral_position_m[after])))
+
+
+def front_axle_path_offset_m(truck: TruckParameters, scenario: Scenario, run: ClosedLoopRun,
+                             after: np.ndarray) -> float:
+    """The front axle's largest distance from the scenario's path over the steps ``after``; ValueError for a
+    scenario whose driver follows no path."""
+    path = scenario_path(scenario, run)
+    if path is None:
+        raise ValueError(f"scenario {scenario.kind!r} follows no path: no lane to measure the offset from")
+    front_x = run.x_m + truck.vehicle.front_axle_x_m * np.cos(run.heading_rad)
+    front_y = run.lateral_position_m + truck.vehicle.front_axle_x_m * np.sin(run.heading_rad)
+    return float(np.max(distance_to_path_m(path, front_x[after], front_y[after])))
 
 
 def fault_matrix_row(scenario_name: str, fault: MatrixFault, seed: int) -> dict[str, Any]:
@@ -504,7 +513,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--fault-at", type=float, default=0.5, metavar="SECONDS",
                         help="when the pump is lost (before the first lane change at 0.5 s)")
     args = parser.parse_args(argv)
-    width = yaml.safe_load(share_path("dcsteer_plant", "config/scenarios.yaml").read_text())["vehicle_width_m"]
+    width = road().vehicle_width_m
     start = time.perf_counter()
     rows = []
     for speed in args.speeds:

@@ -27,7 +27,7 @@ FULL_SWEEP_PLANTS = 1000
 def main(argv: list[str] | None = None) -> int:
     """``bench sweep [--plants N] [--json FILE]``."""
     from dcsteer_bench.figure_table import emit_figures, machine
-    from dcsteer_bench.sweep import load_spec, run_row, run_sweep
+    from dcsteer_bench.sweep import SweepSpec, load_spec, run_sweep
     from dcsteer_common.config import share_path
 
     parser = argparse.ArgumentParser(prog="scripts/dcsteer bench sweep")
@@ -38,11 +38,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--plants {args.plants}: at least 1")
     spec_path = share_path("dcsteer_bench", "config/sweep_robustness.yaml")
     spec = load_spec(spec_path, args.plants)
+    if not isinstance(spec, SweepSpec):
+        raise SystemExit(f"{spec_path}: bench sweep times a tracking sweep, not a fail-safe one")
     runs = spec.run_ids()
     cores = os.cpu_count() or 1
     host = machine()
     start = time.perf_counter()
-    serial = [run_row(spec, name, host["commit"] or "unknown") for name in runs]
+    serial = [spec.row(name, host["commit"] or "unknown") for name in runs]
     serial_s = time.perf_counter() - start
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-sweep-") as tmp:
         start = time.perf_counter()

@@ -44,11 +44,14 @@ from dcsteer_common.spec import field_specs, parse_yaml
 if TYPE_CHECKING:  # the loop's modules load in the workers and when a sweep runs, not with the command line
     import numpy as np
 
+    from dcsteer_bench.failsafe_sweep import FailsafeSweepSpec
     from dcsteer_bench.ros_free_loop import PlantPerturbation
 
 #: How a parameter may be drawn: uniform, or uniform in its logarithm (a factor from 0.5 to 2 alike both ways).
 DISTRIBUTIONS = ("uniform", "loguniform")
-_SPEC_KEYS = ("seed", "plants", "tests", "laws", "duration_s", "parameters")
+_SPEC_KEYS = ("seed", "plants", "tests", "laws", "duration_s", "parameters", "kind")
+#: The kinds of sweep: the tracking tests over perturbed plants, or fail-safe drives (dcsteer_bench.failsafe_sweep).
+KINDS = ("tracking", "failsafe")
 #: How long an unreachable scheduler may take to say so, s.
 CONNECT_TIMEOUT_S = 10.0
 
@@ -86,11 +89,9 @@ class SweepSpec:
 
     def perturbation(self, plant: int, nominal_engine_speed_rpm: float) -> PlantPerturbation:
         """Plant ``plant``'s parameters: the drawn ones, the rest nominal (factors 1, the nominal pump speed)."""
-        import numpy as np
-
         from dcsteer_bench.ros_free_loop import PlantPerturbation
 
-        rng = np.random.default_rng([self.seed, plant])
+        rng = draw_generator(self.seed, plant)
         values: dict[str, float] = {f.name: 1.0 for f in fields(PlantPerturbation)}
         values["engine_speed_start_rpm"] = values["engine_speed_end_rpm"] = nominal_engine_speed_rpm
         values.update({d.parameter: d.sample(rng) for d in self.draws})
@@ -99,6 +100,23 @@ class SweepSpec:
     def run_ids(self) -> list[str]:
         """Every run of the sweep, plant by plant."""
         return [run_id(p, t, law) for p in range(self.plants) for t in self.tests for law in self.laws]
+
+    def row(self, name: str, version: str) -> dict[str, Any]:
+        """Run ``name`` (:func:`run_row`)."""
+        return run_row(self, name, version)
+
+    def as_json(self) -> dict[str, Any]:
+        """The spec as ``spec.json`` holds it."""
+        return {"seed": self.seed, "plants": self.plants, "tests": list(self.tests), "laws": list(self.laws),
+                "duration_s": self.duration_s,
+                "parameters": {d.parameter: {d.distribution: [d.low, d.high]} for d in self.draws}}
+
+
+def draw_generator(seed: int, index: int) -> np.random.Generator:
+    """The generator of draw ``index`` (a plant, a drive): its own stream of ``seed``, whatever the count."""
+    import numpy as np
+
+    return np.random.default_rng([seed, index])
 
 
 def run_id(plant: int, test: str, law: str) -> str:
@@ -119,6 +137,8 @@ def parse_spec(document: Any, where: str, known_tests: Iterable[str], plants: in
     """Check a loaded spec; SweepError names the first fault."""
     if not isinstance(document, Mapping):
         raise SweepError(f"{where}: a sweep spec is a mapping with {', '.join(_SPEC_KEYS)}")
+    if document.get("kind", "tracking") != "tracking":
+        raise SweepError(f"{where}: kind = {document['kind']!r}; allowed: {', '.join(KINDS)}")
     unknown = sorted(set(document) - set(_SPEC_KEYS))
     if unknown:
         raise SweepError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(_SPEC_KEYS)}")
@@ -133,12 +153,13 @@ def parse_spec(document: Any, where: str, known_tests: Iterable[str], plants: in
     from dcsteer_control.steering import CONTROLLERS
 
     known = list(known_tests)
-    tests = _names(document.get("tests"), "tests", known, where)
-    laws = _names(document.get("laws"), "laws", list(CONTROLLERS), where)
+    tests = named_list(document.get("tests"), "tests", known, where)
+    laws = named_list(document.get("laws"), "laws", list(CONTROLLERS), where)
     return SweepSpec(seed, count, tests, laws, float(duration), _draws(document.get("parameters"), where))
 
 
-def _names(value: Any, key: str, allowed: list[str], where: str) -> tuple[str, ...]:
+def named_list(value: Any, key: str, allowed: list[str], where: str) -> tuple[str, ...]:
+    """The names of a spec's list ``key``, checked against ``allowed``, without repeats."""
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
         raise SweepError(f"{where}: {key} must be a non-empty list of names; allowed: {', '.join(allowed)}")
     wrong = [v for v in value if v not in allowed]
@@ -179,9 +200,11 @@ def _draws(section: Any, where: str) -> tuple[Draw, ...]:
     return tuple(draws)
 
 
-def load_spec(path: Path, plants: int | None = None) -> SweepSpec:
-    """The spec in ``path``, checked against the installed tracking tests."""
+def load_spec(path: Path, plants: int | None = None) -> SweepSpec | FailsafeSweepSpec:
+    """The spec in ``path``: a tracking sweep, checked against the installed tracking tests, or (``kind:
+    failsafe``) a fail-safe sweep; ``plants`` overrides its count of plants or drives."""
     from dcsteer_bench.bench_tracking import load_bench
+    from dcsteer_bench.failsafe_sweep import parse_failsafe_spec
 
     try:
         document = parse_yaml(path.read_text())
@@ -189,6 +212,8 @@ def load_spec(path: Path, plants: int | None = None) -> SweepSpec:
         raise SweepError(f"sweep spec {path}: {exc.strerror}") from None
     except ValueError as exc:
         raise SweepError(f"sweep spec {path}: not valid YAML: {exc}") from None
+    if isinstance(document, Mapping) and document.get("kind") == "failsafe":
+        return parse_failsafe_spec(document, str(path), plants)
     _, tests = load_bench()
     return parse_spec(document, str(path), tests, plants)
 
@@ -272,10 +297,11 @@ class _Progress:
             print(line, file=sys.stderr, flush=True)
 
 
-def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None = None,
+def run_sweep(spec: SweepSpec | FailsafeSweepSpec, out: Path, *, resume: bool, scheduler: str | None = None,
               workers: int | None = None, spec_path: Path | None = None) -> dict[str, Any]:
     """Every run of ``spec`` not yet in ``out`` (``resume``), then the table, the summary and the report
     (``out/report``, its reproducing commands naming ``spec_path``); what was done."""
+    from dcsteer_bench import failsafe_sweep
     from dcsteer_bench.bench_tracking import load_bench, machine
     from dcsteer_bench.sweep_report import write_sweep_report
 
@@ -284,7 +310,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None
     if done and not resume:
         raise SweepError(f"{out} holds a sweep already; give --resume to finish it, or another --out")
     runs_dir.mkdir(parents=True, exist_ok=True)
-    (out / "spec.json").write_text(json.dumps(_spec_json(spec), indent=2))
+    (out / "spec.json").write_text(json.dumps(spec.as_json(), indent=2))
     version = machine()["commit"] or "unknown"
     wanted = spec.run_ids()
     todo = [r for r in wanted if r not in done]
@@ -294,7 +320,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None
 
         client = _client(scheduler, workers or os.cpu_count() or 1)
         try:
-            futures = [client.submit(run_row, spec, name, version, key=f"dcsteer-{name}", retries=1, pure=False)
+            futures = [client.submit(spec.row, name, version, key=f"dcsteer-{name}", retries=1, pure=False)
                        for name in todo]
             for future in as_completed(futures):
                 try:
@@ -308,32 +334,37 @@ def run_sweep(spec: SweepSpec, out: Path, *, resume: bool, scheduler: str | None
             client.close()
             if scheduler is None and client.cluster is not None:
                 client.cluster.close()
-    summary, rows = _summarize(out, runs_dir, spec)
-    _, tests = load_bench()
-    write_sweep_report(rows, _spec_json(spec), summary, {name: test.unit for name, test in tests.items()},
-                       out / "report", spec_path=spec_path)
+    rows = _write_table(out, runs_dir, spec)
+    if isinstance(spec, failsafe_sweep.FailsafeSweepSpec):
+        summary = failsafe_sweep.summarize(rows, spec)
+        failsafe_sweep.write_report(rows, spec, summary, out / "report", spec_path=spec_path)
+    else:
+        summary = _summarize(rows, spec)
+        _, tests = load_bench()
+        write_sweep_report(rows, spec.as_json(), summary, {name: test.unit for name, test in tests.items()},
+                           out / "report", spec_path=spec_path)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return {"computed": len(todo), "skipped": len(wanted) - len(todo), **summary}
 
 
-def _spec_json(spec: SweepSpec) -> dict[str, Any]:
-    return {"seed": spec.seed, "plants": spec.plants, "tests": list(spec.tests), "laws": list(spec.laws),
-            "duration_s": spec.duration_s,
-            "parameters": {d.parameter: {d.distribution: [d.low, d.high]} for d in spec.draws}}
-
-
-def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``sweep.parquet`` of the spec's rows; the true RMS error's distribution per law and test, and the rows."""
-    import numpy as np
+def _write_table(out: Path, runs_dir: Path, spec: SweepSpec | FailsafeSweepSpec) -> list[dict[str, Any]]:
+    """``sweep.parquet``: every row of the spec's runs on disk; the rows."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from dcsteer_bench.sweep_report import finished_rows, worst_runs
 
     wanted = set(spec.run_ids())
     tables = [pq.read_table(p) for p in sorted(runs_dir.glob("*.parquet")) if p.stem in wanted]
     table = pa.concat_tables(tables, promote_options="default")
     pq.write_table(table, out / "sweep.parquet")
-    rows = table.to_pylist()
+    return list(table.to_pylist())
+
+
+def _summarize(rows: list[dict[str, Any]], spec: SweepSpec) -> dict[str, Any]:
+    """The true RMS error's distribution per law and test."""
+    import numpy as np
+
+    from dcsteer_bench.sweep_report import finished_rows, worst_runs
+
     groups: dict[str, Any] = {}
     for law in spec.laws:
         for test in spec.tests:
@@ -346,9 +377,7 @@ def _summarize(out: Path, runs_dir: Path, spec: SweepSpec) -> tuple[dict[str, An
                 "true_rms_max": float(errors.max()) if errors.size else None,
                 "worst_runs": [r["run"] for r in worst_runs(rows, law, test)],
             }
-    summary = {"rows": len(rows), "groups": groups}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary, rows
+    return {"rows": len(rows), "groups": groups}
 
 
 def table_text(summary: Mapping[str, Any], unit_of: Mapping[str, str]) -> str:
@@ -366,7 +395,8 @@ def add_parser(sub: Any) -> None:
     parser = sub.add_parser("sweep", help="robustness sweep: random perturbed trucks through the ROS-free loop "
                                           "on Dask, results as Parquet")
     parser.add_argument("spec", type=Path, help="the sweep spec (YAML)")
-    parser.add_argument("--plants", type=int, help="how many plants (default: the spec's)")
+    parser.add_argument("--plants", type=int, help="how many plants, or drives of a fail-safe sweep (default: "
+                                                   "the spec's)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://HOST:8786); "
                                                                   "default: a LocalCluster on 127.0.0.1")
     parser.add_argument("--workers", type=int, help="workers of the LocalCluster (default: one a core)")
@@ -378,15 +408,15 @@ def add_parser(sub: Any) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     """``scripts/dcsteer sweep``: exit code 0, or 2 and the reason for a refused spec or command."""
+    from dcsteer_bench import failsafe_sweep
     from dcsteer_bench.bench_tracking import load_bench, machine
 
     try:
         spec = load_spec(args.spec, args.plants)
         if args.rerun:
-            plant, test, law = parse_run_id(args.rerun)
-            if test not in spec.tests or law not in spec.laws or plant >= spec.plants:
+            if args.rerun not in spec.run_ids():
                 raise SweepError(f"--rerun {args.rerun}: not a run of {args.spec}")
-            print(json.dumps(run_row(spec, args.rerun, machine()["commit"] or "unknown"), indent=2, default=str))
+            print(json.dumps(spec.row(args.rerun, machine()["commit"] or "unknown"), indent=2, default=str))
             return 0
         if args.workers is not None and args.workers < 1:
             raise SweepError(f"--workers {args.workers}: at least 1")
@@ -396,8 +426,11 @@ def run_command(args: argparse.Namespace) -> int:
     except SweepError as exc:
         print(f"dcsteer sweep: refused: {exc}", file=sys.stderr)
         return 2
-    _, tests = load_bench()
-    print(table_text(done, {name: test.unit for name, test in tests.items()}))
+    if isinstance(spec, failsafe_sweep.FailsafeSweepSpec):
+        print(failsafe_sweep.table_text(done))
+    else:
+        _, tests = load_bench()
+        print(table_text(done, {name: test.unit for name, test in tests.items()}))
     print(f"dcsteer sweep: {done['computed']} run(s) computed, {done['skipped']} already done; "
           f"table {out / 'sweep.parquet'}, summary {out / 'summary.json'}, report {out / 'report/report.html'}")
     return 0

@@ -107,13 +107,13 @@ def _plots(rows: Sequence[Mapping[str, Any]], spec: Mapping[str, Any], units: Ma
     return written
 
 
-def _table(header: Sequence[str], body: Sequence[Sequence[Any]]) -> str:
+def html_table(header: Sequence[str], body: Sequence[Sequence[Any]]) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
     cells = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in body)
     return f"<table border='1' cellpadding='3'><tr>{head}</tr>{cells}</table>"
 
 
-def _cell(value: Any) -> str:
+def cell_text(value: Any) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
@@ -130,22 +130,23 @@ def write_sweep_report(rows: Sequence[Mapping[str, Any]], spec: Mapping[str, Any
     plots = _plots(rows, spec, units, out)
     command = f"scripts/dcsteer sweep {spec_path or 'SPEC.yaml'} --rerun"
     table = [[*key.split("/"), g["runs"], g["failed"],
-              *(_cell(g[f"true_rms_{k}"]) if g[f"true_rms_{k}"] is not None else "-" for k in ("p50", "p95", "max")),
+              *(cell_text(g[f"true_rms_{k}"]) if g[f"true_rms_{k}"] is not None else "-"
+                for k in ("p50", "p95", "max")),
               units.get(key.split("/")[1], "")] for key, g in summary["groups"].items()]
     sections = ["<h2>True RMS error per law and test</h2>"
-                + _table(["law", "test", "runs", "failed", "p50", "p95", "max", "unit"], table)]
+                + html_table(["law", "test", "runs", "failed", "p50", "p95", "max", "unit"], table)]
     for law in laws:
         for test in tests:
             worst = worst_runs(rows, law, test)
             if worst:
-                body = [[r["run"], _cell(r["true_rms"]), *(_cell(r[f"drawn_{p}"]) for p in parameters),
+                body = [[r["run"], cell_text(r["true_rms"]), *(cell_text(r[f"drawn_{p}"]) for p in parameters),
                          f"{command} {r['run']}"] for r in worst]
                 sections.append(f"<h3>Worst plants: {html.escape(law)}, {html.escape(test)}</h3>"
-                                + _table(["run", f"true RMS ({units.get(test, '')})", *parameters, "reproduce"],
+                                + html_table(["run", f"true RMS ({units.get(test, '')})", *parameters, "reproduce"],
                                          body))
     failed = [r for r in rows if r.get("error") is not None]
     if failed:
-        sections.append("<h2>Failed runs</h2>" + _table(["run", "error"], [[r["run"], r["error"]] for r in failed]))
+        sections.append("<h2>Failed runs</h2>" + html_table(["run", "error"], [[r["run"], r["error"]] for r in failed]))
     drawn = ", ".join(f"{name} {kind} {bounds}" for name, d in spec["parameters"].items() for kind, bounds in d.items())
     images = "".join(f'<h3>{p.stem.replace("_", " ")}</h3><img alt="{p.stem}" '
                      f'src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}">' for p in plots)

@@ -143,10 +143,11 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _scenarios(_args: argparse.Namespace) -> int:
-    from dcsteer_bringup.sim import fault_kinds, scenarios
+    from dcsteer_bringup.sim import fault_kinds
+    from dcsteer_plant.scenario_presets import scenario_presets
 
     print("scenarios (--scenario):")
-    for name, preset in scenarios().items():
+    for name, preset in scenario_presets().items():
         print(f"  {name:20s} {preset['description']} ({preset['speed_m_s']:g} m/s, {preset['duration_s']:g} s)")
     print("faults (--fault KIND[:TARGET[:MAGNITUDE]]@SECONDS):")
     for kind, meaning in fault_kinds():

@@ -17,6 +17,7 @@ from dcsteer_bringup.run_profile import (
 )
 from dcsteer_common.config import share_path
 from dcsteer_common.graph_nodes import GRAPH_NODES
+from dcsteer_plant.scenario_presets import scenario_presets
 
 CONTROLLERS = ("arc2", "arc1", "pid")
 ACTUATORS = ("single_rack", "linear")
@@ -97,12 +98,6 @@ def apply_layout(nodes: list[dict[str, Any]], layout: str, plant_side: str,
     return sorted(placed, key=lambda n: n["name"] == plant_side and layout == "composed")
 
 
-def scenarios() -> dict[str, dict[str, Any]]:
-    """The scenario presets (share/dcsteer_plant/config/scenarios.yaml)."""
-    document = yaml.safe_load(share_path("dcsteer_plant", "config/scenarios.yaml").read_text())
-    return dict(document["scenarios"])
-
-
 def fault_kinds() -> list[tuple[str, str]]:
     """Fault kinds with their one-line meaning, from the FaultInjection message definition."""
     lines = share_path("dcsteer_msgs", "msg/FaultInjection.msg").read_text().splitlines()
@@ -167,7 +162,7 @@ def run_sim(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"dcsteer sim: refused {exc}")
         return 2
-    presets = scenarios()
+    presets = scenario_presets()
     preset = presets[args.scenario]
     run_dir = run_directory(args.out, args.scenario, "sim")
     if run_dir is None:
@@ -238,7 +233,7 @@ def add_process_option(parser: argparse.ArgumentParser) -> None:
 def add_parser(sub: Any) -> None:
     """The ``sim`` subcommand's options."""
     sim = sub.add_parser("sim", help="run the whole graph on the simulated truck, record it, report on it")
-    sim.add_argument("--scenario", default="double_lane_change", choices=list(scenarios()))
+    sim.add_argument("--scenario", default="double_lane_change", choices=list(scenario_presets()))
     sim.add_argument("--speed", type=float, metavar="M_S", help="truck speed, m/s (default: the scenario's)")
     sim.add_argument("--duration", type=float, metavar="SECONDS", help="simulated time (default: the scenario's)")
     sim.add_argument("--fault", action="append", default=[], metavar="KIND@SECONDS",
