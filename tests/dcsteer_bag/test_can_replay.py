@@ -130,3 +130,34 @@ def test_a_log_the_bridge_wrote_replays_to_the_topics_the_bridge_published(tmp_p
                 want, got = getattr(sent[stamp], signal.name), getattr(msg, signal.name)
                 assert (got == want if signal.length == 1 else math.isclose(got, want, abs_tol=signal.scale)), \
                     (topic, signal.name, stamp, got, want)
+
+
+def test_with_a_rate_the_decoded_log_is_played_onto_the_graph(tmp_path: Path, ros_node: Any, spin: Any) -> None:
+    from dcsteer_common.qos import SENSOR_QOS
+    from dcsteer_msgs.msg import ActuatorState
+
+    log = tmp_path / "truck.log"
+    _a_short_log(log)
+    heard: list[float] = []
+    ros_node.create_subscription(ActuatorState, "/actuator/state", lambda m: heard.append(m.position_m), SENSOR_QOS)
+    play = subprocess.Popen([sys.executable, "-m", "dcsteer_bringup.cli", "replay-can", str(log), "--rate", "0.5",
+                             "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    try:
+        assert spin(ros_node, lambda: len(heard) >= 9 or play.poll() is not None, 120.0)
+        output = play.communicate(timeout=120)[0]
+    finally:
+        if play.poll() is None:
+            play.kill()
+    assert play.returncode == 0, output[-3000:]
+    # What the bag holds (the frame with the wrong CRC refused), in the log's order.
+    recorded = [m.position_m for _, m in sorted(_fields(tmp_path / "out/bag", "/actuator/state").items())]
+    assert heard == recorded and len(recorded) == 9, (heard, recorded)
+
+
+def test_a_rate_out_of_range_is_refused_before_anything_is_decoded(tmp_path: Path) -> None:
+    log = tmp_path / "truck.log"
+    _a_short_log(log)
+    result = _cli("replay-can", str(log), "--rate", "0", "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and "refused --rate 0: allowed [0.01, 1000]" in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()

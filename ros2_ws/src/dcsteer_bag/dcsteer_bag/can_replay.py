@@ -95,13 +95,18 @@ def _type_name(msg_type: type) -> str:
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
 
+def output_dir(log: Path, out: str | None) -> Path:
+    """Where a replay of ``log`` writes its bag and report: ``out``, or next to the log, its name plus -replay."""
+    return Path(out).resolve() if out else log.parent / f"{log.stem}-replay"
+
+
 def main(args: argparse.Namespace) -> int:
     """``replay-can LOG [--out DIR] [--dbc FILE] [--accepted-sources ...]``: decode, write the bag and its
     report, print what was decoded and refused."""
     from dcsteer_bag.report import write_report
 
     log = Path(args.log).resolve()
-    out = Path(args.out).resolve() if args.out else log.parent / f"{log.stem}-replay"
+    out = output_dir(log, args.out)
     try:
         replay = replay_can_log(log, out / "bag", args.dbc, args.accepted_sources)
     except ValueError as exc:

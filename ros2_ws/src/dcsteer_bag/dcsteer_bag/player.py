@@ -70,22 +70,22 @@ class Player(Node):
             records = list(read_messages(Path(self.params.bag_path)))
         except (BagError, OSError) as exc:
             raise SystemExit(f"[player] cannot read bag {self.params.bag_path}: {exc}") from None
-        self._publishers: dict[str, Any] = {}
+        self._topic_publishers: dict[str, Any] = {}
         self.messages: list[tuple[int, str, bytes]] = []
         for schema, channel, message in records:
             if not include.search(channel.topic) or (exclude and exclude.search(channel.topic)):
                 continue
-            if channel.topic not in self._publishers:
+            if channel.topic not in self._topic_publishers:
                 try:
                     msg_type = message_class(schema.name if schema else "")
                 except ValueError as exc:
                     self._diagnostics.count(f"unplayable {channel.topic}", message=str(exc))
                     continue
                 qos = qos_from_metadata(channel.metadata.get("offered_qos_profiles", ""))
-                self._publishers[channel.topic] = self.create_publisher(msg_type, channel.topic, qos)
+                self._topic_publishers[channel.topic] = self.create_publisher(msg_type, channel.topic, qos)
             self.messages.append((message.log_time, channel.topic, message.data))
         self._clock = None
-        if self.params.publish_clock and "/clock" not in self._publishers:
+        if self.params.publish_clock and "/clock" not in self._topic_publishers:
             self._clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
 
     def play(self) -> int:
@@ -109,7 +109,7 @@ class Player(Node):
                 if self._clock is not None and log_time - last_clock >= clock_period_ns:
                     self._clock.publish(Clock(clock=to_time_msg(log_time)))
                     last_clock = log_time
-                self._publishers[topic].publish(data)
+                self._topic_publishers[topic].publish(data)
                 published += 1
                 if not running(self):
                     break

@@ -61,8 +61,21 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _replay_can(args: argparse.Namespace) -> int:
     from dcsteer_bag.can_replay import main as replay_can
+    from dcsteer_bag.can_replay import output_dir
+    from dcsteer_bag.player import PlayerParams
+    from dcsteer_common.spec import field_specs
 
-    return replay_can(args)
+    rate = dict(field_specs(PlayerParams))["rate"]
+    if args.rate is not None and not (rate.low or 0.0) <= args.rate <= (rate.high or float("inf")):
+        print(f"dcsteer replay-can: refused --rate {args.rate:g}: allowed {rate.describe_range()}", file=sys.stderr)
+        return 2
+    code = replay_can(args)
+    if code != 0 or args.rate is None:
+        return code
+    # Then the decoded topics on the graph at the log's timing times --rate, as `replay BAG --rate R` plays them.
+    bag = output_dir(Path(args.log).resolve(), args.out) / "bag"
+    return _replay(argparse.Namespace(bag=str(bag), through=None, set=[], out=str(bag.parent / "play"),
+                                      rate=args.rate, loop=False, start=0.0, no_clock=False, topics=None))
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -208,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     replay_can.add_argument("--dbc", default="", help="the frame database (default: the bridge's dcsteer.dbc)")
     replay_can.add_argument("--accepted-sources", default="", metavar="FRAME:ADDR,...;...",
                             help="J1939 source addresses accepted, as the bridge's can.accepted_sources")
+    replay_can.add_argument("--rate", type=float, metavar="R", help="then publish the decoded topics (and /clock) "
+                                                                     "at R times the log's timing, as replay does")
     replay_can.set_defaults(func=_replay_can)
 
     from dcsteer_bench.sweep import add_parser as add_sweep_parser
