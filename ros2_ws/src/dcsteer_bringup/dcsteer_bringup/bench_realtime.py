@@ -34,11 +34,10 @@ from pathlib import Path
 from typing import Any
 
 from dcsteer_bench.figure_table import emit_figures, machine
+from dcsteer_bringup.sim import CHAIN_CONTROLLERS
 
 _FIGURES = re.compile(r"\[(\w+)\]: real-time figures (\{.*\})")
 _PAUSES = re.compile(r"^\[(\w+)\] \[container\] collector pauses (\{.*\})", re.MULTILINE)
-#: Nodes whose held outputs count.
-CONTROLLERS = ("handwheel_feedback", "steering_controller", "swash_plate_controller")
 #: Targets of a run in real time.
 TARGETS: dict[str, Any] = {"overrun_share": 0.001, "held_on_stale_inputs": 0,
                            "sensor_to_valve_p99_us": {"sim": 1000, "can": 2000}, "tracking_error_rms_ratio": 1.2}
@@ -59,7 +58,7 @@ def held_and_stale(bag: Path) -> tuple[dict[str, int], int]:
     commands the CAN bridge dropped as stale (its last counts, summed over the command topics)."""
     from rosbags.highlevel import AnyReader
 
-    held = dict.fromkeys(CONTROLLERS, 0)
+    held = dict.fromkeys(CHAIN_CONTROLLERS, 0)  # the nodes whose held outputs count
     stale: dict[str, int] = {}
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic == "/diagnostics"]

@@ -17,11 +17,11 @@ from dcsteer_bringup.run_profile import (
 )
 from dcsteer_common.config import share_path
 from dcsteer_common.graph_nodes import GRAPH_NODES
+from dcsteer_common.limits import ACTUATORS
+from dcsteer_common.step_inputs import MODES
+from dcsteer_control.steering import CONTROLLERS
 from dcsteer_plant.scenario_presets import scenario_presets
 
-CONTROLLERS = ("arc2", "arc1", "pid")
-ACTUATORS = ("single_rack", "linear")
-MODES = ("lockstep", "realtime")
 PLANTS = ("sim", "can")
 #: The 1 kHz chain: the three control nodes and the node that speaks the plant's topics.
 CHAIN_CONTROLLERS = ("handwheel_feedback", "steering_controller", "swash_plate_controller")

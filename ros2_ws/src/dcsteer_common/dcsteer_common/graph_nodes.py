@@ -16,9 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dcsteer_common.config import share_path
-
-#: The actuators a file may be for (the plant's actuator_<name>.yaml, the controllers' _linear overrides).
-ACTUATORS = ("single_rack", "linear")
+from dcsteer_common.limits import ACTUATORS
 
 
 @dataclass(frozen=True)
