@@ -24,7 +24,7 @@ from typing import Any
 from dcsteer_failsafe.supervisor import Mode
 
 #: The pages with generated tables, relative to docs/.
-PAGES = ("benchmarks.md", "failsafe.md")
+PAGES = ("benchmarks.md", "failsafe.md", "sweeps.md")
 _BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
 
 #: bench tracking's tests in the order of the table, with the figure of chapter 5 each stands for.
@@ -207,6 +207,23 @@ def failsafe_fault_matrix(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def sweep_failsafe(doc: dict[str, Any]) -> str:
+    """A fail-safe sweep: per fallback the runs, the share that kept the lane (also by manoeuvre) and the front
+    axle's offset."""
+    manoeuvres = doc["spec"]["manoeuvres"]
+    lines = ["| fallback | runs | kept the lane | " + " | ".join(f"kept, {m}" for m in manoeuvres)
+             + " | offset p50 / p95 / max, m |", "| --- " * (4 + len(manoeuvres)) + "|"]
+    for fallback, g in doc["summary"]["groups"].items():
+        by = [_percent(g["kept_lane_share_by_manoeuvre"][m]) for m in manoeuvres]
+        offsets = " / ".join(_figure(g[k], 2) for k in ("offset_p50_m", "offset_p95_m", "offset_max_m"))
+        lines.append(f"| {fallback} | {g['runs']} | {_percent(g['kept_lane_share'])} | {' | '.join(by)} | {offsets} |")
+    return "\n".join(lines)
+
+
+def _percent(share: float | None) -> str:
+    return "-" if share is None else f"{share:.0%}"
+
+
 TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "tracking_perturbed": ("tracking.json", tracking_perturbed),
     "graph_layouts": ("graph.json", graph_layouts),
@@ -218,6 +235,7 @@ TABLES: dict[str, tuple[str, Callable[[dict[str, Any]], str]]] = {
     "failsafe_pull_over": ("failsafe.json", failsafe_pull_over),
     "failsafe_false_alarms": ("failsafe.json", failsafe_false_alarms),
     "failsafe_fault_matrix": ("failsafe.json", failsafe_fault_matrix),
+    "sweep_failsafe": ("sweep_failsafe.json", sweep_failsafe),
 }
 
 

@@ -246,19 +246,24 @@ def _plots(rows: Sequence[Mapping[str, Any]], spec: FailsafeSweepSpec, margin_m:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     from dcsteer_bench.sweep_report import ecdf
 
     fig, (hist, cdf) = plt.subplots(1, 2, figsize=(10, 3.4))
+    # Kept lanes are centimetres off, lost ones tens of metres: log-spaced bins, from 1 mm.
+    everything = [max(1e-3, float(r["front_axle_offset_max_m"])) for f in spec.fallbacks for r in finished(rows, f)]
+    bins = np.logspace(-3, math.log10(max([1.0, *everything])), 30)
     for fallback in spec.fallbacks:
-        offsets = [float(r["front_axle_offset_max_m"]) for r in finished(rows, fallback)]
+        offsets = [max(1e-3, float(r["front_axle_offset_max_m"])) for r in finished(rows, fallback)]
         if not offsets:
             continue
-        hist.hist(offsets, bins=min(30, max(5, len(offsets) // 5)), histtype="step", linewidth=1.5, label=fallback)
+        hist.hist(offsets, bins=bins, histtype="step", linewidth=1.5, label=fallback)
         x, p = ecdf(offsets)
         kept = sum(o <= margin_m for o in offsets) / len(offsets)
         cdf.step(x, p, where="post", label=f"{fallback}: {kept:.0%} kept the lane")
     for ax in (hist, cdf):
+        ax.set_xscale("log")
         ax.axvline(margin_m, color="k", linestyle="--", linewidth=1)
         ax.set_xlabel("front axle's largest offset from the path after the fault, m")
         ax.grid(True, alpha=0.3)
