@@ -276,7 +276,15 @@ def test_the_route_follows_the_readers_as_they_come_and_go() -> None:
     bus.deliver()
     to_dds = len(real.written) - 1
     assert 0 < to_dds < REROUTE_EVERY
-    assert len(tap_node.published[-1].topics) == REROUTE_EVERY - to_dds  # each message went one way only
+    assert sum(len(m.topics) for m in tap_node.published[1:]) == REROUTE_EVERY - to_dds  # each went one way only
+
+
+def test_the_publishers_look_at_their_readers_in_different_steps() -> None:
+    from dcsteer_common.composition import reroute_phase
+    from dcsteer_common.streams import STREAMS
+
+    phases = [reroute_phase(f"/{topic}") for topic in STREAMS]
+    assert all(0 <= p < REROUTE_EVERY for p in phases) and len(set(phases)) == len(phases)
 
 
 def test_a_long_pass_is_sent_in_bounded_tap_messages() -> None:

@@ -39,6 +39,7 @@ which in this graph is a wiring error (two plants). Raw subscriptions
 from __future__ import annotations
 
 import threading
+import zlib
 from array import array
 from collections import deque
 from collections.abc import Callable
@@ -63,7 +64,9 @@ TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=R
 #: than 16 (about a step): a 10 s sim takes 11 % less CPU (fewer writes, fewer wake-ups of the readers) in the
 #: same wall time.
 TAP_BATCH_MESSAGES = 256
-#: Publications between two looks at who reads a topic (a reader's node name may come after its match).
+#: Publications between two looks at who reads a topic (a reader's node name may come after its match). Each
+#: publisher looks at its own phase of them (:func:`reroute_phase`): the chain's publishers, all at 1 kHz and
+#: started together, once looked in the same step, a 1-2 ms burst of graph queries every second in real time.
 REROUTE_EVERY = 1000
 #: Messages one pass of in-process delivery runs at most: in lockstep the chain's messages beget each other
 #: step after step, and an unbounded pass never gave its host back its executor and its stop check (a
@@ -71,6 +74,11 @@ REROUTE_EVERY = 1000
 DELIVER_PASS_MESSAGES = 256
 #: How often a node looks for the taps of other processes, s (steady clock; until then it hears DDS).
 TAP_DISCOVERY_PERIOD_S = 0.2
+
+
+def reroute_phase(topic: str) -> int:
+    """Where in REROUTE_EVERY publications ``topic``'s publisher looks at its readers again: spread by topic."""
+    return zlib.crc32(topic.encode()) % REROUTE_EVERY
 
 
 @dataclass
@@ -100,7 +108,7 @@ class IntraProcessPublisher:
         self.local: list[_Subscriber] = []
         self._latched = latched  # a late reader needs the DDS history: never through the tap
         self._routed_readers = -1
-        self._publications = 0
+        self._publications = reroute_phase(self.topic_name)
         self._via_tap = False
 
     def publish(self, msg: Any) -> None:
