@@ -130,7 +130,7 @@ def test_each_core_gives_exactly_its_nodes_outputs_with_exactly_their_messages_f
 
 def test_a_plant_change_mid_run_changes_nothing_before_it_and_the_plant_after_it() -> None:
     params = fl60_parameters("linear")
-    worn = perturb_plant(params, replace(PlantPerturbation(1.0, 1.0, 1.0, 1.0, 0.0, 0.0), pump_leakage_factor=3.0))
+    worn = perturb_plant(params, replace(PlantPerturbation.none(), pump_leakage_factor=3.0))
     controllers = controller_parameters("linear", "arc2")
     steady = run_closed_loop(params, STEP, controllers, 0.6, seed=4, supervise=False)
     changed = run_closed_loop(params, STEP, controllers, 0.6, seed=4, supervise=False, plant_change=(0.3, worn))
@@ -156,3 +156,26 @@ def test_a_figure_holds_after_the_last_step_it_failed() -> None:
     assert holds_after_s(time_s, ok, 1.0) == 1.5  # failed last at 2.0 s: holds from 2.5 s, 1.5 s after 1.0 s
     assert holds_after_s(time_s, np.ones(10, dtype=bool), 1.0) == 0.0
     assert holds_after_s(time_s, ~np.eye(10, dtype=bool)[-1], 1.0) is None  # fails at the end: never holds
+
+
+def test_each_factor_of_a_perturbation_scales_its_parameters_and_none_changes_nothing() -> None:
+    from dcsteer_bench.ros_free_loop import PlantPerturbation, perturb_plant
+    from dcsteer_plant.truck_parameters import fl60_parameters
+
+    params = fl60_parameters("single_rack")
+    assert perturb_plant(params, PlantPerturbation.none(1000.0)) == params
+    changed = perturb_plant(params, replace(PlantPerturbation.none(), piston_friction_factor=2.0,
+                                            cornering_stiffness_factor=0.7, patch_stiffness_factor=10.0,
+                                            scrub_friction_factor=1.75, sensor_noise_factor=0.5))
+    assert changed.actuator.coulomb_friction_n == 2.0 * params.actuator.coulomb_friction_n
+    assert changed.actuator.breakaway_friction_n == 2.0 * params.actuator.breakaway_friction_n
+    for axle in ("front", "drive", "rear"):
+        name = f"{axle}_cornering_stiffness_n_rad"
+        assert getattr(changed.vehicle, name) == pytest.approx(0.7 * getattr(params.vehicle, name))
+    geometry = changed.steering_geometry
+    assert geometry.scrub_torsional_stiffness_nm_rad == 10.0 * params.steering_geometry.scrub_torsional_stiffness_nm_rad
+    assert geometry.scrub_friction_coefficient == pytest.approx(1.4)  # 0.8 x 1.75, under the 1.5 cap
+    assert changed.sensors.beta.noise_std == 0.5 * params.sensors.beta.noise_std
+    dry = replace(params, steering_geometry=replace(params.steering_geometry, scrub_friction_coefficient=1.0))
+    capped = perturb_plant(dry, replace(PlantPerturbation.none(), scrub_friction_factor=1.8))
+    assert capped.steering_geometry.scrub_friction_coefficient == 1.5  # the parameter's limit

@@ -26,6 +26,13 @@ bench:
     # Pump speed swept 600 to 2000 rpm during the run (appendix A's idle up).
     engine_speed_start_rpm: 600.0
     engine_speed_end_rpm: 2000.0
+    # The corner keeps the piston's friction, the tires, the contact patch and the sensors' noise nominal:
+    # the hydraulics are what ARC adapts to; a sweep (sweep_robustness.yaml) draws the rest.
+    piston_friction_factor: 1.0
+    cornering_stiffness_factor: 1.0
+    patch_stiffness_factor: 1.0
+    scrub_friction_factor: 1.0
+    sensor_noise_factor: 1.0
   # Assumption: nominal runs at 1000 rpm, the speed the PID was tuned at (arc_controller.yaml).
   nominal_engine_speed_rpm: 1000.0
   adaptation:

@@ -53,7 +53,13 @@ from typing import Any
 import numpy as np
 
 from dcsteer_bench.bench_tracking import flow_residual_ratio_max, machine
-from dcsteer_bench.ros_free_loop import ClosedLoopRun, ControllerParameters, controller_parameters, run_closed_loop
+from dcsteer_bench.ros_free_loop import (
+    ClosedLoopRun,
+    ControllerParameters,
+    controller_parameters,
+    run_closed_loop,
+    with_sensor_noise,
+)
 from dcsteer_failsafe.supervisor import FRONT_FAULT_NAMES, REPORTED_CONDITION_NAMES, Mode
 from dcsteer_plant.driver import (
     Gate,
@@ -293,14 +299,6 @@ FALSE_ALARM_SCENARIOS = {
 FALSE_ALARM_SEEDS = 4
 FALSE_ALARM_NOISE_FACTOR = 2.0
 FALSE_ALARM_DURATION_S = 10.0
-
-
-def with_sensor_noise(params: TruckParameters, factor: float) -> TruckParameters:
-    """``params`` with every sensor channel's noise standard deviation times ``factor``."""
-    sensors = params.sensors
-    channels = {f.name: getattr(sensors, f.name) for f in dataclasses.fields(sensors)}
-    scaled = {name: dataclasses.replace(c, noise_std=c.noise_std * factor) for name, c in channels.items()}
-    return dataclasses.replace(params, sensors=dataclasses.replace(sensors, **scaled))
 
 
 def false_alarm_row(name: str, seed: int, faults: Sequence[Fault] = ()) -> dict[str, Any]:

@@ -246,7 +246,7 @@ def simulate_change(settings: BenchSettings, test: TrackingTest, controller: str
     """``test`` with ``controller``, the pump speed held, the plant stepped to the perturbation's ``change``
     (a factor of CHANGES) at ``change_s``."""
     params = fl60_parameters(test.actuator)
-    identity = PlantPerturbation(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
+    identity = PlantPerturbation.none()
     changed = perturb_plant(params, replace(identity, **{change: getattr(settings.perturbation, change)}))
     adaptation = settings.adaptation
     return run_closed_loop(

@@ -127,13 +127,37 @@ class PlantPerturbation:
     viscous_damping_factor: float = quantity(0.0, 10.0, "1", "the cylinder's viscous damping b times this")
     engine_speed_start_rpm: float = quantity(0.0, 3000.0, "rev/min", "pump speed at the start of the sweep")
     engine_speed_end_rpm: float = quantity(0.0, 3000.0, "rev/min", "pump speed at the end of the run")
+    piston_friction_factor: float = quantity(0.0, 5.0, "1", "the piston's sliding and breakaway friction times this")
+    cornering_stiffness_factor: float = quantity(0.2, 5.0, "1", "every axle's tire cornering stiffness times this")
+    patch_stiffness_factor: float = quantity(0.01, 50.0, "1", "the contact patch's twist stiffness (dry park) times "
+                                             "this")
+    scrub_friction_factor: float = quantity(0.1, 1.8, "1", "the tire-road friction of the dry-park twist times this "
+                                            "(at most its 1.5 limit)")
+    sensor_noise_factor: float = quantity(0.0, 10.0, "1", "every sensor channel's noise standard deviation times "
+                                          "this")
+
+    @classmethod
+    def none(cls, engine_speed_rpm: float = 0.0) -> PlantPerturbation:
+        """No change of the plant (every factor 1), the pump speed at ``engine_speed_rpm`` start and end."""
+        factors = {f.name: 1.0 for f in dataclasses.fields(cls)}
+        return cls(**{**factors, "engine_speed_start_rpm": engine_speed_rpm, "engine_speed_end_rpm": engine_speed_rpm})
+
+
+def with_sensor_noise(params: TruckParameters, factor: float) -> TruckParameters:
+    """``params`` with every sensor channel's noise standard deviation times ``factor``."""
+    sensors = params.sensors
+    channels = {f.name: getattr(sensors, f.name) for f in dataclasses.fields(sensors)}
+    scaled = {name: replace(c, noise_std=c.noise_std * factor) for name, c in channels.items()}
+    return replace(params, sensors=replace(sensors, **scaled))
 
 
 def perturb_plant(params: TruckParameters, perturbation: PlantPerturbation) -> TruckParameters:
-    """The plant with bulk modulus, pump leakage, equivalent mass and viscous damping scaled.
+    """The plant with bulk modulus, pump leakage, equivalent mass, viscous damping, the piston's friction, the
+    tires' cornering stiffness, the contact patch and the sensors' noise scaled.
 
     The equivalent mass (4.16) is scaled exactly by scaling both of its parts,
-    the moving mass and the road wheels' yaw inertia.
+    the moving mass and the road wheels' yaw inertia. The dry-park twist's
+    friction is capped at its parameter's limit (1.5).
     """
     p = perturbation
     leak = p.pump_leakage_factor
@@ -149,12 +173,22 @@ def perturb_plant(params: TruckParameters, perturbation: PlantPerturbation) -> T
         params.actuator,
         moving_mass_kg=params.actuator.moving_mass_kg * p.equivalent_mass_factor,
         viscous_damping_n_s_m=params.actuator.viscous_damping_n_s_m * p.viscous_damping_factor,
+        coulomb_friction_n=params.actuator.coulomb_friction_n * p.piston_friction_factor,
+        breakaway_friction_n=params.actuator.breakaway_friction_n * p.piston_friction_factor,
     )
+    g = params.steering_geometry
     geometry = replace(
-        params.steering_geometry,
-        road_wheel_yaw_inertia_kg_m2=params.steering_geometry.road_wheel_yaw_inertia_kg_m2 * p.equivalent_mass_factor,
+        g, road_wheel_yaw_inertia_kg_m2=g.road_wheel_yaw_inertia_kg_m2 * p.equivalent_mass_factor,
+        scrub_torsional_stiffness_nm_rad=g.scrub_torsional_stiffness_nm_rad * p.patch_stiffness_factor,
+        scrub_friction_coefficient=min(1.5, g.scrub_friction_coefficient * p.scrub_friction_factor),
     )
-    return replace(params, pump=pump, circuit=circuit, actuator=actuator, steering_geometry=geometry)
+    v, c = params.vehicle, p.cornering_stiffness_factor
+    vehicle = replace(v, front_cornering_stiffness_n_rad=v.front_cornering_stiffness_n_rad * c,
+                      drive_cornering_stiffness_n_rad=v.drive_cornering_stiffness_n_rad * c,
+                      rear_cornering_stiffness_n_rad=v.rear_cornering_stiffness_n_rad * c)
+    changed = replace(params, pump=pump, circuit=circuit, actuator=actuator, steering_geometry=geometry,
+                      vehicle=vehicle)
+    return with_sensor_noise(changed, p.sensor_noise_factor)
 
 
 def sweep_engine(scenario: Scenario, perturbation: PlantPerturbation, duration_s: float) -> Scenario:

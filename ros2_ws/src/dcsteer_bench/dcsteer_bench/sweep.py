@@ -35,7 +35,7 @@ import os
 import sys
 import time
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -92,10 +92,8 @@ class SweepSpec:
         from dcsteer_bench.ros_free_loop import PlantPerturbation
 
         rng = draw_generator(self.seed, plant)
-        values: dict[str, float] = {f.name: 1.0 for f in fields(PlantPerturbation)}
-        values["engine_speed_start_rpm"] = values["engine_speed_end_rpm"] = nominal_engine_speed_rpm
-        values.update({d.parameter: d.sample(rng) for d in self.draws})
-        return PlantPerturbation(**values)
+        return replace(PlantPerturbation.none(nominal_engine_speed_rpm), **{d.parameter: d.sample(rng)
+                                                                            for d in self.draws})
 
     def run_ids(self) -> list[str]:
         """Every run of the sweep, plant by plant."""
