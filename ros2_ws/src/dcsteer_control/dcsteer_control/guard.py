@@ -33,9 +33,10 @@ def input_fault(inputs: Any, timeout_s: float, dt_s: float, optional: Collection
     The age is the age of the oldest message the inputs were taken from; an
     input older than the deadline counts as missing.
     """
-    values = [getattr(inputs, f.name) for f in dataclasses.fields(inputs) if f.name not in optional]
-    if not all(math.isfinite(v) for v in values if isinstance(v, float | int)):
-        return InputFault.NOT_FINITE
+    for name in _field_names(type(inputs)):
+        value = getattr(inputs, name)
+        if isinstance(value, float) and not math.isfinite(value) and name not in optional:
+            return InputFault.NOT_FINITE
     if inputs.input_age_s > timeout_s or inputs.input_age_s < 0.0:
         return InputFault.STALE
     if not (math.isfinite(dt_s) and dt_s > 0.0):
@@ -45,8 +46,19 @@ def input_fault(inputs: Any, timeout_s: float, dt_s: float, optional: Collection
 
 def all_finite(output: object) -> bool:
     """True if every number of an output dataclass is finite (huge finite inputs can still make inf - inf)."""
-    values = [getattr(output, f.name) for f in dataclasses.fields(output)]  # type: ignore[arg-type]
-    return all(math.isfinite(v) for v in values if isinstance(v, float | int) and not isinstance(v, bool))
+    return all(math.isfinite(value) for name in _field_names(type(output))
+               if isinstance(value := getattr(output, name), float))
+
+
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    """The field names of a dataclass type, looked up once (``dataclasses.fields`` builds a tuple each call)."""
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))
+    return names
 
 
 def saturate(value: float, limit: float) -> tuple[float, bool]:
@@ -86,22 +98,27 @@ class LastSafeOutput(Generic[OutputT]):
     def __init__(self, fallback: OutputT) -> None:
         self._fallback = fallback
         self._last = fallback
+        self._safe: dict[str, Any] = {}
         self.held_count = 0
 
     def reset(self) -> None:
         """Forget the last output and the count."""
         self._last = self._fallback
+        self._safe = {}
         self.held_count = 0
 
-    def remember(self, output: OutputT) -> None:
-        """Store the form of a good output that is safe to repeat."""
+    def remember(self, output: OutputT, **safe: Any) -> None:
+        """Store a good output and what makes it safe to repeat (``safe``: fields to set, e.g. a rate to 0),
+        applied only when it is repeated: every good step stores one."""
         self._last = output
+        self._safe = safe
 
     def hold(self, fault: InputFault) -> OutputT:
-        """Count one held step and return the stored output marked with ``fault``."""
+        """Count one held step and return the stored output in its safe form, marked with ``fault``."""
         self.held_count += 1
         held: OutputT = dataclasses.replace(
             self._last,  # type: ignore[type-var]
+            **self._safe,
             inputs_valid=False,
             fault=fault,
             held_count=self.held_count,

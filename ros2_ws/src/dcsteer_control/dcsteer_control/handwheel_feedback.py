@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
@@ -294,7 +294,7 @@ class HandwheelFeedback:
         )
         if not all_finite(output):
             return self._last.hold(InputFault.OUTPUT_NOT_FINITE)
-        self._last.remember(replace(output, velocity_m_s=0.0, feel_torque_nm=0.0, torque_saturated=False))
+        self._last.remember(output, velocity_m_s=0.0, feel_torque_nm=0.0, torque_saturated=False)
         return output
 
     def _feel_torque(self, inputs: HandwheelInputs, speed_m_s: float, ratio: float, dt_s: float) -> float:

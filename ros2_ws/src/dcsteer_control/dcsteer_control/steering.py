@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
@@ -189,6 +189,5 @@ class SteeringController:
             fault=InputFault.NONE,
             held_count=self._last.held_count,
         )
-        self._last.remember(replace(output, beta_command=0.0, beta_feedforward=0.0, beta_feedback=0.0,
-                                    saturated=False))
+        self._last.remember(output, beta_command=0.0, beta_feedforward=0.0, beta_feedback=0.0, saturated=False)
         return output

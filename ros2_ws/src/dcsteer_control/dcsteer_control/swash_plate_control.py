@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from dcsteer_common.limits import SteeringLimits
@@ -227,7 +227,7 @@ class SwashPlateController:
         )
         if not all_finite(output):
             return self._last.hold(InputFault.OUTPUT_NOT_FINITE)
-        self._last.remember(replace(output, valve_voltage_v=0.0, saturated=False))
+        self._last.remember(output, valve_voltage_v=0.0, saturated=False)
         return output
 
 
