@@ -52,12 +52,14 @@ def main(argv: list[str] | None = None) -> int:
         dask_s = time.perf_counter() - start
     failed = sum(r["error"] is not None for r in serial)
     serial_rate = len(runs) / serial_s
-    dask_rate_per_core = len(runs) / dask_s / cores
+    # Dask's rate over its own part (cluster start, runs, close); the table and the report come after it.
+    dask_rate_per_core = len(runs) / done["computed_s"] / cores
     full_runs = FULL_SWEEP_PLANTS * len(spec.tests) * len(spec.laws)
     results: dict[str, Any] = {
         "benchmark": "sweep", **host, "spec": spec_path.name, "plants_timed": args.plants,
         "runs": len(runs), "failed_serial": failed, "failed_dask": sum(g["failed"] for g in done["groups"].values()),
-        "serial_s": serial_s, "dask_s": dask_s, "serial_runs_per_s": serial_rate,
+        "serial_s": serial_s, "dask_s": done["computed_s"], "table_and_report_s": dask_s - done["computed_s"],
+        "serial_runs_per_s": serial_rate,
         "dask_runs_per_s_per_core": dask_rate_per_core, "dask_overhead": 1.0 - dask_rate_per_core / serial_rate,
         "full_sweep_runs": full_runs, "full_sweep_s": full_runs / (dask_rate_per_core * cores), "targets": TARGETS,
     }

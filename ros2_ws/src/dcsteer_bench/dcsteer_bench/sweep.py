@@ -313,6 +313,7 @@ def run_sweep(spec: SweepSpec | FailsafeSweepSpec, out: Path, *, resume: bool, s
     wanted = spec.run_ids()
     todo = [r for r in wanted if r not in done]
     progress = _Progress(len(wanted), len(wanted) - len(todo))
+    computing = time.monotonic()
     if todo:
         from dask.distributed import as_completed
 
@@ -332,6 +333,7 @@ def run_sweep(spec: SweepSpec | FailsafeSweepSpec, out: Path, *, resume: bool, s
             client.close()
             if scheduler is None and client.cluster is not None:
                 client.cluster.close()
+    computed_s = time.monotonic() - computing  # Dask's part: the cluster's start, the runs, its close
     rows = _write_table(out, runs_dir, spec)
     if isinstance(spec, failsafe_sweep.FailsafeSweepSpec):
         summary = failsafe_sweep.summarize(rows, spec)
@@ -342,7 +344,7 @@ def run_sweep(spec: SweepSpec | FailsafeSweepSpec, out: Path, *, resume: bool, s
         write_sweep_report(rows, spec.as_json(), summary, {name: test.unit for name, test in tests.items()},
                            out / "report", spec_path=spec_path)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return {"computed": len(todo), "skipped": len(wanted) - len(todo), **summary}
+    return {"computed": len(todo), "skipped": len(wanted) - len(todo), "computed_s": computed_s, **summary}
 
 
 def _write_table(out: Path, runs_dir: Path, spec: SweepSpec | FailsafeSweepSpec) -> list[dict[str, Any]]:
