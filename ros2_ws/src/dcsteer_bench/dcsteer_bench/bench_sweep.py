@@ -1,13 +1,16 @@
 """``scripts/dcsteer bench sweep``: what Dask costs a robustness sweep, and how long the full one takes here.
 
 The same runs of ``sweep_robustness.yaml`` (its first ``--plants`` plants,
-every test and law) twice, in turn: one after the other in this process
-(:func:`dcsteer_bench.sweep.run_row`, the loop's own rate), then as a sweep
-on a LocalCluster of one worker a core (:func:`dcsteer_bench.sweep.run_sweep`,
-rows written and the report drawn as a user's sweep does). Figures: runs per
-second per core of each, Dask's overhead (one less the ratio of the two),
-and a sweep of 1,000 plants (the spec's tests and laws) extrapolated at
-the cluster's rate, against the targets.
+every test and law) three times, in turn: one after the other in this
+process (:func:`dcsteer_bench.sweep.run_row`, the loop's own rate), in a
+pool of plain processes, one a core (what the machine's cores give in
+parallel, without Dask), then as a sweep on a LocalCluster of one worker a
+core (:func:`dcsteer_bench.sweep.run_sweep`, rows written and the report
+drawn as a user's sweep does; Dask's part timed without the table and the
+report). Figures: runs per second per core of each, Dask's overhead against
+the single process (the target) and against the plain pool, and a sweep
+of 1,000 plants (the spec's tests and laws) extrapolated at the cluster's
+rate, against the targets.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import argparse
 import os
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     serial = [spec.row(name, host["commit"] or "unknown") for name in runs]
     serial_s = time.perf_counter() - start
+    start = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=cores) as pool:
+        list(pool.map(spec.row, runs, [host["commit"] or "unknown"] * len(runs)))
+    pool_s = time.perf_counter() - start
     with tempfile.TemporaryDirectory(prefix="dcsteer-bench-sweep-") as tmp:
         start = time.perf_counter()
         done = run_sweep(spec, Path(tmp) / "sweep", resume=False, workers=cores)
@@ -54,20 +62,25 @@ def main(argv: list[str] | None = None) -> int:
     serial_rate = len(runs) / serial_s
     # Dask's rate over its own part (cluster start, runs, close); the table and the report come after it.
     dask_rate_per_core = len(runs) / done["computed_s"] / cores
+    pool_rate_per_core = len(runs) / pool_s / cores
     full_runs = FULL_SWEEP_PLANTS * len(spec.tests) * len(spec.laws)
     results: dict[str, Any] = {
         "benchmark": "sweep", **host, "spec": spec_path.name, "plants_timed": args.plants,
         "runs": len(runs), "failed_serial": failed, "failed_dask": sum(g["failed"] for g in done["groups"].values()),
         "serial_s": serial_s, "dask_s": done["computed_s"], "table_and_report_s": dask_s - done["computed_s"],
-        "serial_runs_per_s": serial_rate,
+        "serial_runs_per_s": serial_rate, "pool_s": pool_s, "pool_runs_per_s_per_core": pool_rate_per_core,
+        "dask_overhead_over_pool": 1.0 - dask_rate_per_core / pool_rate_per_core,
         "dask_runs_per_s_per_core": dask_rate_per_core, "dask_overhead": 1.0 - dask_rate_per_core / serial_rate,
         "full_sweep_runs": full_runs, "full_sweep_s": full_runs / (dask_rate_per_core * cores), "targets": TARGETS,
     }
     rows = [
         (f"runs ({args.plants} plants x tests x laws), failed", f"{len(runs)}, {failed}", ""),
         ("one process: runs per second", f"{serial_rate:.3f}", ""),
+        (f"{cores} plain processes: runs per second per core", f"{pool_rate_per_core:.3f}", ""),
         (f"LocalCluster, {cores} workers: runs per second per core", f"{dask_rate_per_core:.3f}", ""),
-        ("Dask's overhead per core", f"{results['dask_overhead']:.3f}", f"<= {TARGETS['dask_overhead']:g}"),
+        ("Dask's overhead per core, against one process", f"{results['dask_overhead']:.3f}",
+         f"<= {TARGETS['dask_overhead']:g}"),
+        ("Dask's overhead per core, against the plain processes", f"{results['dask_overhead_over_pool']:.3f}", ""),
         (f"{FULL_SWEEP_PLANTS} plants ({full_runs} runs) at that rate, min", f"{results['full_sweep_s'] / 60:.1f}",
          f"<= {TARGETS['full_sweep_s'] / 60:g}"),
     ]
