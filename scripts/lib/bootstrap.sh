@@ -58,7 +58,15 @@ _package_hash() {
 }
 
 _ensure_build() {
-  local changed=() pkg name want have
+  local changed=() pkg name want have installed
+  # A package gone from src would stay installed, on AMENT_PREFIX_PATH with its old modules: removed with it.
+  for installed in "${DCSTEER_WS}"/install/*/; do
+    name="$(basename "${installed}")"
+    if [[ -d "${installed}share/${name}" && ! -d "${DCSTEER_WS}/src/${name}" ]]; then
+      _say "removing the install of ${name}, a package no longer in ros2_ws/src"
+      rm -rf "${installed}" "${DCSTEER_WS}/build/${name}" "${DCSTEER_STATE}/build-${name}.sha256"
+    fi
+  done
   for pkg in "${DCSTEER_WS}"/src/*/; do
     name="$(basename "${pkg}")"
     want="$(_package_hash "${pkg}")"

@@ -132,6 +132,7 @@ def test_a_log_the_bridge_wrote_replays_to_the_topics_the_bridge_published(tmp_p
                     (topic, signal.name, stamp, got, want)
 
 
+@pytest.mark.graph
 def test_with_a_rate_the_decoded_log_is_played_onto_the_graph(tmp_path: Path, ros_node: Any, spin: Any) -> None:
     from dcsteer_common.qos import SENSOR_QOS
     from dcsteer_msgs.msg import ActuatorState

@@ -27,6 +27,8 @@ SPEC: dict[str, Any] = {
     ({"faults": ["pump_loss@2"]}, "faults entry 'pump_loss@2': the time is drawn (fault_at_s)"),
     ({"faults": ["pump_lost"]}, "faults entry 'pump_lost': fault 'pump_lost@0': kind 'pump_lost' is not one of"),
     ({"faults": []}, "faults must be a non-empty list"),
+    ({"faults": ["sensor_stuck:pump_speed"]}, "'sensor_stuck:pump_speed' does not lose the front; allowed: hose_b"),
+    ({"faults": ["-pump_loss"]}, "'-pump_loss' does not lose the front"),
     ({"speed_m_s": [25.0, 10.0]}, "speed_m_s = [25, 10] is empty or inverted"),
     ({"speed_m_s": [10.0, 50.0]}, "speed_m_s = [10, 50] leaves the allowed [1, 35]"),
     ({"speed_m_s": 20.0}, "speed_m_s = 20.0 must be [LOW, HIGH] within [1, 35]"),

@@ -92,3 +92,19 @@ def test_bad_inputs_command_zero_volts(
         assert held.valve_voltage_v == 0.0 and not held.inputs_valid and held.fault is InputFault.NOT_FINITE
     stale = controller.update(SwashPlateInputs(0.5, 0.0, 1.0), DT_S)
     assert stale.fault is InputFault.STALE and stale.held_count == 4
+
+
+def test_a_held_output_safe_form_naming_no_field_of_the_output_is_refused_when_stored(
+    swash_parameters: SwashPlateParameters, limits: SteeringLimits
+) -> None:
+    from dcsteer_control.guard import LastSafeOutput
+
+    fallback = SwashPlateController(swash_parameters, limits).update(SwashPlateInputs(0.5, 0.0, 0.0), DT_S)
+    last = LastSafeOutput(fallback)
+    with pytest.raises(TypeError, match="cannot hold with valve_volts set"):
+        last.remember(fallback, valve_volts=0.0)
+    with pytest.raises(TypeError, match="cannot hold with fault set"):
+        last.remember(fallback, fault=InputFault.NONE)
+    last.remember(fallback, valve_voltage_v=0.0)
+    held = last.hold(InputFault.STALE)
+    assert (held.valve_voltage_v, held.fault, held.held_count, held.inputs_valid) == (0.0, InputFault.STALE, 1, False)

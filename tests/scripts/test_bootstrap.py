@@ -46,3 +46,17 @@ def test_wrong_python_is_refused(tmp_path: Path) -> None:
                             capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 3
     assert "is not CPython 3.11" in result.stderr
+
+
+def test_the_install_of_a_package_gone_from_src_is_removed() -> None:
+    ghost = REPO / "ros2_ws/install/dcsteer_gone"
+    (ghost / "share/dcsteer_gone").mkdir(parents=True)
+    try:
+        result = subprocess.run(["bash", "-c", f"source {REPO}/scripts/lib/bootstrap.sh"], capture_output=True,
+                                text=True, timeout=600, check=False, env=dict(os.environ))
+        assert result.returncode == 0, result.stderr[-2000:]
+        assert "removing the install of dcsteer_gone, a package no longer in ros2_ws/src" in result.stderr
+        assert not ghost.exists()
+        assert (REPO / "ros2_ws/install/dcsteer_common/share/dcsteer_common").is_dir()  # the others stay
+    finally:
+        shutil.rmtree(ghost, ignore_errors=True)

@@ -16,6 +16,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-can</exec_depend>
   <!-- From PyPI only (no rosdep key), pinned in requirements/lock.txt, which scripts/dcsteer installs: cantools (the DBC), python-can-remote (the simulated bus on 127.0.0.1), autosar-e2e (the frames' E2E protection). -->

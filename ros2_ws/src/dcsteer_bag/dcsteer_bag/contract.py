@@ -10,7 +10,7 @@ from dcsteer_bag.bag import header_stamp_ns, mcap_file
 from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, STREAMS, streams_at
 
 #: The control nodes a replay can run through: each reads only the graph's streams, and its name is its executable
-#: (:data:`dcsteer_common.graph_nodes.GRAPH_NODES`).
+#: (:data:`dcsteer_common.node_launch.NODE_LAUNCHES`).
 REPLAYABLE_NODES = ("handwheel_feedback", "steering_controller", "swash_plate_controller", "failsafe_supervisor")
 
 

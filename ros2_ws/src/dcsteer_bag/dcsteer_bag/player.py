@@ -84,9 +84,9 @@ class Player(Node):
                 qos = qos_from_metadata(channel.metadata.get("offered_qos_profiles", ""))
                 self._topic_publishers[channel.topic] = self.create_publisher(msg_type, channel.topic, qos)
             self.messages.append((message.log_time, channel.topic, message.data))
-        self._clock = None
+        self._clock_publisher = None
         if self.params.publish_clock and "/clock" not in self._topic_publishers:
-            self._clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+            self._clock_publisher = self.create_publisher(Clock, "/clock", CLOCK_QOS)
 
     def play(self) -> int:
         """Publish every selected message at its time; return how many were published."""
@@ -106,8 +106,8 @@ class Player(Node):
                 due = wall_start + (log_time - first) / 1e9 / self.params.rate
                 while (delay := due - time.monotonic()) > 0 and running(self):
                     wait_unless_stopped(min(delay, 0.05))
-                if self._clock is not None and log_time - last_clock >= clock_period_ns:
-                    self._clock.publish(Clock(clock=to_time_msg(log_time)))
+                if self._clock_publisher is not None and log_time - last_clock >= clock_period_ns:
+                    self._clock_publisher.publish(Clock(clock=to_time_msg(log_time)))
                     last_clock = log_time
                 self._topic_publishers[topic].publish(data)
                 published += 1

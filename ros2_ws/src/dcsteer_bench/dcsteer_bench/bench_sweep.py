@@ -23,6 +23,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import pyarrow.parquet as pq
+
 #: Targets: Dask's overhead per core, and a sweep of FULL_SWEEP_PLANTS plants (the spec's tests and laws) here, s.
 TARGETS = {"dask_overhead": 0.10, "full_sweep_s": 1800.0}
 FULL_SWEEP_PLANTS = 1000
@@ -58,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         done = run_sweep(spec, Path(tmp) / "sweep", resume=False, workers=cores)
         dask_s = time.perf_counter() - start
+        in_workers_s = sum(pq.read_table(Path(tmp) / "sweep/sweep.parquet").column("wall_s").to_pylist())
+    # What a run costs in a worker against in this process, and the rest of Dask's part: its start and close,
+    # paid once a sweep (each worker a fresh interpreter importing the loop), so a long sweep amortizes it.
+    run_in_worker_ratio = in_workers_s / sum(r["wall_s"] for r in serial)
+    fixed_s = done["computed_s"] - in_workers_s / cores
     failed = sum(r["error"] is not None for r in serial)
     serial_rate = len(runs) / serial_s
     # Dask's rate over its own part (cluster start, runs, close); the table and the report come after it.
@@ -70,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         "serial_s": serial_s, "dask_s": done["computed_s"], "table_and_report_s": dask_s - done["computed_s"],
         "serial_runs_per_s": serial_rate, "pool_s": pool_s, "pool_runs_per_s_per_core": pool_rate_per_core,
         "dask_overhead_over_pool": 1.0 - dask_rate_per_core / pool_rate_per_core,
+        "run_in_worker_ratio": run_in_worker_ratio, "dask_fixed_s": fixed_s,
         "dask_runs_per_s_per_core": dask_rate_per_core, "dask_overhead": 1.0 - dask_rate_per_core / serial_rate,
         "full_sweep_runs": full_runs, "full_sweep_s": full_runs / (dask_rate_per_core * cores), "targets": TARGETS,
     }
@@ -81,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         ("Dask's overhead per core, against one process", f"{results['dask_overhead']:.3f}",
          f"<= {TARGETS['dask_overhead']:g}"),
         ("Dask's overhead per core, against the plain processes", f"{results['dask_overhead_over_pool']:.3f}", ""),
+        ("a run in a worker, against in one process (time)", f"{run_in_worker_ratio:.3f}", ""),
+        ("the cluster's start and close, once a sweep (s)", f"{fixed_s:.1f}", ""),
         (f"{FULL_SWEEP_PLANTS} plants ({full_runs} runs) at that rate, min", f"{results['full_sweep_s'] / 60:.1f}",
          f"<= {TARGETS['full_sweep_s'] / 60:g}"),
     ]

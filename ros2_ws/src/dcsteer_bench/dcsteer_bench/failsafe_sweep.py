@@ -118,17 +118,23 @@ def _interval(value: Any, key: str, allowed: tuple[float, float], where: str) ->
 
 
 def _faults(value: Any, where: str) -> tuple[str, ...]:
+    """The spec's faults, each one that loses the front (a front fault of bench failsafe's matrix, any magnitude)."""
+    from dcsteer_bench.bench_failsafe import MATRIX_FAULTS
     from dcsteer_plant.fault_schedule import parse_fault
 
+    front = {(m.kind, m.target) for m in MATRIX_FAULTS if m.front}
+    allowed = ", ".join(sorted(f"{kind}:{target}" if target else kind for kind, target in front))
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise SweepError(f"{where}: faults must be a non-empty list of KIND[:TARGET[:MAGNITUDE]]")
+        raise SweepError(f"{where}: faults must be a non-empty list of KIND[:TARGET[:MAGNITUDE]]; allowed: {allowed}")
     for text in value:
         if "@" in text:
             raise SweepError(f"{where}: faults entry {text!r}: the time is drawn (fault_at_s), write no @SECONDS")
         try:
-            parse_fault(f"{text}@0")
+            fault = parse_fault(f"{text}@0")
         except ValueError as exc:
             raise SweepError(f"{where}: faults entry {text!r}: {exc}") from None
+        if not fault.active or (fault.kind, fault.target) not in front:
+            raise SweepError(f"{where}: faults entry {text!r} does not lose the front; allowed: {allowed}")
     return tuple(dict.fromkeys(value))
 
 

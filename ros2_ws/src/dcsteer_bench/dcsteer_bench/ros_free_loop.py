@@ -27,7 +27,8 @@ lockstep mode (``graph_lockstep.yaml``), from the graph's own description
 A new field of a message, or a new node in ``NODE_STREAMS`` with its core
 here, is one edit. The robustness runs perturb the plant, never the
 controllers: :func:`perturb_plant` (bulk modulus, pump leakage, equivalent
-mass, viscous damping) and :func:`sweep_engine` (the pump speed ramp).
+mass, viscous damping, piston friction, tires, contact patch, sensor noise)
+and :func:`sweep_engine` (the pump speed ramp).
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ import numpy as np
 
 from dcsteer_common.config import share_path
 from dcsteer_common.graph import GraphTiming, lockstep_timing
-from dcsteer_common.graph_nodes import FRONT_SILENCE, GRAPH_NODES
 from dcsteer_common.limits import ACTUATORS, LIMITS_PREFIX, SteeringLimits
+from dcsteer_common.node_launch import FRONT_SILENCE, NODE_LAUNCHES
 from dcsteer_common.spec import build, load_yaml, quantity, read_parameter_file
 from dcsteer_common.streams import NODE_STREAMS, ON_CHANGE, STREAMS, TRUCK_COMMANDS, step_order
 from dcsteer_control.handwheel_feedback import HandwheelFeedback, HandwheelFeedbackParameters, HandwheelInputs
@@ -93,12 +94,12 @@ class ControllerParameters:
 
 def controller_parameters(actuator: str, controller: str = "arc2") -> ControllerParameters:
     """The control nodes' and the supervisor's installed files for ``actuator`` (single_rack, linear), as the
-    graph reads them (:data:`dcsteer_common.graph_nodes.GRAPH_NODES`), with the law ``controller``."""
+    graph reads them (:data:`dcsteer_common.node_launch.NODE_LAUNCHES`), with the law ``controller``."""
     if actuator not in ACTUATORS:
         raise ValueError(f"actuator {actuator!r} is not one of {', '.join(ACTUATORS)}")
 
     def files(node: str) -> list[Path]:
-        return GRAPH_NODES[node].own_paths(actuator)
+        return NODE_LAUNCHES[node].own_paths(actuator)
 
     parameters = ControllerParameters(
         handwheel=load_merged(HandwheelFeedbackParameters, "handwheel_feedback", files("handwheel_feedback")),

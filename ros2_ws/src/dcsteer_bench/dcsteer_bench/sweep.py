@@ -136,6 +136,8 @@ def parse_spec(document: Any, where: str, known_tests: Iterable[str], plants: in
     if not isinstance(document, Mapping):
         raise SweepError(f"{where}: a sweep spec is a mapping with {', '.join(_SPEC_KEYS)}")
     if document.get("kind", "tracking") != "tracking":
+        if document["kind"] in KINDS:
+            raise SweepError(f"{where}: a kind: {document['kind']} spec is no tracking sweep (load_spec reads both)")
         raise SweepError(f"{where}: kind = {document['kind']!r}; allowed: {', '.join(KINDS)}")
     unknown = sorted(set(document) - set(_SPEC_KEYS))
     if unknown:
@@ -392,8 +394,8 @@ def table_text(summary: Mapping[str, Any], unit_of: Mapping[str, str]) -> str:
 
 def add_parser(sub: Any) -> None:
     """The ``sweep`` subcommand of ``scripts/dcsteer``."""
-    parser = sub.add_parser("sweep", help="robustness sweep: random perturbed trucks through the ROS-free loop "
-                                          "on Dask, results as Parquet")
+    parser = sub.add_parser("sweep", help="robustness sweep: random perturbed trucks, or fail-safe drives (kind: "
+                                          "failsafe), through the ROS-free loop on Dask, results as Parquet")
     parser.add_argument("spec", type=Path, help="the sweep spec (YAML)")
     parser.add_argument("--plants", type=int, help="how many plants, or drives of a fail-safe sweep (default: "
                                                    "the spec's)")

@@ -141,14 +141,14 @@ def bridge(duration_s: float, out: Path) -> dict[str, Any]:
     from dcsteer_bringup.launcher import Graph
     from dcsteer_bringup.profile import load_profile
     from dcsteer_bringup.run_profile import write_run_profile
-    from dcsteer_bringup.sim import graph_node
+    from dcsteer_bringup.sim import profile_entry
     from dcsteer_common.qos import SENSOR_QOS
     from dcsteer_common.streams import STREAMS
     from dcsteer_msgs.msg import GroundTruth
     from dcsteer_plant.can_bus import free_port
 
     port = free_port()
-    nodes = [graph_node(executable, "realtime", "single_rack") for executable in ("truck_can_sim", "can_bridge")]
+    nodes = [profile_entry(executable, "realtime", "single_rack") for executable in ("truck_can_sim", "can_bridge")]
     profile = write_run_profile(out, nodes, {
         "plant": {"sim": {"duration_s": duration_s + 10.0, "wait_for_subscribers_s": 0.0, "lockstep_inputs": ""},
                   "can_server": {"port": port}},

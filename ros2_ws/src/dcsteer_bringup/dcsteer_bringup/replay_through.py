@@ -23,7 +23,7 @@ from mcap_ros2.decoder import DecoderFactory
 from dcsteer_bag.bag import header_stamp_ns, mcap_file
 from dcsteer_bag.contract import replay_topics
 from dcsteer_bringup.run_profile import apply_settings, launch_run, write_run_profile
-from dcsteer_bringup.sim import graph_node
+from dcsteer_bringup.sim import profile_entry
 
 
 @dataclass
@@ -109,7 +109,7 @@ def replay_through(bag: Path, nodes: list[str], overrides: list[str], out: Path 
         # Nothing of a replay is dead: a stall of the machine must not pass for a lost input (unless --set).
         run_parameters[name].setdefault("graph", {}).setdefault("command_timeout_s", REPLAY_TIMEOUT_S)
         # A bag without its profile: the single rack's files, the default actuator.
-        default = graph_node(name, "lockstep", "single_rack")
+        default = profile_entry(name, "lockstep", "single_rack")
         entries.append({k: v for k, v in original.get(name, default).items() if k in default})
     run_parameters["lockstep_player"] = {
         "bag_path": str(bag), "feed_topics": ",".join(feeds), "await_topics": ",".join(outputs),

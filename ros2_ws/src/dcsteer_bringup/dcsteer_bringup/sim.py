@@ -16,8 +16,8 @@ from dcsteer_bringup.run_profile import (
     write_run_profile,
 )
 from dcsteer_common.config import share_path
-from dcsteer_common.graph_nodes import GRAPH_NODES
 from dcsteer_common.limits import ACTUATORS
+from dcsteer_common.node_launch import NODE_LAUNCHES
 from dcsteer_common.step_inputs import MODES
 from dcsteer_control.steering import CONTROLLERS
 from dcsteer_plant.scenario_presets import scenario_presets
@@ -110,10 +110,10 @@ def fault_kinds() -> list[tuple[str, str]]:
     return kinds
 
 
-def graph_node(executable: str, mode: str, actuator: str, **extra: Any) -> dict[str, Any]:
+def profile_entry(executable: str, mode: str, actuator: str, **extra: Any) -> dict[str, Any]:
     """A node of a run as its profile lists it: name, package, executable and parameter files from the graph's
-    description (:data:`dcsteer_common.graph_nodes.GRAPH_NODES`), and ``extra`` entries."""
-    node = GRAPH_NODES[executable]
+    description (:data:`dcsteer_common.node_launch.NODE_LAUNCHES`), and ``extra`` entries."""
+    node = NODE_LAUNCHES[executable]
     return {"name": node.name, "package": node.package, "executable": node.executable,
             "parameters": node.parameter_uris(mode, actuator), **extra}
 
@@ -123,21 +123,21 @@ def recorder_and_controllers(mode: str, actuator: str) -> list[dict[str, Any]]:
     fail-safe supervisor. None of them ends the graph when it dies: the plant steps on (holding a dead node's
     commands), the supervisor takes over from a dead front, and the launcher names the dead node."""
     goes_on = {"on_exit": "continue"}
-    return [graph_node("recorder", mode, actuator, stop_last=True, **goes_on),
-            *(graph_node(name, mode, actuator, **goes_on) for name in (*CHAIN_CONTROLLERS, SUPERVISOR_NODE))]
+    return [profile_entry("recorder", mode, actuator, stop_last=True, **goes_on),
+            *(profile_entry(name, mode, actuator, **goes_on) for name in (*CHAIN_CONTROLLERS, SUPERVISOR_NODE))]
 
 
 def can_bridge_node(mode: str, actuator: str) -> dict[str, Any]:
     """The CAN bridge in place of the simulated plant (its bus is set by the run's parameters)."""
-    return graph_node("can_bridge", mode, actuator, on_exit="continue")
+    return profile_entry("can_bridge", mode, actuator, on_exit="continue")
 
 
 def sim_nodes(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The nodes of a simulation run, each with its installed parameter files."""
-    plant = [graph_node("truck_sim", args.mode, args.actuator)]
+    plant = [profile_entry("truck_sim", args.mode, args.actuator)]
     if args.plant == "can":
         # The truck behind its CAN bus, and the bridge that puts the bus on the plant's topics.
-        plant = [graph_node("truck_can_sim", args.mode, args.actuator), can_bridge_node(args.mode, args.actuator)]
+        plant = [profile_entry("truck_can_sim", args.mode, args.actuator), can_bridge_node(args.mode, args.actuator)]
     recorder, *controllers = recorder_and_controllers(args.mode, args.actuator)
     return apply_layout([recorder, *plant, *controllers], args.layout, "can_bridge" if args.plant == "can" else "plant",
                         realtime=args.mode == "realtime")

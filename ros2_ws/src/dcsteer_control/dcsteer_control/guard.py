@@ -110,6 +110,10 @@ class LastSafeOutput(Generic[OutputT]):
     def remember(self, output: OutputT, **safe: Any) -> None:
         """Store a good output and what makes it safe to repeat (``safe``: fields to set, e.g. a rate to 0),
         applied only when it is repeated: every good step stores one."""
+        if safe.keys() != self._safe.keys():  # checked when the set of fields changes, not every step
+            wrong = set(safe) - set(_field_names(type(output))) | set(safe) & {"inputs_valid", "fault", "held_count"}
+            if wrong:
+                raise TypeError(f"{type(output).__name__}: cannot hold with {', '.join(sorted(wrong))} set")
         self._last = output
         self._safe = safe
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dcsteer_common.config import share_path
-from dcsteer_common.graph_nodes import TRUCK_MODEL_FILES
+from dcsteer_common.node_launch import TRUCK_MODEL_FILES
 from dcsteer_common.spec import build, choice, integer, quantity, read_parameter_file
 
 NODE_KEY = "plant"
@@ -298,5 +298,5 @@ def load_truck_parameters(*paths: Path | str) -> TruckParameters:
 
 def fl60_parameters(actuator: str) -> TruckParameters:
     """The FL60 with the given actuator configuration, from the installed parameter files."""
-    return load_truck_parameters(*(share_path(f.package, "config") / str(f.resolve("", actuator))
-                                   for f in TRUCK_MODEL_FILES))
+    return load_truck_parameters(*(share_path(f.package, "config") / name for f in TRUCK_MODEL_FILES
+                                   if (name := f.resolve("", actuator)) is not None))

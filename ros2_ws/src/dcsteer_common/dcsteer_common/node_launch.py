@@ -3,7 +3,7 @@
 One description, beside :mod:`dcsteer_common.streams` (what each node reads
 and writes, and at which rate): ``sim`` and ``truck`` build their launch
 profiles from it (``dcsteer_bringup.sim``), a replay starts its control
-nodes from it (``dcsteer_bag.contract``), and the ROS-free loop loads the
+nodes from it (``dcsteer_bringup.replay_through``), and the ROS-free loop loads the
 same files (``dcsteer_bench.ros_free_loop``). Every node of the graph reads
 the graph-wide files first (:data:`GRAPH_FILES`: the timing of the mode, the
 limits of the actuator), then its own, in order: a later file overrides an
@@ -43,7 +43,7 @@ GRAPH_FILES = (ParameterFile("dcsteer_common", "graph_{mode}.yaml"),
 
 
 @dataclass(frozen=True)
-class GraphNode:
+class NodeLaunch:
     """A node of the graph: its name in the graph, the package and executable that run it, its own files."""
 
     name: str
@@ -77,19 +77,19 @@ FRONT_SILENCE = ParameterFile("dcsteer_plant", "front_silence.yaml")
 
 #: The graph's nodes by executable. ``truck_sim`` is the plant on topics; on a bus, ``can_bridge`` speaks the
 #: plant's topics and ``truck_can_sim`` (the simulated truck behind its bus) or the truck itself the frames.
-GRAPH_NODES: dict[str, GraphNode] = {n.executable: n for n in (
-    GraphNode("recorder", "dcsteer_bag", "recorder", (ParameterFile("dcsteer_bag", "recorder.yaml"),)),
-    GraphNode("plant", "dcsteer_plant", "truck_sim", (*TRUCK_FILES, FRONT_SILENCE)),
-    GraphNode("plant", "dcsteer_plant", "truck_can_sim",
+NODE_LAUNCHES: dict[str, NodeLaunch] = {n.executable: n for n in (
+    NodeLaunch("recorder", "dcsteer_bag", "recorder", (ParameterFile("dcsteer_bag", "recorder.yaml"),)),
+    NodeLaunch("plant", "dcsteer_plant", "truck_sim", (*TRUCK_FILES, FRONT_SILENCE)),
+    NodeLaunch("plant", "dcsteer_plant", "truck_can_sim",
               (*TRUCK_FILES, ParameterFile("dcsteer_plant", "can_truck.yaml"))),
-    GraphNode("can_bridge", "dcsteer_plant", "can_bridge", (ParameterFile("dcsteer_plant", "can_bridge.yaml"),
+    NodeLaunch("can_bridge", "dcsteer_plant", "can_bridge", (ParameterFile("dcsteer_plant", "can_bridge.yaml"),
                                                             FRONT_SILENCE)),
-    GraphNode("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
+    NodeLaunch("handwheel_feedback", "dcsteer_control", "handwheel_feedback",
               _with_linear("dcsteer_control", "handwheel_feedback")),
-    GraphNode("steering_controller", "dcsteer_control", "steering_controller",
+    NodeLaunch("steering_controller", "dcsteer_control", "steering_controller",
               _with_linear("dcsteer_control", "arc_controller")),
-    GraphNode("swash_plate_controller", "dcsteer_control", "swash_plate_controller",
+    NodeLaunch("swash_plate_controller", "dcsteer_control", "swash_plate_controller",
               (ParameterFile("dcsteer_control", "swash_plate_controller.yaml"),)),
-    GraphNode("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor",
+    NodeLaunch("failsafe_supervisor", "dcsteer_failsafe", "failsafe_supervisor",
               _with_linear("dcsteer_failsafe", "failsafe_supervisor")),
 )}
