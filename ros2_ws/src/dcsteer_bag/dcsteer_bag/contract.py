@@ -7,11 +7,11 @@ from pathlib import Path
 from mcap.reader import make_reader
 
 from dcsteer_bag.bag import header_stamp_ns, mcap_file
-from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, STREAMS, streams_at
+from dcsteer_common.streams import NODE_STREAMS, PER_STEP, PER_VEHICLE_PERIOD, STREAMS, step_order, streams_at
 
-#: The control nodes a replay can run through: each reads only the graph's streams, and its name is its executable
-#: (:data:`dcsteer_common.node_launch.NODE_LAUNCHES`).
-REPLAYABLE_NODES = ("handwheel_feedback", "steering_controller", "swash_plate_controller", "failsafe_supervisor")
+#: The control nodes a replay can run through: every stepped node but the plant, whose name is its executable
+#: (:data:`dcsteer_common.node_launch.NODE_LAUNCHES`), in the order a step computes them.
+REPLAYABLE_NODES = step_order()[1:]
 
 
 def replay_topics(nodes: list[str]) -> tuple[list[str], list[str]]:
