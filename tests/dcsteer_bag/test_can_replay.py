@@ -142,8 +142,8 @@ def test_with_a_rate_the_decoded_log_is_played_onto_the_graph(tmp_path: Path, ro
     heard: list[float] = []
     ros_node.create_subscription(ActuatorState, "/actuator/state", lambda m: heard.append(m.position_m), SENSOR_QOS)
     play = subprocess.Popen([sys.executable, "-m", "dcsteer_bringup.cli", "replay-can", str(log), "--rate", "0.5",
-                             "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+                             "--await-reader", "/actuator/state", "--out", str(tmp_path / "out")],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert spin(ros_node, lambda: len(heard) >= 9 or play.poll() is not None, 120.0)
         output = play.communicate(timeout=120)[0]

@@ -12,3 +12,6 @@ player:
     clock_period_s: 0.001
     # Discovery on localhost takes a few hundred ms; subscribers that join later miss the start.
     start_delay_s: 1.0
+    await_readers: ""
+    # Assumption: a viewer or a test that asked for a reader starts within a minute.
+    await_readers_timeout_s: 60.0

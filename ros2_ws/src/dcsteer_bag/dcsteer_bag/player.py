@@ -41,6 +41,9 @@ class PlayerParams:
     publish_clock: bool = flag("publish /clock from the bag's log time")
     clock_period_s: float = quantity(0.0001, 1.0, "s", "bag time between two /clock messages")
     start_delay_s: float = quantity(0.0, 60.0, "s", "wall time given to discovery before the first message")
+    await_readers: str = text("topics (comma-separated) that must each have a reader before the first message; "
+                              "empty: none awaited")
+    await_readers_timeout_s: float = quantity(0.0, 3600.0, "s", "how long the awaited readers may take to match")
 
 
 def qos_from_metadata(offered: str) -> QoSProfile:
@@ -92,7 +95,7 @@ class Player(Node):
         """Publish every selected message at its time; return how many were published."""
         if not self.messages:
             return 0
-        if wait_unless_stopped(self.params.start_delay_s):
+        if wait_unless_stopped(self.params.start_delay_s) or not self._readers_matched():
             return 0
         first = self.messages[0][0] + int(self.params.start_offset_s * 1e9)
         clock_period_ns = int(self.params.clock_period_s * 1e9)
@@ -117,6 +120,26 @@ class Player(Node):
                 break
         self.get_logger().info(f"played {published} messages")
         return published
+
+
+    def _readers_matched(self) -> bool:
+        """Wait until every topic of ``await_readers`` has a reader; False when stopped or timed out (said)."""
+        awaited = [t.strip() for t in self.params.await_readers.split(",") if t.strip()]
+        unknown = [t for t in awaited if t not in self._topic_publishers]
+        if unknown:
+            raise SystemExit(f"[player] await_readers names {', '.join(unknown)}, which the bag does not play; "
+                             f"it plays {', '.join(sorted(self._topic_publishers))}")
+        deadline = time.monotonic() + self.params.await_readers_timeout_s
+        while running(self):
+            lonely = [t for t in awaited if self._topic_publishers[t].get_subscription_count() == 0]
+            if not lonely:
+                return True
+            if time.monotonic() > deadline:
+                self.get_logger().error(f"no reader of {', '.join(lonely)} within "
+                                        f"{self.params.await_readers_timeout_s:g} s: nothing played")
+                return False
+            wait_unless_stopped(0.05)
+        return False
 
 
 def main(args: list[str] | None = None) -> int:

@@ -45,7 +45,7 @@ def _replay(args: argparse.Namespace) -> int:
     run_dir = Path(args.out or bag.parent / f"replay-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     overrides: dict[str, object] = {
         "bag_path": str(bag), "rate": args.rate, "loop": args.loop, "start_offset_s": args.start,
-        "publish_clock": not args.no_clock,
+        "publish_clock": not args.no_clock, "await_readers": ",".join(args.await_reader),
     }
     if args.topics:
         overrides["include_regex"] = args.topics
@@ -75,7 +75,8 @@ def _replay_can(args: argparse.Namespace) -> int:
     # Then the decoded topics on the graph at the log's timing times --rate, as `replay BAG --rate R` plays them.
     bag = output_dir(Path(args.log).resolve(), args.out) / "bag"
     return _replay(argparse.Namespace(bag=str(bag), through=None, set=[], out=str(bag.parent / "play"),
-                                      rate=args.rate, loop=False, start=0.0, no_clock=False, topics=None))
+                                      rate=args.rate, loop=False, start=0.0, no_clock=False, topics=None,
+                                      await_reader=args.await_reader))
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -201,6 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     replay = sub.add_parser("replay", help="publish a bag's messages with their original timing (and /clock)")
     replay.add_argument("bag", help="bag directory (or .mcap file)")
     replay.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    replay.add_argument("--await-reader", action="append", default=[], metavar="TOPIC",
+                        help="play once TOPIC has a reader (repeatable; a viewer, a node under test)")
     replay.add_argument("--topics", metavar="REGEX", help="only topics matching this regular expression")
     replay.add_argument("--loop", action="store_true", help="start again at the end")
     replay.add_argument("--start", type=float, default=0.0, metavar="SECONDS", help="skip the bag's first seconds")
@@ -223,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
                             help="J1939 source addresses accepted, as the bridge's can.accepted_sources")
     replay_can.add_argument("--rate", type=float, metavar="R", help="then publish the decoded topics (and /clock) "
                                                                      "at R times the log's timing, as replay does")
+    replay_can.add_argument("--await-reader", action="append", default=[], metavar="TOPIC",
+                            help="with --rate: play once TOPIC has a reader (repeatable)")
     replay_can.set_defaults(func=_replay_can)
 
     from dcsteer_bench.sweep import add_parser as add_sweep_parser
